@@ -1,0 +1,62 @@
+//! Robots in continuous space: the execution level of the paper (seed sec. 4.1, 4.4).
+//!
+//! World frame: metres, x to the right and y downward (the grid's and the camera image's
+//! orientation), heading in radians from +x toward +y. Robot 0 is the AMR; robots 1.. are
+//! the dynamic obstacles.
+
+/// A robot's pose in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct Pose {
+    pub x_m: f64,
+    pub y_m: f64,
+    pub heading_rad: f64,
+}
+
+/// What a backend reports: the clock and every robot's pose, robot 0 first.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Observation {
+    pub time_s: f64,
+    pub poses: Vec<Pose>,
+}
+
+/// Motor command for one robot, in the Tiny:bit's own units (-255..=255 per wheel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MotorCommand {
+    pub robot: u8,
+    pub left: i16,
+    pub right: i16,
+}
+
+/// The state of the link to the robots, for the status bar.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LinkStatus {
+    /// "sim", "microbit /dev/ttyACM0", ...
+    pub name: String,
+    pub connected: bool,
+    pub round_trip_ms: Option<f64>,
+    pub frames_dropped: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BackendError {
+    #[error("link lost: {0}")]
+    LinkLost(String),
+    #[error("serial port: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// Where robots live: the simulated world or the micro:bit link. The same planners and
+/// controllers drive both (../DESIGN.md).
+pub trait Backend: Send {
+    /// Current clock and poses.
+    fn observe(&mut self) -> Result<Observation, BackendError>;
+    /// Set the wheel commands that hold until the next call.
+    fn command(&mut self, cmds: &[MotorCommand]) -> Result<(), BackendError>;
+    /// Let `dt_s` seconds of the world pass (the simulator integrates; a real link waits).
+    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError>;
+    /// Stop every motor now. Must be safe to call more than once, and after a failure.
+    fn stop_all(&mut self);
+    fn status(&self) -> LinkStatus;
+}

@@ -94,17 +94,24 @@ pub fn read_scen(path: &Path) -> Result<Scenario, ScenError> {
             ));
         }
         let num = |k: usize, what: &str| -> Result<i64, ScenError> {
-            f[k].parse::<i64>()
-                .map_err(|_| syntax(i + 1, format!("{what} must be a whole number, found `{}`", f[k])))
+            f[k].parse::<i64>().map_err(|_| {
+                syntax(
+                    i + 1,
+                    format!("{what} must be a whole number, found `{}`", f[k]),
+                )
+            })
         };
         let bucket = num(0, "bucket")? as u32;
         let w = num(2, "width")? as usize;
         let h = num(3, "height")? as usize;
         let start = Cell::new(num(4, "start x")? as i32, num(5, "start y")? as i32);
         let goal = Cell::new(num(6, "goal x")? as i32, num(7, "goal y")? as i32);
-        let optimal: f64 = f[8]
-            .parse()
-            .map_err(|_| syntax(i + 1, format!("optimal length must be a number, found `{}`", f[8])))?;
+        let optimal: f64 = f[8].parse().map_err(|_| {
+            syntax(
+                i + 1,
+                format!("optimal length must be a number, found `{}`", f[8]),
+            )
+        })?;
         if map_name.is_none() {
             map_name = Some(f[1].to_string());
             size = (w, h);

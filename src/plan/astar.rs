@@ -79,7 +79,13 @@ impl AStar {
 
     /// Shortest length from `start` to `goal` in cells, or `None` when the goal cannot be
     /// reached (or either end is blocked). Does not build the path.
-    pub fn distance(&mut self, tr: &Transitions, grid: &Grid, start: Cell, goal: Cell) -> Option<f64> {
+    pub fn distance(
+        &mut self,
+        tr: &Transitions,
+        grid: &Grid,
+        start: Cell,
+        goal: Cell,
+    ) -> Option<f64> {
         if !grid.is_free(start) || !grid.is_free(goal) {
             return None;
         }
@@ -87,7 +93,13 @@ impl AStar {
     }
 
     /// Shortest length and the path (start and goal included).
-    pub fn search(&mut self, tr: &Transitions, grid: &Grid, start: Cell, goal: Cell) -> Option<(f64, Vec<Cell>)> {
+    pub fn search(
+        &mut self,
+        tr: &Transitions,
+        grid: &Grid,
+        start: Cell,
+        goal: Cell,
+    ) -> Option<(f64, Vec<Cell>)> {
         let len = self.distance(tr, grid, start, goal)?;
         let mut path = vec![goal];
         let mut n = grid.index(goal) as u32;
@@ -193,14 +205,19 @@ mod tests {
         let mut a = AStar::new(g.len());
         assert_eq!(a.distance(&tr, &g, Cell::new(0, 0), Cell::new(2, 2)), None);
         assert_eq!(a.distance(&tr, &g, Cell::new(1, 0), Cell::new(0, 0)), None);
-        assert_eq!(a.distance(&tr, &g, Cell::new(0, 0), Cell::new(0, 0)), Some(0.0));
+        assert_eq!(
+            a.distance(&tr, &g, Cell::new(0, 0), Cell::new(0, 0)),
+            Some(0.0)
+        );
     }
 
     #[test]
     fn no_corner_cutting() {
         let g = Grid::from_ascii(&["..", "#."]);
         let mut a = AStar::new(g.len());
-        let d = a.distance(&g.transitions(), &g, Cell::new(0, 0), Cell::new(1, 1)).unwrap();
+        let d = a
+            .distance(&g.transitions(), &g, Cell::new(0, 0), Cell::new(1, 1))
+            .unwrap();
         assert_eq!(d, 2.0);
     }
 

@@ -1,0 +1,6 @@
+//! Experiments: the TOML schema, the runner, the metrics and the reporters.
+
+pub mod metrics;
+pub mod report;
+pub mod runner;
+pub mod spec;

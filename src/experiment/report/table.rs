@@ -1,0 +1,182 @@
+//! `--format table`: one table per metric in the form of the seed's Tables 7, 9 and 11
+//! (algorithm, value, improvement % against the reference), with std, min and max added.
+
+use crate::experiment::metrics::Stat;
+use crate::experiment::runner::Results;
+use std::fmt::Write;
+
+/// Numbers in a column: fixed decimals, `-` for a metric no run produced.
+fn num(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        "-".into()
+    }
+}
+
+struct Column<'a> {
+    title: &'a str,
+    unit: &'a str,
+    seed_table: &'a str,
+    decimals: usize,
+}
+
+fn stat_table(
+    out: &mut String,
+    res: &Results,
+    col: &Column,
+    stat: impl Fn(usize) -> (Stat, Option<f64>),
+) {
+    let name_w = res
+        .planners
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(9)
+        .max(9);
+    let _ = writeln!(out, "{} ({}){}", col.title, col.unit, col.seed_table);
+    let _ = writeln!(
+        out,
+        "  {:<name_w$}  {:>12}  {:>12}  {:>12}  {:>12}  {:>15}",
+        "Algorithm", "mean", "std", "min", "max", "Improvement (%)"
+    );
+    for (i, p) in res.planners.iter().enumerate() {
+        let (s, imp) = stat(i);
+        let imp = imp.map_or_else(String::new, |v| num(v, 2));
+        let _ = writeln!(
+            out,
+            "  {:<name_w$}  {:>12}  {:>12}  {:>12}  {:>12}  {:>15}",
+            p.name,
+            num(s.mean, col.decimals),
+            num(s.std, col.decimals),
+            num(s.min, col.decimals),
+            num(s.max, col.decimals),
+            imp
+        );
+    }
+    out.push('\n');
+}
+
+pub fn to_string(res: &Results) -> String {
+    let mut out = String::new();
+    let reference = &res.reference;
+    let _ = writeln!(
+        out,
+        "{}: {} run{} per planner, seed {}, reference {}, A* optimum {:.4} cells\n",
+        res.experiment,
+        res.runs,
+        if res.runs == 1 { "" } else { "s" },
+        res.seed,
+        reference,
+        res.optimal_length
+    );
+    stat_table(
+        &mut out,
+        res,
+        &Column {
+            title: "Planning time",
+            unit: "CPU s",
+            seed_table: "  [cf. seed Table 7]",
+            decimals: 6,
+        },
+        |i| {
+            (
+                res.planners[i].planning.planning_time_s,
+                Some(res.planners[i].improvement_pct.planning_time_s),
+            )
+        },
+    );
+    stat_table(
+        &mut out,
+        res,
+        &Column {
+            title: "Path length",
+            unit: "cells, successful runs",
+            seed_table: "  [cf. seed Table 9]",
+            decimals: 3,
+        },
+        |i| {
+            (
+                res.planners[i].planning.path_length,
+                Some(res.planners[i].improvement_pct.path_length),
+            )
+        },
+    );
+    let name_w = res
+        .planners
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(9)
+        .max(9);
+    let _ = writeln!(
+        out,
+        "Success rate (successful runs / runs, Eq. 6)  [cf. seed Table 11]"
+    );
+    let _ = writeln!(out, "  {:<name_w$}  {:>12}", "Algorithm", "Success rate");
+    for p in &res.planners {
+        let _ = writeln!(
+            out,
+            "  {:<name_w$}  {:>12}",
+            p.name,
+            num(p.planning.success_rate, 2)
+        );
+    }
+    out.push('\n');
+    stat_table(
+        &mut out,
+        res,
+        &Column {
+            title: "Episodes",
+            unit: "learning episodes",
+            seed_table: "",
+            decimals: 1,
+        },
+        |i| {
+            (
+                res.planners[i].planning.episodes,
+                Some(res.planners[i].improvement_pct.episodes),
+            )
+        },
+    );
+    stat_table(
+        &mut out,
+        res,
+        &Column {
+            title: "Turns",
+            unit: "direction changes, successful runs",
+            seed_table: "",
+            decimals: 1,
+        },
+        |i| {
+            (
+                res.planners[i].planning.turns,
+                Some(res.planners[i].improvement_pct.turns),
+            )
+        },
+    );
+    let failures: Vec<String> = res
+        .records
+        .iter()
+        .filter_map(|r| {
+            r.planning
+                .failure
+                .as_ref()
+                .map(|f| format!("  {} run {}: {f}", res.planners[r.planner].name, r.run))
+        })
+        .collect();
+    if !failures.is_empty() {
+        let _ = writeln!(out, "Failed runs");
+        for f in failures.iter().take(10) {
+            let _ = writeln!(out, "{f}");
+        }
+        if failures.len() > 10 {
+            let _ = writeln!(
+                out,
+                "  ... and {} more (see results.csv)",
+                failures.len() - 10
+            );
+        }
+    }
+    out
+}

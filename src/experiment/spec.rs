@@ -1,0 +1,398 @@
+//! Experiment definitions: the TOML schema, its validation, and the checked [`Experiment`].
+//!
+//! Every fault names the file, line and column, the field, what was found and what to do.
+//! Relative paths (the map) are resolved against the experiment file's folder.
+
+use crate::grid::{Cell, CornerRule, Grid, read_map};
+use crate::plan::astar::{AStar, AStarPlanner};
+use crate::plan::ql::{Ql, QlParams};
+use crate::plan::{GridWorld, Planner};
+use serde::Deserialize;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// A bad experiment file (or a file it names). Shown as `file:line:col: field `f`: message`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}:{line}:{column}: {}{message}", file.display(), field.as_ref().map(|f| format!("field `{f}`: ")).unwrap_or_default())]
+pub struct SpecError {
+    pub file: PathBuf,
+    /// 1-based; 0 when the file could not be read at all.
+    pub line: usize,
+    pub column: usize,
+    pub field: Option<String>,
+    pub message: String,
+}
+
+/// The file as written. Unknown keys are refused everywhere.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExperimentFile {
+    name: String,
+    #[serde(default)]
+    description: String,
+    map: Spanned<String>,
+    start: Spanned<[i64; 2]>,
+    goal: Spanned<[i64; 2]>,
+    #[serde(default = "default_seed")]
+    seed: u64,
+    #[serde(default = "default_runs")]
+    runs: Spanned<u32>,
+    #[serde(default = "default_cell_size")]
+    cell_size_m: Spanned<f64>,
+    #[serde(default)]
+    corner_rule: CornerRule,
+    #[serde(default)]
+    inflate_cells: usize,
+    reference: Option<Spanned<String>>,
+    #[serde(rename = "planner")]
+    planners: Spanned<Vec<Spanned<PlannerEntry>>>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_runs() -> Spanned<u32> {
+    Spanned::new(0..0, 10)
+}
+fn default_cell_size() -> Spanned<f64> {
+    Spanned::new(0..0, 0.05)
+}
+
+#[derive(Debug, Deserialize)]
+struct PlannerEntry {
+    name: Option<String>,
+    kind: Spanned<String>,
+    /// The kind's own parameters, checked against that kind's schema below.
+    #[serde(flatten)]
+    params: toml::Table,
+}
+
+/// Which planner a table row is, with its parameters.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum PlannerConfig {
+    Ql(QlParams),
+    Astar,
+}
+
+pub const PLANNER_KINDS: &[&str] = &["ql", "astar"];
+
+impl PlannerConfig {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            PlannerConfig::Ql(_) => "ql",
+            PlannerConfig::Astar => "astar",
+        }
+    }
+
+    fn default_name(&self) -> &'static str {
+        match self {
+            PlannerConfig::Ql(_) => "QL",
+            PlannerConfig::Astar => "A*",
+        }
+    }
+
+    /// A fresh planner for one run.
+    pub fn build(&self) -> Box<dyn Planner> {
+        match self {
+            PlannerConfig::Ql(p) => Box::new(Ql::new(p.clone())),
+            PlannerConfig::Astar => Box::new(AStarPlanner),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerSpec {
+    pub name: String,
+    pub config: PlannerConfig,
+}
+
+/// A checked experiment, ready to run.
+#[derive(Debug, Clone)]
+pub struct Experiment {
+    pub name: String,
+    pub description: String,
+    pub file: PathBuf,
+    pub map_path: PathBuf,
+    pub world: GridWorld,
+    pub seed: u64,
+    pub runs: u32,
+    pub cell_size_m: f64,
+    pub planners: Vec<PlannerSpec>,
+    /// Index into `planners` of the reference for the improvement column.
+    pub reference: usize,
+    /// A* optimum from start to goal, in cells.
+    pub optimal_length: f64,
+}
+
+/// 1-based line and column of a byte offset.
+pub(crate) fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(text.len());
+    let before = &text[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn at(&self, span: Range<usize>, field: &str, message: impl Into<String>) -> SpecError {
+        let (line, column) = line_col(self.text, span.start);
+        SpecError {
+            file: self.file.to_path_buf(),
+            line,
+            column,
+            field: Some(field.to_string()),
+            message: message.into(),
+        }
+    }
+
+    /// serde's `unknown field `x`` messages carry no span once buffered; find the key
+    /// inside the table's span so the user is sent to the right line.
+    fn key_span(&self, within: &Range<usize>, message: &str) -> Range<usize> {
+        let key = message.split('`').nth(1).filter(|_| {
+            message.starts_with("unknown field")
+                || message.starts_with("invalid type")
+                || message.contains("for key")
+        });
+        if let Some(key) = key {
+            let hay = &self.text[within.clone()];
+            let mut from = 0;
+            while let Some(i) = hay[from..].find(key) {
+                let at = from + i;
+                let line_start = hay[..at].rfind('\n').map_or(0, |n| n + 1);
+                if hay[line_start..at].trim().is_empty() {
+                    return within.start + at..within.start + at + key.len();
+                }
+                from = at + key.len();
+            }
+        }
+        within.clone()
+    }
+}
+
+fn cell_of(ctx: &Ctx, v: &Spanned<[i64; 2]>, field: &str, grid: &Grid) -> Result<Cell, SpecError> {
+    let [x, y] = *v.get_ref();
+    let (w, h) = (grid.width() as i64, grid.height() as i64);
+    if !(0..w).contains(&x) || !(0..h).contains(&y) {
+        return Err(ctx.at(
+            v.span(),
+            field,
+            format!(
+                "[{x}, {y}] is off the {w}x{h} map; use x in 0..={} and y in 0..={}",
+                w - 1,
+                h - 1
+            ),
+        ));
+    }
+    let c = Cell::new(x as i32, y as i32);
+    if grid.is_blocked(c) {
+        return Err(ctx.at(
+            v.span(),
+            field,
+            format!("[{x}, {y}] is an obstacle on the map; pick a free cell (`amrlab map show` draws the map)"),
+        ));
+    }
+    Ok(c)
+}
+
+fn planner_config(ctx: &Ctx, entry: &Spanned<PlannerEntry>) -> Result<PlannerConfig, SpecError> {
+    let e = entry.get_ref();
+    let kind = e.kind.get_ref().as_str();
+    let params = toml::Value::Table(e.params.clone());
+    let bad_params = |err: toml::de::Error| {
+        let msg = err.message().to_string();
+        ctx.at(
+            ctx.key_span(&entry.span(), &msg),
+            &format!("planner.{kind}"),
+            msg,
+        )
+    };
+    match kind {
+        "ql" => QlParams::deserialize(params)
+            .map(PlannerConfig::Ql)
+            .map_err(bad_params),
+        "astar" => {
+            if let Some(k) = e.params.keys().next() {
+                Err(ctx.at(
+                    ctx.key_span(&entry.span(), &format!("unknown field `{k}`")),
+                    "planner.astar",
+                    format!("unknown field `{k}`: A* takes no parameters"),
+                ))
+            } else {
+                Ok(PlannerConfig::Astar)
+            }
+        }
+        other => Err(ctx.at(
+            e.kind.span(),
+            "planner.kind",
+            format!(
+                "unknown planner kind `{other}`; expected one of {}",
+                PLANNER_KINDS.join(", ")
+            ),
+        )),
+    }
+}
+
+/// Read and check an experiment file.
+pub fn load(file: &Path) -> Result<Experiment, SpecError> {
+    let text = std::fs::read_to_string(file).map_err(|e| SpecError {
+        file: file.to_path_buf(),
+        line: 0,
+        column: 0,
+        field: None,
+        message: format!("cannot read the experiment file: {e}"),
+    })?;
+    parse(file, &text)
+}
+
+/// Check the text of an experiment file; `file` names it in errors and anchors relative paths.
+pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
+    let ctx = Ctx { file, text };
+    let raw: ExperimentFile = toml::from_str(text).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let msg = e.message().to_string();
+        let field = msg
+            .split('`')
+            .nth(1)
+            .filter(|_| msg.starts_with("unknown field") || msg.starts_with("missing field"))
+            .map(str::to_string);
+        let (line, column) = line_col(text, span.start);
+        SpecError {
+            file: file.to_path_buf(),
+            line,
+            column,
+            field,
+            message: if msg.starts_with("unknown field") {
+                format!("{msg}; remove it or fix its spelling")
+            } else {
+                msg
+            },
+        }
+    })?;
+
+    if raw.name.trim().is_empty() {
+        return Err(ctx.at(0..0, "name", "the experiment needs a non-empty name"));
+    }
+    let runs = *raw.runs.get_ref();
+    if runs == 0 {
+        return Err(ctx.at(raw.runs.span(), "runs", "must be at least 1"));
+    }
+    let cell = *raw.cell_size_m.get_ref();
+    if !(cell.is_finite() && cell > 0.0) {
+        return Err(ctx.at(
+            raw.cell_size_m.span(),
+            "cell_size_m",
+            format!("must be a positive length in metres, found {cell}"),
+        ));
+    }
+
+    let dir = file.parent().unwrap_or_else(|| Path::new("."));
+    let map_path = dir.join(raw.map.get_ref());
+    let grid = read_map(&map_path)
+        .map_err(|e| {
+            let loc = if e.line > 0 {
+                format!("{}:{}:{}: ", map_path.display(), e.line, e.column)
+            } else {
+                format!("{}: ", map_path.display())
+            };
+            ctx.at(raw.map.span(), "map", format!("{loc}{}", e.message))
+        })?
+        .with_corner_rule(raw.corner_rule)
+        .inflated(raw.inflate_cells);
+
+    let start = cell_of(&ctx, &raw.start, "start", &grid)?;
+    let goal = cell_of(&ctx, &raw.goal, "goal", &grid)?;
+    if start == goal {
+        return Err(ctx.at(
+            raw.goal.span(),
+            "goal",
+            "the goal is the start cell; move one of them",
+        ));
+    }
+    let world = GridWorld::new(grid, start, goal);
+    let optimal_length = AStar::new(world.grid.len())
+        .distance(&world.transitions, &world.grid, start, goal)
+        .ok_or_else(|| {
+            ctx.at(
+                raw.goal.span(),
+                "goal",
+                format!("the goal {goal} cannot be reached from the start {start} on this map (checked with A*)"),
+            )
+        })?;
+
+    if raw.planners.get_ref().is_empty() {
+        return Err(ctx.at(
+            raw.planners.span(),
+            "planner",
+            "list at least one [[planner]]",
+        ));
+    }
+    let mut planners: Vec<PlannerSpec> = Vec::new();
+    for entry in raw.planners.get_ref() {
+        let config = planner_config(&ctx, entry)?;
+        let name = entry
+            .get_ref()
+            .name
+            .clone()
+            .unwrap_or_else(|| config.default_name().to_string());
+        if planners.iter().any(|p| p.name == name) {
+            return Err(ctx.at(
+                entry.span(),
+                "planner.name",
+                format!("two planners are named `{name}`; give each a unique `name`"),
+            ));
+        }
+        planners.push(PlannerSpec { name, config });
+    }
+    let reference = match &raw.reference {
+        None => planners.len() - 1,
+        Some(r) => planners
+            .iter()
+            .position(|p| &p.name == r.get_ref())
+            .ok_or_else(|| {
+                let names: Vec<&str> = planners.iter().map(|p| p.name.as_str()).collect();
+                ctx.at(
+                    r.span(),
+                    "reference",
+                    format!(
+                        "no planner is named `{}`; expected one of {}",
+                        r.get_ref(),
+                        names.join(", ")
+                    ),
+                )
+            })?,
+    };
+
+    Ok(Experiment {
+        name: raw.name,
+        description: raw.description,
+        file: file.to_path_buf(),
+        map_path,
+        world,
+        seed: raw.seed,
+        runs,
+        cell_size_m: cell,
+        planners,
+        reference,
+        optimal_length,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_and_column() {
+        let t = "a\nbc\nd";
+        assert_eq!(line_col(t, 0), (1, 1));
+        assert_eq!(line_col(t, 3), (2, 2));
+        assert_eq!(line_col(t, 5), (3, 1));
+    }
+}

@@ -249,8 +249,10 @@ mod tests {
         assert_eq!(run_seed(1, 0, 0), run_seed(1, 0, 0));
         assert_ne!(run_seed(1, 0, 1), run_seed(1, 1, 0));
         assert_ne!(run_seed(1, 0, 0), run_seed(2, 0, 0));
+        // SplitMix64's published first output for state 0.
+        assert_eq!(mix(0), 0xE220_A839_7B1D_CDAF);
         // Pinned: a change here changes every published result.
-        assert_eq!(run_seed(1, 0, 0), run_seed(1, 0, 0));
+        assert_eq!(run_seed(1, 0, 0), 12_793_040_940_332_582_595);
     }
 
     #[test]

@@ -32,8 +32,8 @@ struct ExperimentFile {
     #[serde(default)]
     description: String,
     map: Spanned<String>,
-    start: Spanned<[i64; 2]>,
-    goal: Spanned<[i64; 2]>,
+    start: Spanned<Vec<i64>>,
+    goal: Spanned<Vec<i64>>,
     #[serde(default = "default_seed")]
     seed: u64,
     #[serde(default = "default_runs")]
@@ -155,13 +155,17 @@ impl Ctx<'_> {
     /// serde's `unknown field `x`` messages carry no span once buffered; find the key
     /// inside the table's span so the user is sent to the right line.
     fn key_span(&self, within: &Range<usize>, message: &str) -> Range<usize> {
-        let key = message.split('`').nth(1).filter(|_| {
-            message.starts_with("unknown field")
-                || message.starts_with("invalid type")
-                || message.contains("for key")
-        });
+        let key = message.split('`').nth(1);
         if let Some(key) = key {
-            let hay = &self.text[within.clone()];
+            // The span of an array-of-tables entry may cover only its header: search on
+            // to the next table header.
+            let rest = &self.text[within.start..];
+            let end = rest
+                .match_indices("\n[")
+                .map(|(i, _)| i)
+                .find(|&i| i >= within.len())
+                .unwrap_or(rest.len());
+            let hay = &rest[..end];
             let mut from = 0;
             while let Some(i) = hay[from..].find(key) {
                 let at = from + i;
@@ -176,8 +180,14 @@ impl Ctx<'_> {
     }
 }
 
-fn cell_of(ctx: &Ctx, v: &Spanned<[i64; 2]>, field: &str, grid: &Grid) -> Result<Cell, SpecError> {
-    let [x, y] = *v.get_ref();
+fn cell_of(ctx: &Ctx, v: &Spanned<Vec<i64>>, field: &str, grid: &Grid) -> Result<Cell, SpecError> {
+    let &[x, y] = v.get_ref().as_slice() else {
+        return Err(ctx.at(
+            v.span(),
+            field,
+            format!("expected a cell as [x, y], found {} numbers", v.get_ref().len()),
+        ));
+    };
     let (w, h) = (grid.width() as i64, grid.height() as i64);
     if !(0..w).contains(&x) || !(0..h).contains(&y) {
         return Err(ctx.at(
@@ -201,22 +211,30 @@ fn cell_of(ctx: &Ctx, v: &Spanned<[i64; 2]>, field: &str, grid: &Grid) -> Result
     Ok(c)
 }
 
+/// A planner kind's parameters from the rest of its table. A type error does not say which
+/// key it is about, so the first key that fails on its own is named.
+fn kind_params<T: serde::de::DeserializeOwned>(ctx: &Ctx, entry: &Spanned<PlannerEntry>) -> Result<T, SpecError> {
+    let e = entry.get_ref();
+    T::deserialize(toml::Value::Table(e.params.clone())).map_err(|err| {
+        let msg = err.message().to_string();
+        let culprit = e.params.iter().find(|(k, v)| {
+            let one = toml::Table::from_iter([((*k).clone(), (*v).clone())]);
+            T::deserialize(toml::Value::Table(one)).is_err()
+        });
+        let kind = e.kind.get_ref();
+        let (field, msg) = match culprit {
+            Some((k, _)) if !msg.contains('`') => (format!("planner.{k}"), format!("`{k}`: {msg}")),
+            _ => (format!("planner.{kind}"), msg),
+        };
+        ctx.at(ctx.key_span(&entry.span(), &msg), &field, msg)
+    })
+}
+
 fn planner_config(ctx: &Ctx, entry: &Spanned<PlannerEntry>) -> Result<PlannerConfig, SpecError> {
     let e = entry.get_ref();
     let kind = e.kind.get_ref().as_str();
-    let params = toml::Value::Table(e.params.clone());
-    let bad_params = |err: toml::de::Error| {
-        let msg = err.message().to_string();
-        ctx.at(
-            ctx.key_span(&entry.span(), &msg),
-            &format!("planner.{kind}"),
-            msg,
-        )
-    };
     match kind {
-        "ql" => QlParams::deserialize(params)
-            .map(PlannerConfig::Ql)
-            .map_err(bad_params),
+        "ql" => kind_params(ctx, entry).map(PlannerConfig::Ql),
         "astar" => {
             if let Some(k) = e.params.keys().next() {
                 Err(ctx.at(
@@ -237,6 +255,14 @@ fn planner_config(ctx: &Ctx, entry: &Spanned<PlannerEntry>) -> Result<PlannerCon
             ),
         )),
     }
+}
+
+/// The key of a `key = value` line (1-based), for errors that point at a value.
+fn key_on_line(text: &str, line: usize) -> Option<String> {
+    let l = text.lines().nth(line.checked_sub(1)?)?;
+    let (k, _) = l.split_once('=')?;
+    let k = k.trim().trim_matches('"');
+    (!k.is_empty() && !k.starts_with('[')).then(|| k.to_string())
 }
 
 /// Read and check an experiment file.
@@ -263,6 +289,7 @@ pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
             .filter(|_| msg.starts_with("unknown field") || msg.starts_with("missing field"))
             .map(str::to_string);
         let (line, column) = line_col(text, span.start);
+        let field = field.or_else(|| key_on_line(text, line));
         SpecError {
             file: file.to_path_buf(),
             line,

@@ -50,7 +50,10 @@ fn bad_experiments_exit_2_with_line_and_field() {
             let (code, stdout, stderr) = amrlab(&[cmd, &path]);
             assert_eq!(code, 2, "{cmd} {file}: exit {code}\n{stderr}");
             assert!(stdout.is_empty(), "{cmd} {file} printed results: {stdout}");
-            assert!(stderr.contains(&format!("{path}{at}")), "{file}: no `{at}` in: {stderr}");
+            assert!(
+                stderr.contains(&format!("{path}{at}")),
+                "{file}: no `{at}` in: {stderr}"
+            );
             assert!(stderr.contains(field), "{file}: no `{field}` in: {stderr}");
             assert!(!stderr.contains("panicked"), "{file}: {stderr}");
         }
@@ -69,7 +72,10 @@ fn bad_maps_exit_2_with_line() {
         let path = format!("tests/data/bad/{file}");
         let (code, _, stderr) = amrlab(&["map", "show", &path]);
         assert_eq!(code, 2, "{file}: {stderr}");
-        assert!(stderr.contains(&format!("{path}{at}")), "{file}: no `{at}` in: {stderr}");
+        assert!(
+            stderr.contains(&format!("{path}{at}")),
+            "{file}: no `{at}` in: {stderr}"
+        );
     }
 }
 
@@ -77,7 +83,10 @@ fn bad_maps_exit_2_with_line() {
 fn missing_experiment_file_is_bad_input() {
     let (code, _, stderr) = amrlab(&["run", "tests/data/bad/no-such-file.toml"]);
     assert_eq!(code, 2);
-    assert!(stderr.contains("no-such-file.toml") && stderr.contains("cannot read"), "{stderr}");
+    assert!(
+        stderr.contains("no-such-file.toml") && stderr.contains("cannot read"),
+        "{stderr}"
+    );
 }
 
 #[test]

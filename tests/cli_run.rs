@@ -28,7 +28,14 @@ fn strip_time(v: &mut Value) {
 }
 
 fn json_run(extra: &[&str]) -> Value {
-    let mut args = vec!["run", "experiments/fig1.toml", "--runs", "3", "--format", "json"];
+    let mut args = vec![
+        "run",
+        "experiments/fig1.toml",
+        "--runs",
+        "3",
+        "--format",
+        "json",
+    ];
     args.extend_from_slice(extra);
     let (code, stdout, stderr) = amrlab(&args);
     assert_eq!(code, 0, "{stderr}");
@@ -57,8 +64,20 @@ fn json_contract() {
     }
     // A* is the optimum: its length is the experiment's optimal length.
     let opt = v["optimal_length"].as_f64().unwrap();
-    assert!((planners[1]["planning"]["path_length"]["mean"].as_f64().unwrap() - opt).abs() < 1e-9);
-    assert!(planners[0]["planning"]["path_length"]["min"].as_f64().unwrap() >= opt - 1e-9);
+    assert!(
+        (planners[1]["planning"]["path_length"]["mean"]
+            .as_f64()
+            .unwrap()
+            - opt)
+            .abs()
+            < 1e-9
+    );
+    assert!(
+        planners[0]["planning"]["path_length"]["min"]
+            .as_f64()
+            .unwrap()
+            >= opt - 1e-9
+    );
 }
 
 #[test]
@@ -80,9 +99,20 @@ fn same_seed_same_results_any_thread_count() {
 fn out_writes_csv_and_json() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("res");
-    let (code, stdout, stderr) = amrlab(&["run", "experiments/fig1.toml", "--runs", "2", "--out", out.to_str().unwrap()]);
+    let (code, stdout, stderr) = amrlab(&[
+        "run",
+        "experiments/fig1.toml",
+        "--runs",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("Planning time (CPU s)") && stdout.contains("Path length") && stdout.contains("Success rate"));
+    assert!(
+        stdout.contains("Planning time (CPU s)")
+            && stdout.contains("Path length")
+            && stdout.contains("Success rate")
+    );
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(
@@ -90,15 +120,27 @@ fn out_writes_csv_and_json() {
         "experiment,planner,kind,run,seed,success,path_length,planning_time_s,episodes,turns,failure"
     );
     assert_eq!(lines.count(), 4, "2 planners x 2 runs");
-    let json: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(json["records"].as_array().unwrap().len(), 4);
-    let leftovers: Vec<_> = std::fs::read_dir(&out).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name())
+        .collect();
     assert_eq!(leftovers.len(), 2, "no temporary files left: {leftovers:?}");
 }
 
 #[test]
 fn csv_on_stdout_matches_the_file_form() {
-    let (code, stdout, _) = amrlab(&["run", "experiments/fig1.toml", "--runs", "1", "--format", "csv"]);
+    let (code, stdout, _) = amrlab(&[
+        "run",
+        "experiments/fig1.toml",
+        "--runs",
+        "1",
+        "--format",
+        "csv",
+    ]);
     assert_eq!(code, 0);
     assert!(stdout.starts_with("experiment,planner,kind,run,seed,success"));
     assert_eq!(stdout.lines().count(), 3);

@@ -185,7 +185,10 @@ fn cell_of(ctx: &Ctx, v: &Spanned<Vec<i64>>, field: &str, grid: &Grid) -> Result
         return Err(ctx.at(
             v.span(),
             field,
-            format!("expected a cell as [x, y], found {} numbers", v.get_ref().len()),
+            format!(
+                "expected a cell as [x, y], found {} numbers",
+                v.get_ref().len()
+            ),
         ));
     };
     let (w, h) = (grid.width() as i64, grid.height() as i64);
@@ -213,7 +216,10 @@ fn cell_of(ctx: &Ctx, v: &Spanned<Vec<i64>>, field: &str, grid: &Grid) -> Result
 
 /// A planner kind's parameters from the rest of its table. A type error does not say which
 /// key it is about, so the first key that fails on its own is named.
-fn kind_params<T: serde::de::DeserializeOwned>(ctx: &Ctx, entry: &Spanned<PlannerEntry>) -> Result<T, SpecError> {
+fn kind_params<T: serde::de::DeserializeOwned>(
+    ctx: &Ctx,
+    entry: &Spanned<PlannerEntry>,
+) -> Result<T, SpecError> {
     let e = entry.get_ref();
     T::deserialize(toml::Value::Table(e.params.clone())).map_err(|err| {
         let msg = err.message().to_string();

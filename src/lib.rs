@@ -2,6 +2,7 @@
 //! terminal. See README.md for the tour and DESIGN notes.
 
 pub mod grid;
+pub mod optim;
 pub mod plan;
 pub mod robot;
 

@@ -2,11 +2,18 @@
 //! environment"). Each planner learns on a [`GridWorld`] and returns a [`Plan`].
 
 pub mod astar;
+pub mod dmmtql;
+pub mod doql;
+pub mod dynamic;
 pub mod ql;
 pub mod qtable;
+pub mod trace;
 
-use crate::grid::{Cell, Grid, Transitions, path_length, path_turns};
+pub use dynamic::SeenObstacle;
+pub use trace::{Mode, TraceStep};
+
 use crate::Rng;
+use crate::grid::{Cell, Grid, Transitions, path_length, path_turns};
 
 /// What a planner sees: the static grid with its transition table, start and goal.
 #[derive(Debug, Clone)]
@@ -71,8 +78,23 @@ impl Plan {
     }
 }
 
+/// What a planner knows at one step of a run among moving obstacles.
+#[derive(Debug, Clone, Copy)]
+pub struct Situation<'a> {
+    pub world: &'a GridWorld,
+    /// The plan `learn` returned for this world.
+    pub plan: &'a Plan,
+    /// Step number; 0 starts a new run (planners reset their online state there).
+    pub t: u32,
+    /// The robot's cell now.
+    pub at: Cell,
+    /// Every dynamic obstacle as seen now; each planner applies its own detection range.
+    pub seen: &'a [SeenObstacle],
+}
+
 /// A path planner. `learn` is the planning level of the paper; it must be deterministic
-/// given the RNG, and report each episode through `on_episode`.
+/// given the RNG, and report each episode through `on_episode`. `react` is the online
+/// decision among moving obstacles, one cell a step, after `learn`.
 pub trait Planner: Send {
     fn learn(
         &mut self,
@@ -80,4 +102,40 @@ pub trait Planner: Send {
         rng: &mut Rng,
         on_episode: &mut dyn FnMut(Episode),
     ) -> Plan;
+
+    /// The next cell from `situation.at`: a legal move, or `at` itself to wait. When
+    /// `note` is given, fill in its mode and whatever else the planner can tell.
+    ///
+    /// The default follows the plan and refuses only a move into a cell that an obstacle
+    /// occupies now, waiting instead (ALGORITHMS.md: the QL baseline in dynamic maps). A
+    /// planner whose plan is its greedy table (QL, A*, DMMTQL) needs nothing more.
+    fn react(
+        &mut self,
+        situation: &Situation<'_>,
+        rng: &mut Rng,
+        note: Option<&mut TraceStep>,
+    ) -> Cell {
+        let _ = rng;
+        follow_plan(situation, note)
+    }
+}
+
+/// Follow `situation.plan` one cell, waiting while its next cell is occupied now. Waits
+/// too when the robot is not on the plan (only a planner that left it can get there).
+pub fn follow_plan(situation: &Situation<'_>, note: Option<&mut TraceStep>) -> Cell {
+    let at = situation.at;
+    let path = &situation.plan.path;
+    let next = path
+        .iter()
+        .position(|&c| c == at)
+        .and_then(|i| path.get(i + 1).copied());
+    let (cell, mode) = match next {
+        Some(n) if situation.seen.iter().any(|o| o.cell == n) => (at, Mode::Wait),
+        Some(n) => (n, Mode::Normal),
+        None => (at, Mode::Wait),
+    };
+    if let Some(note) = note {
+        note.mode = mode;
+    }
+    cell
 }

@@ -1,0 +1,541 @@
+//! Dynamic obstacles on the grid and the robot's run among them (seed sec. 4.4, 4.7;
+//! ALGORITHMS.md, Dynamic obstacles and DOQL).
+//!
+//! SEED: an obstacle moves back and forth along a straight path and turns at its ends.
+//! CHOICE: a polyline of cells walked with king moves, `speed` cells per step, ping-pong at
+//! the ends, optionally a seeded random start phase. The robot moves one cell a step
+//! after the obstacles were observed; a collision is the same cell at the same time, or
+//! the robot and an obstacle swapping cells (or the robot's cell being swept by an
+//! obstacle faster than one cell a step). A collision ends the run as a failure.
+
+use super::trace::{Mode, TraceStep};
+use super::{GridWorld, Plan, Planner, Situation};
+use crate::Rng;
+use crate::grid::{Cell, Grid, Move};
+use rand::RngExt;
+use std::time::Instant;
+
+/// A patrol: in an experiment file `[[dynamic_obstacle]]` with `path = [[x, y], ...]`,
+/// `speed` (cells per step, default 1) and `random_phase` (default false).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicObstacle {
+    /// Corner cells of the polyline; the obstacle starts at the first (phase 0).
+    #[serde(with = "cell_list")]
+    pub path: Vec<Cell>,
+    /// Cells per step along the polyline. Default 1.
+    #[serde(default = "one")]
+    pub speed: f64,
+    /// Start at a seeded random point of the back-and-forth cycle. Default false.
+    #[serde(default)]
+    pub random_phase: bool,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// `[[x, y], ...]` in TOML, because `Cell` is a struct.
+mod cell_list {
+    use crate::grid::Cell;
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(cells: &[Cell], s: S) -> Result<S::Ok, S::Error> {
+        let pairs: Vec<[i32; 2]> = cells.iter().map(|c| [c.x, c.y]).collect();
+        pairs.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Cell>, D::Error> {
+        let pairs = Vec::<[i32; 2]>::deserialize(d)?;
+        Ok(pairs.into_iter().map(|[x, y]| Cell::new(x, y)).collect())
+    }
+}
+
+impl DynamicObstacle {
+    pub fn new(path: Vec<Cell>, speed: f64) -> Self {
+        DynamicObstacle {
+            path,
+            speed,
+            random_phase: false,
+        }
+    }
+
+    /// The cells walked from the first corner to the last, each a king move from the one
+    /// before (a straight or diagonal segment is walked by rounding along it).
+    pub fn track(&self) -> Vec<Cell> {
+        let mut out: Vec<Cell> = Vec::new();
+        let Some(&first) = self.path.first() else {
+            return out;
+        };
+        out.push(first);
+        for w in self.path.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let n = a.chebyshev(b);
+            for i in 1..=n {
+                let f = f64::from(i) / f64::from(n);
+                let c = Cell::new(
+                    (f64::from(a.x) + f * f64::from(b.x - a.x)).round() as i32,
+                    (f64::from(a.y) + f * f64::from(b.y - a.y)).round() as i32,
+                );
+                if out.last() != Some(&c) {
+                    out.push(c);
+                }
+            }
+        }
+        out
+    }
+
+    /// Why this patrol cannot run on `grid`, if it cannot.
+    pub fn validate(&self, grid: &Grid) -> Result<(), String> {
+        if self.path.is_empty() {
+            return Err("a dynamic obstacle needs at least one cell in `path`".into());
+        }
+        if !(self.speed.is_finite() && self.speed >= 0.0) {
+            return Err(format!(
+                "`speed` must be a number >= 0, found {}",
+                self.speed
+            ));
+        }
+        match self.track().into_iter().find(|c| !grid.is_free(*c)) {
+            Some(c) => Err(format!(
+                "the patrol crosses a blocked or off-map cell at {c}"
+            )),
+            None => Ok(()),
+        }
+    }
+
+    /// The obstacle in motion from phase `phase` (in cells along the track).
+    pub fn start(&self, phase: f64) -> MovingObstacle {
+        MovingObstacle {
+            track: self.track(),
+            speed: self.speed,
+            phase,
+        }
+    }
+
+    /// A start phase for one run: 0, or a seeded whole cell of the cycle when
+    /// `random_phase` (whole cells keep a speed-1 obstacle on cell centres).
+    pub fn draw_phase(&self, rng: &mut Rng) -> f64 {
+        let cycle = 2 * self.track().len().saturating_sub(1);
+        if self.random_phase && cycle > 0 {
+            rng.random_range(0..cycle) as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// Its cell at step `t` from phase 0.
+    pub fn cell_at(&self, t: u32) -> Cell {
+        self.start(0.0).cell_at(t)
+    }
+
+    /// The next `steps` cells predicted from its velocity at `t` (phase 0).
+    pub fn predicted(&self, t: u32, steps: u32) -> Vec<Cell> {
+        self.start(0.0).seen(t).predicted(steps)
+    }
+}
+
+/// A patrol in motion: its track and phase.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MovingObstacle {
+    pub track: Vec<Cell>,
+    pub speed: f64,
+    pub phase: f64,
+}
+
+impl MovingObstacle {
+    /// Distance along the track at time `t` (steps), folded back and forth.
+    pub fn along(&self, t: f64) -> f64 {
+        let last = self.track.len().saturating_sub(1) as f64;
+        if last == 0.0 {
+            return 0.0;
+        }
+        let s = (self.phase + self.speed * t).rem_euclid(2.0 * last);
+        if s > last { 2.0 * last - s } else { s }
+    }
+
+    /// Continuous position (cell units, cell centres at whole numbers) at time `t`.
+    pub fn point(&self, t: f64) -> (f64, f64) {
+        let s = self.along(t);
+        let i = (s.floor() as usize).min(self.track.len() - 1);
+        let j = (i + 1).min(self.track.len() - 1);
+        let f = s - i as f64;
+        let (a, b) = (self.track[i], self.track[j]);
+        (
+            f64::from(a.x) + f * f64::from(b.x - a.x),
+            f64::from(a.y) + f * f64::from(b.y - a.y),
+        )
+    }
+
+    pub fn cell_at(&self, t: u32) -> Cell {
+        let i = (self.along(f64::from(t)).round() as usize).min(self.track.len() - 1);
+        self.track[i]
+    }
+
+    /// What a robot observes at step `t`: the cell and the velocity over the last step.
+    pub fn seen(&self, t: u32) -> SeenObstacle {
+        let now = self.point(f64::from(t));
+        let before = self.point(f64::from(t) - 1.0);
+        SeenObstacle {
+            cell: self.cell_at(t),
+            velocity: (now.0 - before.0, now.1 - before.1),
+        }
+    }
+
+    /// Cells the obstacle passes through from `t` to `t + 1`, both ends included.
+    pub fn swept(&self, t: u32) -> Vec<Cell> {
+        let sub = self.speed.ceil().max(1.0) as u32;
+        let mut out: Vec<Cell> = Vec::with_capacity(sub as usize + 1);
+        for k in 0..=sub {
+            let s = self.along(f64::from(t) + f64::from(k) / f64::from(sub));
+            let c = self.track[(s.round() as usize).min(self.track.len() - 1)];
+            if out.last() != Some(&c) {
+                out.push(c);
+            }
+        }
+        out
+    }
+}
+
+/// A dynamic obstacle as the robot sees it at one step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SeenObstacle {
+    pub cell: Cell,
+    /// Displacement over the last step, cells per step.
+    pub velocity: (f64, f64),
+}
+
+impl SeenObstacle {
+    /// Cells it will be in over the next `steps` steps if it keeps its velocity.
+    pub fn predicted(&self, steps: u32) -> Vec<Cell> {
+        let mut out = Vec::new();
+        for k in 1..=steps {
+            let k = f64::from(k);
+            let c = Cell::new(
+                (f64::from(self.cell.x) + k * self.velocity.0).round() as i32,
+                (f64::from(self.cell.y) + k * self.velocity.1).round() as i32,
+            );
+            if c != self.cell && !out.contains(&c) {
+                out.push(c);
+            }
+        }
+        out
+    }
+}
+
+/// The result of a run among moving obstacles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicOutcome {
+    /// What `learn` returned.
+    pub plan: Plan,
+    /// Cells the robot occupied, one per step from the start (waits repeat a cell).
+    pub path: Vec<Cell>,
+    /// Reached the goal without a collision.
+    pub success: bool,
+    /// 0 or 1: a collision ends the run.
+    pub collisions: u32,
+    pub failure: Option<String>,
+    /// Steps taken (waits included).
+    pub steps: u32,
+    /// CPU seconds of `learn` (0 when only `execute` ran).
+    pub planning_time_s: f64,
+}
+
+/// Step budget of a run: 4 * width * height, the same as a QL episode's.
+pub fn step_budget(world: &GridWorld) -> u32 {
+    (4 * world.grid.len()).min(u32::MAX as usize) as u32
+}
+
+/// Learn on the static map, then run among `obstacles` (see [`execute`]).
+pub fn rollout(
+    planner: &mut dyn Planner,
+    world: &GridWorld,
+    obstacles: &[DynamicObstacle],
+    rng: &mut Rng,
+    trace: Option<&mut Vec<TraceStep>>,
+) -> DynamicOutcome {
+    let t0 = Instant::now();
+    let plan = planner.learn(world, rng, &mut |_| {});
+    let planning_time_s = t0.elapsed().as_secs_f64();
+    let mut out = execute(planner, world, &plan, obstacles, rng, trace);
+    out.planning_time_s = planning_time_s;
+    out
+}
+
+fn collides(r0: Cell, r1: Cell, o: &MovingObstacle, t: u32) -> bool {
+    let (o0, o1) = (o.cell_at(t), o.cell_at(t + 1));
+    r1 == o1 || (r1 == o0 && r0 == o1) || o.swept(t).contains(&r1)
+}
+
+/// Run the robot from the start, one cell a step, asking `planner.react` at every step,
+/// among `obstacles` (start phases drawn from `rng` in order). Without obstacles the plan
+/// is the result. `trace`, when given, receives one [`TraceStep`] per step.
+pub fn execute(
+    planner: &mut dyn Planner,
+    world: &GridWorld,
+    plan: &Plan,
+    obstacles: &[DynamicObstacle],
+    rng: &mut Rng,
+    mut trace: Option<&mut Vec<TraceStep>>,
+) -> DynamicOutcome {
+    let mut out = DynamicOutcome {
+        plan: plan.clone(),
+        path: vec![world.start],
+        success: false,
+        collisions: 0,
+        failure: None,
+        steps: 0,
+        planning_time_s: 0.0,
+    };
+    if !plan.success {
+        out.failure = Some(format!(
+            "planning failed: {}",
+            plan.failure.as_deref().unwrap_or("no path")
+        ));
+        return out;
+    }
+    if obstacles.is_empty() {
+        if let Some(tr) = trace.as_deref_mut() {
+            for (t, &c) in plan.path.iter().enumerate() {
+                tr.push(TraceStep::new(t as u32, c, Mode::Normal));
+            }
+        }
+        out.path = plan.path.clone();
+        out.success = true;
+        out.steps = plan.path.len().saturating_sub(1) as u32;
+        return out;
+    }
+    for (i, o) in obstacles.iter().enumerate() {
+        if let Err(why) = o.validate(&world.grid) {
+            out.failure = Some(format!("dynamic obstacle {}: {why}", i + 1));
+            return out;
+        }
+    }
+    let moving: Vec<MovingObstacle> = obstacles
+        .iter()
+        .map(|o| o.start(o.draw_phase(rng)))
+        .collect();
+    let mut seen: Vec<SeenObstacle> = Vec::with_capacity(moving.len());
+    let mut at = world.start;
+    if moving.iter().any(|o| o.cell_at(0) == at) {
+        out.collisions = 1;
+        out.failure = Some("a dynamic obstacle is on the start cell at step 0".into());
+        return out;
+    }
+    for t in 0..step_budget(world) {
+        seen.clear();
+        seen.extend(moving.iter().map(|o| o.seen(t)));
+        let mut step = trace.is_some().then(|| TraceStep {
+            obstacles: seen.iter().map(|o| o.cell).collect(),
+            ..TraceStep::new(t, at, Mode::Normal)
+        });
+        if at == world.goal {
+            out.success = true;
+            if let (Some(tr), Some(s)) = (trace.as_deref_mut(), step) {
+                tr.push(s);
+            }
+            return out;
+        }
+        let situation = Situation {
+            world,
+            plan,
+            t,
+            at,
+            seen: &seen,
+        };
+        let next = planner.react(&situation, rng, step.as_mut());
+        if let (Some(tr), Some(s)) = (trace.as_deref_mut(), step) {
+            tr.push(s);
+        }
+        let legal = next == at
+            || Move::between(at, next).is_some_and(|m| world.grid.step(at, m) == Some(next));
+        if !legal {
+            out.failure = Some(format!("step {t}: illegal move from {at} to {next}"));
+            return out;
+        }
+        out.steps = t + 1;
+        out.path.push(next);
+        if let Some(k) = moving.iter().position(|o| collides(at, next, o, t)) {
+            out.collisions = 1;
+            out.failure = Some(format!(
+                "step {}: collision with dynamic obstacle {} at {next}",
+                t + 1,
+                k + 1
+            ));
+            return out;
+        }
+        at = next;
+    }
+    if at == world.goal {
+        out.success = true;
+    } else {
+        out.failure = Some(format!(
+            "the goal is not reached within {} steps",
+            out.steps
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::astar::AStarPlanner;
+    use rand::SeedableRng;
+
+    #[test]
+    fn patrol_ping_pongs_along_its_polyline() {
+        let o = DynamicObstacle::new(vec![Cell::new(0, 0), Cell::new(2, 0), Cell::new(2, 2)], 1.0);
+        let track = o.track();
+        assert_eq!(track.len(), 5);
+        let cells: Vec<Cell> = (0..10).map(|t| o.cell_at(t)).collect();
+        let xy: Vec<(i32, i32)> = cells.iter().map(|c| (c.x, c.y)).collect();
+        assert_eq!(
+            xy,
+            [
+                (0, 0),
+                (1, 0),
+                (2, 0),
+                (2, 1),
+                (2, 2),
+                (2, 1),
+                (2, 0),
+                (1, 0),
+                (0, 0),
+                (1, 0)
+            ]
+        );
+        // Velocity prediction at t=2 (moving E then about to turn S): keeps going E.
+        assert_eq!(o.predicted(2, 2), vec![Cell::new(3, 0), Cell::new(4, 0)]);
+        assert_eq!(o.predicted(4, 1), vec![Cell::new(2, 3)]);
+    }
+
+    #[test]
+    fn half_speed_and_diagonal_tracks() {
+        let o = DynamicObstacle::new(vec![Cell::new(0, 0), Cell::new(3, 3)], 0.5);
+        assert_eq!(o.track().len(), 4);
+        assert_eq!(o.cell_at(0), Cell::new(0, 0));
+        assert_eq!(o.cell_at(2), Cell::new(1, 1));
+        assert_eq!(o.cell_at(12), Cell::new(0, 0));
+        let s = o.start(0.0).seen(1);
+        assert!((s.velocity.0 - 0.5).abs() < 1e-12 && (s.velocity.1 - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn serde_form_is_pairs() {
+        let o: DynamicObstacle = toml::from_str("path = [[1, 2], [1, 8]]\nspeed = 0.5").unwrap();
+        assert_eq!(o.path, vec![Cell::new(1, 2), Cell::new(1, 8)]);
+        assert_eq!((o.speed, o.random_phase), (0.5, false));
+        let o: DynamicObstacle = toml::from_str("path = [[0, 0]]\nrandom_phase = true").unwrap();
+        assert_eq!((o.speed, o.random_phase), (1.0, true));
+        assert!(toml::from_str::<DynamicObstacle>("path = [[0, 0]]\nspeeed = 1").is_err());
+    }
+
+    #[test]
+    fn validate_rejects_blocked_tracks() {
+        let g = Grid::from_ascii(&["...", ".#.", "..."]);
+        assert!(
+            DynamicObstacle::new(vec![Cell::new(0, 0), Cell::new(2, 2)], 1.0)
+                .validate(&g)
+                .is_err()
+        );
+        assert!(
+            DynamicObstacle::new(vec![Cell::new(0, 0), Cell::new(2, 0)], 1.0)
+                .validate(&g)
+                .is_ok()
+        );
+        assert!(DynamicObstacle::new(vec![], 1.0).validate(&g).is_err());
+    }
+
+    fn corridor() -> GridWorld {
+        GridWorld::new(
+            Grid::from_ascii(&["..........", "..........", ".........."]),
+            Cell::new(0, 1),
+            Cell::new(9, 1),
+        )
+    }
+
+    #[test]
+    fn static_world_returns_the_plan() {
+        let w = corridor();
+        let mut a = AStarPlanner;
+        let mut tr = Vec::new();
+        let out = rollout(&mut a, &w, &[], &mut Rng::seed_from_u64(1), Some(&mut tr));
+        assert!(out.success && out.collisions == 0);
+        assert_eq!(out.path, out.plan.path);
+        assert_eq!(out.steps, 9);
+        assert_eq!(tr.len(), 10);
+    }
+
+    #[test]
+    fn collision_by_swap_and_by_same_cell() {
+        let w = corridor();
+        // Head-on along the robot's row. An odd gap: they swap cells between two steps.
+        let swap = DynamicObstacle::new(vec![Cell::new(9, 1), Cell::new(0, 1)], 1.0);
+        let mut tr = Vec::new();
+        let out = rollout(
+            &mut AStarPlanner,
+            &w,
+            &[swap],
+            &mut Rng::seed_from_u64(1),
+            Some(&mut tr),
+        );
+        assert!(!out.success);
+        assert_eq!(out.collisions, 1);
+        assert!(out.failure.unwrap().contains("collision"));
+        let last = tr.last().unwrap();
+        assert_eq!(
+            last.cell.x + 1,
+            last.obstacles[0].x,
+            "adjacent before the swap"
+        );
+        // An even gap: they meet in the same cell.
+        let meet = DynamicObstacle::new(vec![Cell::new(8, 1), Cell::new(0, 1)], 1.0);
+        let mut tr = Vec::new();
+        let out = rollout(
+            &mut AStarPlanner,
+            &w,
+            &[meet],
+            &mut Rng::seed_from_u64(1),
+            Some(&mut tr),
+        );
+        assert_eq!(out.collisions, 1, "{:?}", out.failure);
+        let last = tr.last().unwrap();
+        assert_eq!(
+            last.cell.x + 2,
+            last.obstacles[0].x,
+            "one cell between before they meet"
+        );
+        assert_eq!(out.path.last(), Some(&Cell::new(4, 1)));
+    }
+
+    #[test]
+    fn follower_waits_for_an_occupied_cell_and_random_phase_is_seeded() {
+        let w = corridor();
+        // Sits on the route at (5, 1) for a while, then leaves the row northward... it
+        // never leaves: a one-cell patrol. The follower waits until the budget runs out.
+        let sit = DynamicObstacle::new(vec![Cell::new(5, 1)], 1.0);
+        let out = rollout(
+            &mut AStarPlanner,
+            &w,
+            &[sit],
+            &mut Rng::seed_from_u64(1),
+            None,
+        );
+        assert_eq!(out.collisions, 0);
+        assert!(!out.success);
+        assert_eq!(out.path.last(), Some(&Cell::new(4, 1)));
+        let mut o = DynamicObstacle::new(vec![Cell::new(0, 0), Cell::new(9, 0)], 1.0);
+        o.random_phase = true;
+        let phases: Vec<f64> = (0..20)
+            .map(|s| o.draw_phase(&mut Rng::seed_from_u64(s)))
+            .collect();
+        assert!(
+            phases
+                .iter()
+                .all(|p| *p >= 0.0 && *p < 18.0 && p.fract() == 0.0)
+        );
+        assert!(phases.iter().any(|p| *p != phases[0]));
+        assert_eq!(o.draw_phase(&mut Rng::seed_from_u64(3)), phases[3]);
+    }
+}

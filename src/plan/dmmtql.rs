@@ -32,6 +32,8 @@ use super::qtable::QTable;
 use super::trace::{Mode, TraceStep};
 use super::{Episode, GridWorld, Plan, Planner};
 use crate::Rng;
+#[cfg(test)]
+use crate::grid::Move;
 use crate::grid::{Cell, Grid, Transitions, path_length};
 
 /// DMMTQL parameters; the defaults are ALGORITHMS.md's.
@@ -48,6 +50,10 @@ pub struct DmmtqlParams {
     /// Fill a cell left with a single feasible neighbour (1-cell cul-de-sac): it becomes
     /// infeasible and the move into it is rewarded -1. Default true.
     pub fill_dead_ends: bool,
+    /// In escape mode, among moves of equal Q', keep the last move's heading before
+    /// looking at the distance. Default true: a distance tie-break alone sweeps the whole
+    /// face of the obstacle nearest the target, and often leaves around its far end.
+    pub escape_keep_heading: bool,
     /// Aim at a virtual target on the best route from the second episode on. Default true;
     /// false leaves the distance metric aiming at the goal in every episode.
     pub virtual_target: bool,
@@ -66,6 +72,7 @@ impl Default for DmmtqlParams {
             gamma: 0.9,
             beta: 0.2,
             fill_dead_ends: true,
+            escape_keep_heading: true,
             virtual_target: true,
             max_episodes: 50,
             stable_episodes: 2,
@@ -188,33 +195,51 @@ impl Learner<'_> {
     }
 
     /// The distance metric: nearest feasible neighbour to `target` (ties: higher Q, then
-    /// move order). Returns (action, next state, its distance).
-    fn nearest(&self, s: usize, target: Cell) -> Option<(usize, usize, f64)> {
+    /// move order). Returns (action, next state, its distance). With `sight`, only
+    /// neighbours that still see the target count, when there is one: greedy Euclidean
+    /// steps alone can slide off the line of sight onto the obstacle's corner.
+    fn nearest(&self, s: usize, target: Cell, sight: bool) -> Option<(usize, usize, f64)> {
         let g = self.grid();
-        let mut best: Option<(usize, usize, f64)> = None;
-        for (a, n) in self.feasible(s) {
-            let d = g.cell(n).dist(target);
-            let better = match best {
-                None => true,
-                Some((ba, _, bd)) => d < bd || (d == bd && self.q.get(s, a) > self.q.get(s, ba)),
-            };
-            if better {
-                best = Some((a, n, d));
+        let pick = |need_sight: bool| {
+            let mut best: Option<(usize, usize, f64)> = None;
+            for (a, n) in self.feasible(s) {
+                let c = g.cell(n);
+                if need_sight && !self.visible(c, target) {
+                    continue;
+                }
+                let d = c.dist(target);
+                let better = match best {
+                    None => true,
+                    Some((ba, _, bd)) => {
+                        d < bd || (d == bd && self.q.get(s, a) > self.q.get(s, ba))
+                    }
+                };
+                if better {
+                    best = Some((a, n, d));
+                }
             }
+            best
+        };
+        if sight {
+            pick(true).or_else(|| pick(false))
+        } else {
+            pick(false)
         }
-        best
     }
 
     /// The modified Q-function Q' = Q - beta N(s') (ties: distance, then move order).
-    fn escape_choice(&self, s: usize, target: Cell) -> Option<(usize, usize)> {
+    fn escape_choice(&self, s: usize, target: Cell, last: Option<usize>) -> Option<(usize, usize)> {
         let g = self.grid();
+        let keep = |a: usize| self.p.escape_keep_heading && last == Some(a);
         let mut best: Option<(usize, usize, f64, f64)> = None;
         for (a, n) in self.feasible(s) {
             let v = self.q.get(s, a) - self.p.beta * f64::from(self.visits[n]);
             let d = g.cell(n).dist(target);
             let better = match best {
                 None => true,
-                Some((_, _, bv, bd)) => v > bv || (v == bv && d < bd),
+                Some((ba, _, bv, bd)) => {
+                    v > bv || (v == bv && (keep(a) && !keep(ba) || (keep(a) == keep(ba) && d < bd)))
+                }
             };
             if better {
                 best = Some((a, n, v, d));
@@ -271,6 +296,7 @@ impl Learner<'_> {
                 }
             }
             // The target of this step.
+            let mut sight = false;
             let target = match route {
                 None => world.goal,
                 Some(r) => {
@@ -283,6 +309,13 @@ impl Learner<'_> {
                         .find(|&j| self.visible(here, r[j]))
                     {
                         vt_index = j;
+                        sight = true;
+                    } else if let Some(j) = (0..vt_index).rev().find(|&j| self.visible(here, r[j]))
+                    {
+                        // Lost sight of the route ahead (pushed off it in escape mode):
+                        // aim back at the last route point in view rather than at a wall.
+                        vt_index = j;
+                        sight = true;
                     }
                     r[vt_index]
                 }
@@ -297,16 +330,16 @@ impl Learner<'_> {
             let choice = if let Some((_, t_esc)) = escape {
                 mode = Mode::Escape;
                 aim = t_esc;
-                self.escape_choice(s, t_esc)
+                self.escape_choice(s, t_esc, prev.map(|(_, a)| a))
             } else {
                 let d_here = here.dist(target);
-                match self.nearest(s, target) {
+                match self.nearest(s, target, sight) {
                     Some((a, n, d)) if d < d_here => Some((a, n)),
                     other => {
                         // A corner blocks the virtual target: try the next route point.
                         let next_point = route.and_then(|r| r.get(on_route + 1).copied());
                         let detour = next_point.and_then(|np| {
-                            self.nearest(s, np)
+                            self.nearest(s, np, false)
                                 .filter(|&(_, _, d)| d < here.dist(np))
                                 .map(|(a, n, _)| (a, n, np))
                         });
@@ -319,7 +352,7 @@ impl Learner<'_> {
                             (None, Some(_)) => {
                                 escape = Some((d_here, target));
                                 mode = Mode::Escape;
-                                self.escape_choice(s, target)
+                                self.escape_choice(s, target, prev.map(|(_, a)| a))
                             }
                         }
                     }
@@ -443,5 +476,234 @@ impl Planner for Dmmtql {
                 )),
             },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{read_map, read_scen};
+    use crate::plan::astar::AStar;
+    use crate::plan::ql::{Ql, QlParams};
+    use rand::SeedableRng;
+    use std::path::Path;
+    use std::time::Instant;
+
+    fn data(name: &str) -> std::path::PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(name)
+    }
+
+    fn optimum(w: &GridWorld) -> f64 {
+        AStar::new(w.grid.len())
+            .distance(&w.transitions, &w.grid, w.start, w.goal)
+            .expect("reachable")
+    }
+
+    #[test]
+    fn line_of_sight_follows_the_corner_rule() {
+        let g = Grid::from_ascii(&["....", ".#..", "...."]);
+        let free = |c: Cell| g.is_free(c);
+        assert!(line_of_sight(Cell::new(0, 0), Cell::new(3, 0), free));
+        assert!(!line_of_sight(Cell::new(0, 1), Cell::new(3, 1), free));
+        // Through the corner of the blocked cell: refused, as a diagonal move would be.
+        assert!(!line_of_sight(Cell::new(0, 0), Cell::new(2, 2), free));
+        assert!(line_of_sight(Cell::new(2, 0), Cell::new(3, 2), free));
+        assert!(line_of_sight(Cell::new(1, 0), Cell::new(1, 0), free));
+    }
+
+    /// A C-shaped pocket opening toward the start, across the straight start-goal line,
+    /// with a 1-cell cul-de-sac at its bottom, (8, 3).
+    fn pocket() -> GridWorld {
+        let rows = [
+            ".............",
+            ".....#####...",
+            "........##...",
+            "S........#..G",
+            "........##...",
+            ".....#####...",
+            ".............",
+        ];
+        GridWorld::new(Grid::from_ascii(&rows), Cell::new(0, 3), Cell::new(12, 3))
+    }
+
+    #[test]
+    fn u_dead_end_escapes_fills_and_pulls_the_path_tight() {
+        let w = pocket();
+        let mut d = Dmmtql::new(DmmtqlParams::default()).with_trace();
+        let plan = d.learn(&w, &mut Rng::seed_from_u64(1), &mut |_| {});
+        assert!(plan.success, "{:?}", plan.failure);
+        let first = &d.traces[0];
+        // The distance metric walks straight into the pocket, the cul-de-sac is filled,
+        // then escape mode takes over until the robot is nearer the goal than the trap.
+        let fill_step = first.iter().position(|s| s.filled == vec![Cell::new(8, 3)]);
+        let fill_step = fill_step.expect("the 1-cell cul-de-sac is filled");
+        assert!(
+            first[..fill_step]
+                .iter()
+                .all(|s| s.mode == Mode::Normal && s.cell.y == 3)
+        );
+        let escape: Vec<&TraceStep> = first.iter().filter(|s| s.mode == Mode::Escape).collect();
+        assert!(!escape.is_empty(), "escape mode in the first episode");
+        assert!(
+            escape.iter().all(|s| s.cell.dist(w.goal) >= 4.0 - 1e-9),
+            "d_trap = 4"
+        );
+        assert!(first.iter().all(|s| s.virtual_target == Some(w.goal)));
+        // Later episodes aim at virtual targets on the route, not at the goal.
+        assert!(d.traces.len() >= 2);
+        let later = &d.traces[1];
+        assert!(
+            later
+                .iter()
+                .any(|s| s.virtual_target.is_some_and(|v| v != w.goal))
+        );
+        assert!(later.iter().all(|s| s.mode == Mode::Normal));
+        // The plan no longer enters the pocket and is close to the optimum.
+        assert!(
+            plan.path
+                .iter()
+                .all(|c| !(c.x >= 5 && c.x <= 8 && c.y >= 2 && c.y <= 4))
+        );
+        let opt = optimum(&w);
+        assert!(plan.length() <= opt * 1.1, "{} vs {opt}", plan.length());
+        assert!(plan.episodes <= 6, "{} episodes", plan.episodes);
+        let best = d.best_trace().expect("trace of the best episode");
+        assert_eq!(best.len() + 1, plan.path.len().max(best.len() + 1));
+    }
+
+    #[test]
+    fn deterministic_and_never_steps_on_an_obstacle() {
+        let w = pocket();
+        let run = || {
+            Dmmtql::new(DmmtqlParams::default()).learn(&w, &mut Rng::seed_from_u64(5), &mut |_| {})
+        };
+        let a = run();
+        assert_eq!(a, run());
+        assert!(a.path.iter().all(|c| w.grid.is_free(*c)));
+        assert!(
+            a.path.windows(2).all(
+                |p| Move::between(p[0], p[1]).and_then(|m| w.grid.step(p[0], m)) == Some(p[1])
+            )
+        );
+    }
+
+    fn static_world() -> GridWorld {
+        let g = read_map(&data("static-u-37x29.map")).unwrap();
+        GridWorld::new(g, Cell::new(2, 14), Cell::new(34, 14))
+    }
+
+    /// The static claim on our 37x29 test map (three obstacles, a U pocket across
+    /// the line): DMMTQL shorter and faster than QL, both always succeed, DMMTQL within
+    /// 15% of A*.
+    #[test]
+    fn beats_ql_on_the_static_test_map() {
+        let w = static_world();
+        let opt = optimum(&w);
+        let runs = 3;
+        let (mut dl, mut dt, mut ql_l, mut ql_t) = (0.0, 0.0, 0.0, 0.0);
+        for seed in 0..runs {
+            let t0 = Instant::now();
+            let d = Dmmtql::new(DmmtqlParams::default()).learn(
+                &w,
+                &mut Rng::seed_from_u64(seed),
+                &mut |_| {},
+            );
+            dt += t0.elapsed().as_secs_f64();
+            let t0 = Instant::now();
+            let q =
+                Ql::new(QlParams::default()).learn(&w, &mut Rng::seed_from_u64(seed), &mut |_| {});
+            ql_t += t0.elapsed().as_secs_f64();
+            assert!(d.success && q.success, "{:?} {:?}", d.failure, q.failure);
+            dl += d.length();
+            ql_l += q.length();
+        }
+        let n = runs as f64;
+        assert!(dl / n < ql_l / n, "DMMTQL {} vs QL {}", dl / n, ql_l / n);
+        assert!(dt < ql_t, "DMMTQL {dt} s vs QL {ql_t} s");
+        assert!(dl / n <= 1.15 * opt, "DMMTQL {} vs A* {opt}", dl / n);
+    }
+
+    fn arena(step: usize) -> (usize, usize, f64, f64) {
+        let scen = read_scen(&data("arena.map.scen")).unwrap();
+        let grid = scen.load_map().unwrap();
+        let (mut solved, mut n, mut ratio, mut worst) = (0, 0, 0.0, 0.0f64);
+        for p in scen.problems.iter().step_by(step) {
+            if p.optimal == 0.0 {
+                continue;
+            }
+            n += 1;
+            let w = GridWorld::new(grid.clone(), p.start, p.goal);
+            let plan = Dmmtql::new(DmmtqlParams::default()).learn(
+                &w,
+                &mut Rng::seed_from_u64(1),
+                &mut |_| {},
+            );
+            if plan.success {
+                solved += 1;
+                let r = plan.length() / p.optimal;
+                ratio += r;
+                worst = worst.max(r);
+            }
+        }
+        (solved, n, ratio / solved.max(1) as f64, worst)
+    }
+
+    #[test]
+    fn arena_sample_is_solved_near_the_optimum() {
+        let (solved, n, mean, _) = arena(8);
+        assert_eq!(solved, n);
+        assert!(mean <= 1.25, "mean ratio {mean}");
+    }
+
+    /// The report's numbers: `cargo test -- --ignored static_report --nocapture`.
+    #[test]
+    #[ignore]
+    fn static_report() {
+        let w = static_world();
+        let runs = 30;
+        let opt = optimum(&w);
+        let mut rows = Vec::new();
+        for name in ["QL", "DMMTQL"] {
+            let (mut len, mut time, mut ok, mut eps) = (0.0, 0.0, 0, 0);
+            for run in 0..runs {
+                let mut rng = Rng::seed_from_u64(1000 + run);
+                let t0 = Instant::now();
+                let plan = if name == "QL" {
+                    Ql::new(QlParams::default()).learn(&w, &mut rng, &mut |_| {})
+                } else {
+                    Dmmtql::new(DmmtqlParams::default()).learn(&w, &mut rng, &mut |_| {})
+                };
+                time += t0.elapsed().as_secs_f64();
+                ok += u32::from(plan.success);
+                len += plan.length();
+                eps += plan.episodes;
+            }
+            let n = runs as f64;
+            rows.push(format!(
+                "{name}: mean length {:.2}, mean time {:.5} s, success {:.2}, mean episodes {:.1}",
+                len / n,
+                time / n,
+                f64::from(ok) / n,
+                f64::from(eps) / n
+            ));
+        }
+        rows.push(format!("A*: length {opt:.2}"));
+        println!("{}", rows.join("\n"));
+    }
+
+    /// All 160 arena problems: `cargo test -- --ignored arena_all --nocapture`.
+    #[test]
+    #[ignore]
+    fn arena_all() {
+        let t0 = Instant::now();
+        let (solved, n, mean, worst) = arena(1);
+        println!(
+            "arena: {solved}/{n} solved, mean ratio {mean:.4}, worst {worst:.4}, {:.2} s",
+            t0.elapsed().as_secs_f64()
+        );
+        assert_eq!(solved, n);
+        assert!(mean <= 1.25);
     }
 }

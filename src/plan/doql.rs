@@ -177,12 +177,7 @@ impl Planner for Doql {
         plan
     }
 
-    fn react(
-        &mut self,
-        sit: &Situation<'_>,
-        rng: &mut Rng,
-        note: Option<&mut TraceStep>,
-    ) -> Cell {
+    fn react(&mut self, sit: &Situation<'_>, rng: &mut Rng, note: Option<&mut TraceStep>) -> Cell {
         if sit.t == 0 {
             self.reset_online();
         }
@@ -293,5 +288,264 @@ impl Planner for Doql {
         }
         self.remember(at, next, goal);
         next
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::{Grid, read_map};
+    use crate::plan::astar::AStarPlanner;
+    use crate::plan::dynamic::{DynamicObstacle, DynamicOutcome, rollout};
+    use rand::SeedableRng;
+    use std::path::Path;
+
+    fn open(w: usize, h: usize, start: (i32, i32), goal: (i32, i32)) -> GridWorld {
+        GridWorld::new(
+            Grid::new(w, h),
+            Cell::new(start.0, start.1),
+            Cell::new(goal.0, goal.1),
+        )
+    }
+
+    fn run(
+        p: &mut dyn Planner,
+        w: &GridWorld,
+        obs: &[DynamicObstacle],
+        seed: u64,
+    ) -> (DynamicOutcome, Vec<TraceStep>) {
+        let mut tr = Vec::new();
+        let out = rollout(p, w, obs, &mut Rng::seed_from_u64(seed), Some(&mut tr));
+        (out, tr)
+    }
+
+    #[test]
+    fn collision_cone_holds_headings_toward_the_obstacle() {
+        let o = SeenObstacle {
+            cell: Cell::new(3, 0),
+            velocity: (0.0, 0.0),
+        };
+        let at = Cell::new(0, 0);
+        assert!(in_collision_cone(at, 0.0, &o, 1.0));
+        assert!(in_collision_cone(at, 0.3, &o, 1.0), "mu = asin(1/3) = 0.34");
+        assert!(!in_collision_cone(at, 0.4, &o, 1.0));
+        assert!(!in_collision_cone(at, PI, &o, 1.0));
+        // An obstacle crossing ahead: heading straight at where it is now is safe once
+        // its own motion carries it out of the way...
+        let crossing = SeenObstacle {
+            cell: Cell::new(3, 0),
+            velocity: (0.0, 1.0),
+        };
+        assert!(!in_collision_cone(at, 0.0, &crossing, 1.0));
+        // ...and leading it by 60 degrees, toward where it goes, is not: the relative
+        // velocity (0.5, -0.13) is 15 degrees off the line of sight, inside mu = 19.5.
+        assert!(in_collision_cone(at, PI / 3.0, &crossing, 1.0));
+        assert_eq!(snap(0.1), Move::E);
+        assert_eq!(snap(-PI / 2.0 + 0.2), Move::N);
+        assert_eq!(snap(3.0 * PI / 4.0), Move::SW);
+    }
+
+    #[test]
+    fn head_on_obstacle_is_avoided_by_distortion() {
+        let w = open(14, 5, (0, 2), (13, 2));
+        let obs = [DynamicObstacle::new(
+            vec![Cell::new(13, 2), Cell::new(0, 2)],
+            1.0,
+        )];
+        let (out, tr) = run(&mut Doql::new(DoqlParams::default()), &w, &obs, 2);
+        assert!(out.success, "{:?}", out.failure);
+        assert_eq!(out.collisions, 0);
+        let d = tr
+            .iter()
+            .find(|s| s.mode == Mode::Distortion)
+            .expect("distortion mode");
+        assert!(!d.distorted.is_empty());
+        assert!(d.obstacles[0].chebyshev(d.cell) <= 3);
+        assert!(out.path.iter().any(|c| c.y != 2), "steps aside");
+        // The same obstacle hits a robot that only follows its plan.
+        let (follow, _) = run(&mut AStarPlanner, &w, &obs, 2);
+        assert_eq!(follow.collisions, 1);
+    }
+
+    #[test]
+    fn distortion_is_an_overlay_never_written_into_the_table() {
+        let w = open(14, 5, (0, 2), (13, 2));
+        let obs = [DynamicObstacle::new(
+            vec![Cell::new(13, 2), Cell::new(0, 2)],
+            1.0,
+        )];
+        let mut d = Doql::new(DoqlParams::default());
+        let plan = d.learn(&w, &mut Rng::seed_from_u64(2), &mut |_| {});
+        let before = d.table.clone();
+        let out = crate::plan::dynamic::execute(
+            &mut d,
+            &w,
+            &plan,
+            &obs,
+            &mut Rng::seed_from_u64(3),
+            None,
+        );
+        assert!(out.success);
+        assert_eq!(d.table, before);
+    }
+
+    #[test]
+    fn distortion_trap_switches_to_optimization() {
+        // An obstacle that stands in the middle of a 3-wide corridor: every way past it is
+        // distorted, so the overlay backs the robot off, the table pulls it in again, and
+        // the revisit calls the optimizer, which heads out of the obstacle's cone.
+        let rows = [
+            "################",
+            "................",
+            "................",
+            "................",
+            "################",
+        ];
+        let w = GridWorld::new(Grid::from_ascii(&rows), Cell::new(1, 2), Cell::new(14, 2));
+        let obs = [DynamicObstacle::new(vec![Cell::new(8, 2)], 0.0)];
+        let (out, tr) = run(&mut Doql::new(DoqlParams::default()), &w, &obs, 4);
+        assert!(out.success, "{:?}", out.failure);
+        assert_eq!(out.collisions, 0);
+        let o = tr
+            .iter()
+            .find(|s| s.mode == Mode::Optimization)
+            .expect("optimization mode");
+        let note = o.optimisation.as_ref().expect("optimisation note");
+        assert_eq!(note.cones, 0, "the chosen heading leaves every cone");
+        assert_ne!(note.chosen, o.cell);
+        assert!(tr.iter().any(|s| s.mode == Mode::Distortion));
+        // A plan follower just waits in front of it until the budget runs out.
+        let (follow, _) = run(&mut AStarPlanner, &w, &obs, 4);
+        assert!(!follow.success && follow.collisions == 0);
+    }
+
+    #[test]
+    fn ql_walks_into_an_obstacle_that_crosses_its_path() {
+        let w = open(10, 21, (0, 10), (9, 10));
+        let mut ql = Ql::new(QlParams::default());
+        let plan = ql.learn(&w, &mut Rng::seed_from_u64(1), &mut |_| {});
+        assert!(plan.success);
+        // Time the patrol down column 5 to enter the robot's cell as the robot does.
+        let (k, c) = plan
+            .path
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.x == 5)
+            .map(|(k, c)| (k as i32, *c))
+            .unwrap();
+        let top = Cell::new(5, c.y - k);
+        assert!(top.y >= 0);
+        let obs = [DynamicObstacle::new(vec![top, Cell::new(5, 20)], 1.0)];
+        let out = crate::plan::dynamic::execute(
+            &mut ql,
+            &w,
+            &plan,
+            &obs,
+            &mut Rng::seed_from_u64(1),
+            None,
+        );
+        assert_eq!(out.collisions, 1, "{:?}", out.failure);
+        assert_eq!(out.path.last(), Some(&c));
+        // DOQL, learning the same table, sees it coming.
+        let (d, _) = run(&mut Doql::new(DoqlParams::default()), &w, &obs, 1);
+        assert!(d.success && d.collisions == 0, "{:?}", d.failure);
+    }
+
+    /// The experiment file and map as the lead's runner will read them.
+    fn paper_dynamic() -> (GridWorld, Vec<DynamicObstacle>) {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(root.join("experiments/paper-dynamic.toml")).unwrap();
+        let v: toml::Value = toml::from_str(&text).unwrap();
+        let map = root.join("experiments").join(v["map"].as_str().unwrap());
+        let cell = |k: &str| {
+            let a = v[k].as_array().unwrap();
+            Cell::new(
+                a[0].as_integer().unwrap() as i32,
+                a[1].as_integer().unwrap() as i32,
+            )
+        };
+        let obs: Vec<DynamicObstacle> = v["dynamic_obstacle"]
+            .clone()
+            .try_into::<Vec<DynamicObstacle>>()
+            .unwrap();
+        (
+            GridWorld::new(read_map(&map).unwrap(), cell("start"), cell("goal")),
+            obs,
+        )
+    }
+
+    /// Any deterministic mix of (seed, planner index, run index) will do (DESIGN.md).
+    fn mix(seed: u64, planner: u64, run: u64) -> u64 {
+        seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (planner << 40) ^ run
+    }
+
+    struct Row {
+        success: u32,
+        collisions: u32,
+        length: f64,
+        time_s: f64,
+        runs: u32,
+    }
+
+    fn compare(runs: u64) -> [Row; 2] {
+        let (w, obs) = paper_dynamic();
+        for o in &obs {
+            o.validate(&w.grid).unwrap();
+        }
+        let mut rows = [0, 1].map(|_| Row {
+            success: 0,
+            collisions: 0,
+            length: 0.0,
+            time_s: 0.0,
+            runs: 0,
+        });
+        for run in 0..runs {
+            for (k, row) in rows.iter_mut().enumerate() {
+                let mut p: Box<dyn Planner> = if k == 0 {
+                    Box::new(Ql::new(QlParams::default()))
+                } else {
+                    Box::new(Doql::new(DoqlParams::default()))
+                };
+                let out = rollout(
+                    p.as_mut(),
+                    &w,
+                    &obs,
+                    &mut Rng::seed_from_u64(mix(1, k as u64, run)),
+                    None,
+                );
+                row.runs += 1;
+                row.success += u32::from(out.success);
+                row.collisions += out.collisions;
+                row.time_s += out.planning_time_s;
+                if out.success {
+                    row.length += crate::grid::path_length(&out.path);
+                }
+            }
+        }
+        rows
+    }
+
+    #[test]
+    fn paper_dynamic_doql_beats_ql() {
+        let [ql, doql] = compare(8);
+        assert_eq!(doql.collisions, 0);
+        assert!(doql.success >= ql.success);
+        assert!(f64::from(doql.success) / f64::from(doql.runs) >= 0.95);
+    }
+
+    /// The report's numbers: `cargo test -- --ignored dynamic_report --nocapture`.
+    #[test]
+    #[ignore]
+    fn dynamic_report() {
+        let rows = compare(30);
+        for (name, r) in ["QL", "DOQL"].iter().zip(rows) {
+            println!(
+                "{name}: success {:.2}, collisions {}, mean length (successful) {:.2}, mean planning time {:.5} s",
+                f64::from(r.success) / f64::from(r.runs),
+                r.collisions,
+                r.length / f64::from(r.success.max(1)),
+                r.time_s / f64::from(r.runs)
+            );
+        }
     }
 }

@@ -487,24 +487,30 @@ mod tests {
         runs: u32,
     }
 
-    fn compare(runs: u64) -> [Row; 2] {
+    const KINDS: [&str; 4] = ["QL", "DOQL", "DMMTQL", "A*"];
+
+    fn compare(runs: u64) -> Vec<Row> {
         let (w, obs) = paper_dynamic();
         for o in &obs {
             o.validate(&w.grid).unwrap();
         }
-        let mut rows = [0, 1].map(|_| Row {
-            success: 0,
-            collisions: 0,
-            length: 0.0,
-            time_s: 0.0,
-            runs: 0,
-        });
+        let mut rows: Vec<Row> = KINDS
+            .iter()
+            .map(|_| Row {
+                success: 0,
+                collisions: 0,
+                length: 0.0,
+                time_s: 0.0,
+                runs: 0,
+            })
+            .collect();
         for run in 0..runs {
             for (k, row) in rows.iter_mut().enumerate() {
-                let mut p: Box<dyn Planner> = if k == 0 {
-                    Box::new(Ql::new(QlParams::default()))
-                } else {
-                    Box::new(Doql::new(DoqlParams::default()))
+                let mut p: Box<dyn Planner> = match k {
+                    0 => Box::new(Ql::new(QlParams::default())),
+                    1 => Box::new(Doql::new(DoqlParams::default())),
+                    2 => Box::new(crate::plan::dmmtql::Dmmtql::new(Default::default())),
+                    _ => Box::new(AStarPlanner),
                 };
                 let out = rollout(
                     p.as_mut(),
@@ -527,10 +533,33 @@ mod tests {
 
     #[test]
     fn paper_dynamic_doql_beats_ql() {
-        let [ql, doql] = compare(8);
+        let rows = compare(8);
+        let (ql, doql) = (&rows[0], &rows[1]);
         assert_eq!(doql.collisions, 0);
         assert!(doql.success >= ql.success);
         assert!(f64::from(doql.success) / f64::from(doql.runs) >= 0.95);
+    }
+
+    #[test]
+    fn dynamic_runs_are_deterministic() {
+        let (w, obs) = paper_dynamic();
+        let once = |seed: u64, doql: bool| {
+            let mut p: Box<dyn Planner> = if doql {
+                Box::new(Doql::new(DoqlParams::default()))
+            } else {
+                Box::new(crate::plan::dmmtql::Dmmtql::new(Default::default()))
+            };
+            let (mut out, tr) = run(p.as_mut(), &w, &obs, seed);
+            out.planning_time_s = 0.0;
+            (out, tr)
+        };
+        for doql in [true, false] {
+            let a = once(11, doql);
+            assert_eq!(a, once(11, doql));
+            assert!(a.0.path.len() > 30);
+        }
+        // Another seed moves the patrols' start phases.
+        assert_ne!(once(11, true).1[0].obstacles, once(12, true).1[0].obstacles);
     }
 
     /// The report's numbers: `cargo test -- --ignored dynamic_report --nocapture`.
@@ -538,7 +567,7 @@ mod tests {
     #[ignore]
     fn dynamic_report() {
         let rows = compare(30);
-        for (name, r) in ["QL", "DOQL"].iter().zip(rows) {
+        for (name, r) in KINDS.iter().zip(rows) {
             println!(
                 "{name}: success {:.2}, collisions {}, mean length (successful) {:.2}, mean planning time {:.5} s",
                 f64::from(r.success) / f64::from(r.runs),

@@ -693,6 +693,41 @@ mod tests {
         println!("{}", rows.join("\n"));
     }
 
+    /// Random start-goal pairs on the 37x29 maps: solved and mean ratio to A*.
+    /// `cargo test -- --ignored random_pairs --nocapture`.
+    #[test]
+    #[ignore]
+    fn random_pairs() {
+        use rand::RngExt;
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        for map in ["tests/data/static-u-37x29.map", "maps/dynamic-37x29.map"] {
+            let g = read_map(&root.join(map)).unwrap();
+            let mut rng = Rng::seed_from_u64(7);
+            let (mut n, mut solved, mut ratio, mut worst) = (0, 0, 0.0, 0.0f64);
+            while n < 300 {
+                let pick =
+                    |rng: &mut Rng| Cell::new(rng.random_range(0..37), rng.random_range(0..29));
+                let (a, b) = (pick(&mut rng), pick(&mut rng));
+                if !g.is_free(a) || !g.is_free(b) || a == b {
+                    continue;
+                }
+                let w = GridWorld::new(g.clone(), a, b);
+                let opt = optimum(&w);
+                n += 1;
+                let plan = Dmmtql::new(DmmtqlParams::default()).learn(&w, &mut rng, &mut |_| {});
+                if plan.success {
+                    solved += 1;
+                    ratio += plan.length() / opt;
+                    worst = worst.max(plan.length() / opt);
+                }
+            }
+            println!(
+                "{map}: {solved}/{n} solved, mean ratio {:.4}, worst {worst:.3}",
+                ratio / f64::from(solved)
+            );
+        }
+    }
+
     /// All 160 arena problems: `cargo test -- --ignored arena_all --nocapture`.
     #[test]
     #[ignore]

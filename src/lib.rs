@@ -3,6 +3,7 @@
 
 pub mod experiment;
 pub mod grid;
+pub mod optim;
 pub mod plan;
 pub mod robot;
 

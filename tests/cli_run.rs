@@ -117,7 +117,7 @@ fn out_writes_csv_and_json() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "experiment,planner,kind,run,seed,success,path_length,planning_time_s,episodes,turns,failure"
+        "experiment,planner,kind,run,seed,success,path_length,planning_time_s,episodes,turns,collisions,failure"
     );
     assert_eq!(lines.count(), 4, "2 planners x 2 runs");
     let json: Value =

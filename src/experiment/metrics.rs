@@ -60,6 +60,8 @@ pub struct PlanningRecord {
     pub planning_time_s: f64,
     pub episodes: u32,
     pub turns: u32,
+    /// Collisions with dynamic obstacles (0 or 1: a collision ends the run).
+    pub collisions: u32,
     pub failure: Option<String>,
 }
 
@@ -69,6 +71,8 @@ pub struct PlanningRecord {
 pub struct PlanningSummary {
     /// Eq. 6: successful runs / runs.
     pub success_rate: f64,
+    /// Runs with a collision / runs (0 on static maps).
+    pub collision_rate: f64,
     pub path_length: Stat,
     pub planning_time_s: Stat,
     pub episodes: Stat,
@@ -83,6 +87,11 @@ impl PlanningSummary {
                 f64::NAN
             } else {
                 ok.len() as f64 / records.len() as f64
+            },
+            collision_rate: if records.is_empty() {
+                f64::NAN
+            } else {
+                records.iter().filter(|r| r.collisions > 0).count() as f64 / records.len() as f64
             },
             path_length: Stat::of(ok.iter().map(|r| r.path_length)),
             planning_time_s: Stat::of(records.iter().map(|r| r.planning_time_s)),

@@ -5,8 +5,9 @@
 use super::metrics::{PlanningImprovement, PlanningRecord, PlanningSummary};
 use super::spec::Experiment;
 use crate::Rng;
-use crate::grid::Cell;
-use crate::plan::{Episode, Plan};
+use crate::grid::{Cell, path_length, path_turns};
+use crate::plan::dynamic;
+use crate::plan::{Episode, Plan, TraceStep};
 use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -23,10 +24,13 @@ pub enum RunEvent {
         run: u32,
         episode: Episode,
     },
+    /// The plan of `learn`; on a dynamic map `RunFinished`'s record holds the cells
+    /// walked. `trace` is filled only with [`RunOptions::trace`].
     PlanReady {
         planner: usize,
         run: u32,
         plan: Plan,
+        trace: Vec<TraceStep>,
     },
     RunFinished {
         record: RunRecord,
@@ -52,6 +56,8 @@ pub struct RunOptions {
     pub threads: usize,
     /// Send an `Episode` event per learning episode (the console's learning curve).
     pub episode_events: bool,
+    /// Record per-step traces (modes, distortions, virtual targets) for `PlanReady`.
+    pub trace: bool,
 }
 
 impl Default for RunOptions {
@@ -59,6 +65,7 @@ impl Default for RunOptions {
         RunOptions {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             episode_events: false,
+            trace: false,
         }
     }
 }
@@ -94,6 +101,8 @@ pub struct Results {
     pub reference: String,
     /// A* optimum from start to goal, in cells.
     pub optimal_length: f64,
+    /// Whether the map has dynamic obstacles (adds the collision rate to the tables).
+    pub dynamic: bool,
     pub planners: Vec<PlannerResult>,
     pub records: Vec<RunRecord>,
 }
@@ -127,6 +136,12 @@ pub fn thread_cpu_s() -> f64 {
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
+/// The generator of the world's own randomness in run `run` (patrol start phases): one per
+/// run, shared by all planners, so that run k of every planner meets the same patrols.
+pub fn world_seed(seed: u64, run: u32) -> u64 {
+    run_seed(seed, usize::MAX, run)
+}
+
 fn run_one(
     exp: &Experiment,
     planner: usize,
@@ -136,7 +151,7 @@ fn run_one(
 ) -> RunRecord {
     let seed = run_seed(exp.seed, planner, run);
     let mut rng = Rng::seed_from_u64(seed);
-    let mut p = exp.planners[planner].config.build();
+    let mut p = exp.planners[planner].config.build(opts.trace);
     let episode_events = opts.episode_events;
     let t0 = thread_cpu_s();
     let plan = p.learn(&exp.world, &mut rng, &mut |episode| {
@@ -148,22 +163,59 @@ fn run_one(
             });
         }
     });
+    let mut trace = Vec::new();
+    // On a dynamic map the planner also decides online among the patrols (seed sec. 3.4):
+    // that CPU time is part of its planning time, and the cells walked are its path.
+    let outcome = (!exp.obstacles.is_empty()).then(|| {
+        let phases = dynamic::draw_phases(
+            &exp.obstacles,
+            &mut Rng::seed_from_u64(world_seed(exp.seed, run)),
+        );
+        dynamic::execute(
+            p.as_mut(),
+            &exp.world,
+            &plan,
+            &exp.obstacles,
+            &phases,
+            &mut rng,
+            opts.trace.then_some(&mut trace),
+        )
+    });
     let planning_time_s = thread_cpu_s() - t0;
+    if opts.trace && outcome.is_none() {
+        trace = p
+            .learning_trace()
+            .map(<[TraceStep]>::to_vec)
+            .unwrap_or_default();
+    }
+    let (success, path, collisions, failure) = match outcome {
+        Some(o) => (o.success, o.path, o.collisions, o.failure),
+        None => (plan.success, plan.path.clone(), 0, plan.failure.clone()),
+    };
+    // Waits repeat a cell; they are neither distance nor a turn.
+    let mut moved = path.clone();
+    moved.dedup();
     let record = RunRecord {
         planner,
         run,
         seed,
         planning: PlanningRecord {
-            success: plan.success,
-            path_length: plan.length(),
+            success,
+            path_length: path_length(&moved),
             planning_time_s,
             episodes: plan.episodes,
-            turns: plan.turns(),
-            failure: plan.failure.clone(),
+            turns: path_turns(&moved),
+            collisions,
+            failure,
         },
-        path: plan.path.clone(),
+        path,
     };
-    obs.on_event(RunEvent::PlanReady { planner, run, plan });
+    obs.on_event(RunEvent::PlanReady {
+        planner,
+        run,
+        plan,
+        trace,
+    });
     obs.on_event(RunEvent::RunFinished {
         record: record.clone(),
     });
@@ -235,6 +287,7 @@ pub fn aggregate(exp: &Experiment, records: Vec<RunRecord>) -> Results {
         runs: exp.runs,
         reference: exp.planners[exp.reference].name.clone(),
         optimal_length: exp.optimal_length,
+        dynamic: !exp.obstacles.is_empty(),
         planners,
         records,
     }

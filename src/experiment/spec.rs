@@ -5,6 +5,9 @@
 
 use crate::grid::{Cell, CornerRule, Grid, read_map};
 use crate::plan::astar::{AStar, AStarPlanner};
+use crate::plan::dmmtql::{Dmmtql, DmmtqlParams};
+use crate::plan::doql::{Doql, DoqlParams};
+use crate::plan::dynamic::DynamicObstacle;
 use crate::plan::ql::{Ql, QlParams};
 use crate::plan::{GridWorld, Planner};
 use serde::Deserialize;
@@ -47,6 +50,8 @@ struct ExperimentFile {
     reference: Option<Spanned<String>>,
     #[serde(rename = "planner")]
     planners: Spanned<Vec<Spanned<PlannerEntry>>>,
+    #[serde(rename = "dynamic_obstacle", default)]
+    dynamic_obstacles: Vec<Spanned<DynamicObstacle>>,
 }
 
 fn default_seed() -> u64 {
@@ -73,15 +78,19 @@ struct PlannerEntry {
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum PlannerConfig {
     Ql(QlParams),
+    Dmmtql(DmmtqlParams),
+    Doql(DoqlParams),
     Astar,
 }
 
-pub const PLANNER_KINDS: &[&str] = &["ql", "astar"];
+pub const PLANNER_KINDS: &[&str] = &["ql", "dmmtql", "doql", "astar"];
 
 impl PlannerConfig {
     pub fn kind(&self) -> &'static str {
         match self {
             PlannerConfig::Ql(_) => "ql",
+            PlannerConfig::Dmmtql(_) => "dmmtql",
+            PlannerConfig::Doql(_) => "doql",
             PlannerConfig::Astar => "astar",
         }
     }
@@ -89,14 +98,19 @@ impl PlannerConfig {
     fn default_name(&self) -> &'static str {
         match self {
             PlannerConfig::Ql(_) => "QL",
+            PlannerConfig::Dmmtql(_) => "DMMTQL",
+            PlannerConfig::Doql(_) => "DOQL",
             PlannerConfig::Astar => "A*",
         }
     }
 
-    /// A fresh planner for one run.
-    pub fn build(&self) -> Box<dyn Planner> {
+    /// A fresh planner for one run; `trace` makes DMMTQL record its episodes' steps.
+    pub fn build(&self, trace: bool) -> Box<dyn Planner> {
         match self {
             PlannerConfig::Ql(p) => Box::new(Ql::new(p.clone())),
+            PlannerConfig::Dmmtql(p) if trace => Box::new(Dmmtql::new(p.clone()).with_trace()),
+            PlannerConfig::Dmmtql(p) => Box::new(Dmmtql::new(p.clone())),
+            PlannerConfig::Doql(p) => Box::new(Doql::new(p.clone())),
             PlannerConfig::Astar => Box::new(AStarPlanner),
         }
     }
@@ -124,6 +138,8 @@ pub struct Experiment {
     pub reference: usize,
     /// A* optimum from start to goal, in cells.
     pub optimal_length: f64,
+    /// Patrols on the grid; empty for a static map.
+    pub obstacles: Vec<DynamicObstacle>,
 }
 
 /// 1-based line and column of a byte offset.
@@ -241,6 +257,8 @@ fn planner_config(ctx: &Ctx, entry: &Spanned<PlannerEntry>) -> Result<PlannerCon
     let kind = e.kind.get_ref().as_str();
     match kind {
         "ql" => kind_params(ctx, entry).map(PlannerConfig::Ql),
+        "dmmtql" => kind_params(ctx, entry).map(PlannerConfig::Dmmtql),
+        "doql" => kind_params(ctx, entry).map(PlannerConfig::Doql),
         "astar" => {
             if let Some(k) = e.params.keys().next() {
                 Err(ctx.at(
@@ -402,6 +420,28 @@ pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
             })?,
     };
 
+    let mut obstacles = Vec::new();
+    for (i, o) in raw.dynamic_obstacles.iter().enumerate() {
+        o.get_ref().validate(&world.grid).map_err(|why| {
+            ctx.at(
+                o.span(),
+                "dynamic_obstacle",
+                format!("obstacle {}: {why}", i + 1),
+            )
+        })?;
+        if o.get_ref().track().contains(&start)
+            && !o.get_ref().random_phase
+            && o.get_ref().cell_at(0) == start
+        {
+            return Err(ctx.at(
+                o.span(),
+                "dynamic_obstacle",
+                format!("obstacle {} starts on the robot's start cell", i + 1),
+            ));
+        }
+        obstacles.push(o.get_ref().clone());
+    }
+
     Ok(Experiment {
         name: raw.name,
         description: raw.description,
@@ -414,6 +454,7 @@ pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
         planners,
         reference,
         optimal_length,
+        obstacles,
     })
 }
 

@@ -407,6 +407,10 @@ impl Learner<'_> {
 }
 
 impl Planner for Dmmtql {
+    fn learning_trace(&self) -> Option<&[TraceStep]> {
+        self.best_trace()
+    }
+
     fn learn(
         &mut self,
         world: &GridWorld,

@@ -382,6 +382,7 @@ mod tests {
             &w,
             &plan,
             &obs,
+            &[0.0],
             &mut Rng::seed_from_u64(3),
             None,
         );
@@ -441,6 +442,7 @@ mod tests {
             &w,
             &plan,
             &obs,
+            &[0.0],
             &mut Rng::seed_from_u64(1),
             None,
         );

@@ -257,7 +257,8 @@ pub fn rollout(
     let t0 = Instant::now();
     let plan = planner.learn(world, rng, &mut |_| {});
     let planning_time_s = t0.elapsed().as_secs_f64();
-    let mut out = execute(planner, world, &plan, obstacles, rng, trace);
+    let phases = draw_phases(obstacles, rng);
+    let mut out = execute(planner, world, &plan, obstacles, &phases, rng, trace);
     out.planning_time_s = planning_time_s;
     out
 }
@@ -267,14 +268,21 @@ fn collides(r0: Cell, r1: Cell, o: &MovingObstacle, t: u32) -> bool {
     r1 == o1 || (r1 == o0 && r0 == o1) || o.swept(t).contains(&r1)
 }
 
+/// Start phases for one run, one per obstacle, drawn in order. The runner draws them from
+/// a generator of the run alone, so every planner of run k meets the same patrols.
+pub fn draw_phases(obstacles: &[DynamicObstacle], rng: &mut Rng) -> Vec<f64> {
+    obstacles.iter().map(|o| o.draw_phase(rng)).collect()
+}
+
 /// Run the robot from the start, one cell a step, asking `planner.react` at every step,
-/// among `obstacles` (start phases drawn from `rng` in order). Without obstacles the plan
-/// is the result. `trace`, when given, receives one [`TraceStep`] per step.
+/// among `obstacles` starting at `phases` (see [`draw_phases`]). Without obstacles the
+/// plan is the result. `trace`, when given, receives one [`TraceStep`] per step.
 pub fn execute(
     planner: &mut dyn Planner,
     world: &GridWorld,
     plan: &Plan,
     obstacles: &[DynamicObstacle],
+    phases: &[f64],
     rng: &mut Rng,
     mut trace: Option<&mut Vec<TraceStep>>,
 ) -> DynamicOutcome {
@@ -313,7 +321,8 @@ pub fn execute(
     }
     let moving: Vec<MovingObstacle> = obstacles
         .iter()
-        .map(|o| o.start(o.draw_phase(rng)))
+        .enumerate()
+        .map(|(i, o)| o.start(phases.get(i).copied().unwrap_or(0.0)))
         .collect();
     let mut seen: Vec<SeenObstacle> = Vec::with_capacity(moving.len());
     let mut at = world.start;

@@ -109,6 +109,12 @@ pub trait Planner: Send {
     /// The default follows the plan and refuses only a move into a cell that an obstacle
     /// occupies now, waiting instead (ALGORITHMS.md: the QL baseline in dynamic maps). A
     /// planner whose plan is its greedy table (QL, A*, DMMTQL) needs nothing more.
+    /// The per-step trace of the learning episode that produced the plan, when the
+    /// planner was built to record one (DMMTQL: modes and virtual targets).
+    fn learning_trace(&self) -> Option<&[TraceStep]> {
+        None
+    }
+
     fn react(
         &mut self,
         situation: &Situation<'_>,

@@ -14,6 +14,7 @@ struct Row<'a> {
     planning_time_s: f64,
     episodes: u32,
     turns: u32,
+    collisions: u32,
     failure: &'a str,
 }
 
@@ -32,6 +33,7 @@ pub fn to_string(results: &Results) -> String {
             planning_time_s: r.planning.planning_time_s,
             episodes: r.planning.episodes,
             turns: r.planning.turns,
+            collisions: r.planning.collisions,
             failure: r.planning.failure.as_deref().unwrap_or(""),
         })
         .expect("rows of plain values always serialise");

@@ -76,7 +76,11 @@ pub fn to_string(res: &Results) -> String {
         &Column {
             title: "Planning time",
             unit: "CPU s",
-            seed_table: "  [cf. seed Table 7]",
+            seed_table: if res.dynamic {
+                "  [cf. seed Table 14]"
+            } else {
+                "  [cf. seed Table 7]"
+            },
             decimals: 6,
         },
         |i| {
@@ -92,7 +96,11 @@ pub fn to_string(res: &Results) -> String {
         &Column {
             title: "Path length",
             unit: "cells, successful runs",
-            seed_table: "  [cf. seed Table 9]",
+            seed_table: if res.dynamic {
+                "  [cf. seed Table 16]"
+            } else {
+                "  [cf. seed Table 9]"
+            },
             decimals: 3,
         },
         |i| {
@@ -109,15 +117,29 @@ pub fn to_string(res: &Results) -> String {
         .max()
         .unwrap_or(9)
         .max(9);
+    let (table, extra) = if res.dynamic {
+        ("18", "  Collision rate")
+    } else {
+        ("11", "")
+    };
     let _ = writeln!(
         out,
-        "Success rate (successful runs / runs, Eq. 6)  [cf. seed Table 11]"
+        "Success rate (successful runs / runs, Eq. 6)  [cf. seed Table {table}]"
     );
-    let _ = writeln!(out, "  {:<name_w$}  {:>12}", "Algorithm", "Success rate");
+    let _ = writeln!(
+        out,
+        "  {:<name_w$}  {:>12}{extra}",
+        "Algorithm", "Success rate"
+    );
     for p in &res.planners {
+        let collisions = if res.dynamic {
+            format!("  {:>14}", num(p.planning.collision_rate, 2))
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             out,
-            "  {:<name_w$}  {:>12}",
+            "  {:<name_w$}  {:>12}{collisions}",
             p.name,
             num(p.planning.success_rate, 2)
         );

@@ -4,6 +4,11 @@
 //! orientation), heading in radians from +x toward +y. Robot 0 is the AMR; robots 1.. are
 //! the dynamic obstacles.
 
+pub mod kinematics;
+pub mod sim;
+
+use crate::grid::Cell;
+
 /// A robot's pose in the world frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Pose {
@@ -47,6 +52,25 @@ pub enum BackendError {
     Other(String),
 }
 
+/// What a robot's disc touched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum Contact {
+    /// A blocked cell of the static grid.
+    Static(Cell),
+    /// The edge of the map.
+    Boundary,
+    /// Another robot (its index).
+    Robot(u8),
+}
+
+/// A contact that began at `time_s` (a backend reports each contact once, when it starts).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Collision {
+    pub time_s: f64,
+    pub robot: u8,
+    pub with: Contact,
+}
+
 /// Where robots live: the simulated world or the micro:bit link. The same planners and
 /// controllers drive both (../DESIGN.md).
 pub trait Backend: Send {
@@ -59,4 +83,9 @@ pub trait Backend: Send {
     /// Stop every motor now. Must be safe to call more than once, and after a failure.
     fn stop_all(&mut self);
     fn status(&self) -> LinkStatus;
+    /// Every collision the backend itself detected so far, or `None` when it cannot detect
+    /// collisions (a real link): the executor then checks the observed poses instead.
+    fn collisions(&self) -> Option<&[Collision]> {
+        None
+    }
 }

@@ -1,0 +1,467 @@
+//! The simulated world: Tiny:bit discs on the static occupancy grid (seed sec. 4.1, 4.4).
+//!
+//! - The grid is scaled by `cell_size_m`: cell (x, y) covers
+//!   `[x, x+1) x [y, y+1) * cell_size_m` in the world frame.
+//! - Each robot is a disc driven by [`super::kinematics`]; a command holds until the next
+//!   one. [`Backend::advance`] integrates in fixed sub-steps of at most `substep_s`
+//!   (exact arcs inside each), on a simulated clock; the wall clock is never read unless
+//!   `pacing` is on.
+//! - Seeded noise (ChaCha8, Gaussian by Box-Muller): a relative error on each wheel speed,
+//!   drawn once per `advance`, and an error on every observed pose. Zero noise draws nothing.
+//! - Collisions are checked after every sub-step: a disc of radius `static_radius_m`
+//!   against blocked cells and the map edge (the grid is C-space, obstacles already
+//!   enlarged by about the robot's size, seed sec. 4.2, so the default 0 checks the
+//!   centre point), and the robots' own discs against each other. Each contact is reported
+//!   once, when it begins; robots are not stopped by it (the executor decides).
+
+use super::kinematics::{DriveParams, integrate};
+use super::{
+    Backend, BackendError, Collision, Contact, LinkStatus, MotorCommand, Observation, Pose,
+};
+use crate::Rng;
+use crate::grid::{Cell, Grid};
+use rand::{RngExt, SeedableRng};
+use std::time::{Duration, Instant};
+
+/// Simulator parameters (all have defaults; see the field docs for units).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimParams {
+    /// Longest integration sub-step, s (default 0.005: 10 sub-steps of a 20 Hz tick).
+    pub substep_s: f64,
+    /// Standard deviation of the relative wheel-speed error, drawn per wheel per advance
+    /// (default 0: `0.05` means 5 %).
+    pub wheel_noise_rel: f64,
+    /// Standard deviation of the observed position error per axis, m (default 0).
+    pub pose_noise_m: f64,
+    /// Standard deviation of the observed heading error, rad (default 0).
+    pub heading_noise_rad: f64,
+    /// Radius of the disc checked against static obstacles, m (default 0: the centre, as
+    /// the grid is C-space).
+    pub static_radius_m: f64,
+    /// Real-time pacing: `advance(dt)` lasts at least `dt / pacing` wall seconds. 0 = off
+    /// (default; headless runs are never paced).
+    pub pacing: f64,
+}
+
+impl Default for SimParams {
+    fn default() -> Self {
+        SimParams {
+            substep_s: 0.005,
+            wheel_noise_rel: 0.0,
+            pose_noise_m: 0.0,
+            heading_noise_rad: 0.0,
+            static_radius_m: 0.0,
+            pacing: 0.0,
+        }
+    }
+}
+
+/// One simulated robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimRobot {
+    pub pose: Pose,
+    /// Radius of the robot's disc for robot-robot contacts, m.
+    pub radius_m: f64,
+    left: i16,
+    right: i16,
+}
+
+impl SimRobot {
+    pub fn new(pose: Pose, radius_m: f64) -> Self {
+        SimRobot {
+            pose,
+            radius_m,
+            left: 0,
+            right: 0,
+        }
+    }
+
+    /// The command currently held (left, right).
+    pub fn command(&self) -> (i16, i16) {
+        (self.left, self.right)
+    }
+}
+
+/// The simulated world as a [`Backend`].
+pub struct SimBackend {
+    grid: Grid,
+    cell_size_m: f64,
+    drive: DriveParams,
+    params: SimParams,
+    robots: Vec<SimRobot>,
+    time_s: f64,
+    rng: Rng,
+    collisions: Vec<Collision>,
+    /// Whether robot i touches a static obstacle now.
+    static_contact: Vec<bool>,
+    /// Whether robots i < j touch now, `pair[i * n + j]`.
+    pair_contact: Vec<bool>,
+    last_wall: Option<Instant>,
+}
+
+/// A standard normal sample (Box-Muller).
+fn gaussian(rng: &mut Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+impl SimBackend {
+    /// A world of `robots` (robot 0 the AMR) on `grid` scaled by `cell_size_m`.
+    pub fn new(
+        grid: Grid,
+        cell_size_m: f64,
+        drive: DriveParams,
+        params: SimParams,
+        robots: Vec<SimRobot>,
+        seed: u64,
+    ) -> Self {
+        let n = robots.len();
+        let mut sim = SimBackend {
+            grid,
+            cell_size_m,
+            drive,
+            params,
+            robots,
+            time_s: 0.0,
+            rng: Rng::seed_from_u64(seed),
+            collisions: Vec::new(),
+            static_contact: vec![false; n],
+            pair_contact: vec![false; n * n],
+            last_wall: None,
+        };
+        sim.check_contacts();
+        sim
+    }
+
+    pub fn robots(&self) -> &[SimRobot] {
+        &self.robots
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    pub fn cell_size_m(&self) -> f64 {
+        self.cell_size_m
+    }
+
+    /// Turn real-time pacing on (`speed` > 0: x real time) or off (0). For the console.
+    pub fn set_pacing(&mut self, speed: f64) {
+        self.params.pacing = speed.max(0.0);
+        self.last_wall = None;
+    }
+
+    /// The static contact of a disc, if any.
+    fn static_contact_of(&self, p: Pose, r: f64) -> Option<Contact> {
+        let cs = self.cell_size_m;
+        let (w, h) = (
+            self.grid.width() as f64 * cs,
+            self.grid.height() as f64 * cs,
+        );
+        if p.x_m - r < 0.0 || p.y_m - r < 0.0 || p.x_m + r >= w || p.y_m + r >= h {
+            return Some(Contact::Boundary);
+        }
+        let x0 = ((p.x_m - r) / cs).floor() as i32;
+        let x1 = ((p.x_m + r) / cs).floor() as i32;
+        let y0 = ((p.y_m - r) / cs).floor() as i32;
+        let y1 = ((p.y_m + r) / cs).floor() as i32;
+        for cy in y0..=y1 {
+            for cx in x0..=x1 {
+                let c = Cell::new(cx, cy);
+                if self.grid.is_free(c) {
+                    continue;
+                }
+                // Nearest point of the cell square to the centre.
+                let nx = p.x_m.clamp(f64::from(cx) * cs, f64::from(cx + 1) * cs);
+                let ny = p.y_m.clamp(f64::from(cy) * cs, f64::from(cy + 1) * cs);
+                let d2 = (nx - p.x_m).powi(2) + (ny - p.y_m).powi(2);
+                if (r == 0.0 && d2 == 0.0) || d2 < r * r {
+                    return Some(Contact::Static(c));
+                }
+            }
+        }
+        None
+    }
+
+    fn check_contacts(&mut self) {
+        let n = self.robots.len();
+        let r_static = self.params.static_radius_m;
+        for i in 0..n {
+            let c = self.static_contact_of(self.robots[i].pose, r_static);
+            let now = c.is_some();
+            if now && !self.static_contact[i] {
+                self.collisions.push(Collision {
+                    time_s: self.time_s,
+                    robot: i as u8,
+                    with: c.expect("checked"),
+                });
+            }
+            self.static_contact[i] = now;
+        }
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (&self.robots[i], &self.robots[j]);
+                let d2 = (a.pose.x_m - b.pose.x_m).powi(2) + (a.pose.y_m - b.pose.y_m).powi(2);
+                let rr = a.radius_m + b.radius_m;
+                let now = d2 < rr * rr;
+                let k = i * n + j;
+                if now && !self.pair_contact[k] {
+                    self.collisions.push(Collision {
+                        time_s: self.time_s,
+                        robot: i as u8,
+                        with: Contact::Robot(j as u8),
+                    });
+                }
+                self.pair_contact[k] = now;
+            }
+        }
+    }
+
+    fn pace(&mut self, dt_s: f64) {
+        if self.params.pacing <= 0.0 {
+            return;
+        }
+        let want = Duration::from_secs_f64((dt_s / self.params.pacing).max(0.0));
+        let now = Instant::now();
+        if let Some(last) = self.last_wall {
+            let spent = now.duration_since(last);
+            if spent < want {
+                std::thread::sleep(want - spent);
+            }
+        }
+        self.last_wall = Some(Instant::now());
+    }
+}
+
+impl Backend for SimBackend {
+    fn observe(&mut self) -> Result<Observation, BackendError> {
+        let (pn, hn) = (self.params.pose_noise_m, self.params.heading_noise_rad);
+        let mut poses = Vec::with_capacity(self.robots.len());
+        for i in 0..self.robots.len() {
+            let mut p = self.robots[i].pose;
+            if pn > 0.0 {
+                p.x_m += pn * gaussian(&mut self.rng);
+                p.y_m += pn * gaussian(&mut self.rng);
+            }
+            if hn > 0.0 {
+                p.heading_rad =
+                    super::kinematics::wrap_angle(p.heading_rad + hn * gaussian(&mut self.rng));
+            }
+            poses.push(p);
+        }
+        Ok(Observation {
+            time_s: self.time_s,
+            poses,
+        })
+    }
+
+    fn command(&mut self, cmds: &[MotorCommand]) -> Result<(), BackendError> {
+        for c in cmds {
+            let r = self
+                .robots
+                .get_mut(c.robot as usize)
+                .ok_or_else(|| BackendError::Other(format!("no robot {}", c.robot)))?;
+            r.left = c.left.clamp(-255, 255);
+            r.right = c.right.clamp(-255, 255);
+        }
+        Ok(())
+    }
+
+    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
+        if !(dt_s.is_finite() && dt_s >= 0.0) {
+            return Err(BackendError::Other(format!("bad time step {dt_s}")));
+        }
+        if dt_s == 0.0 {
+            return Ok(());
+        }
+        let steps = (dt_s / self.params.substep_s.max(1e-6) - 1e-9)
+            .ceil()
+            .max(1.0) as usize;
+        let h = dt_s / steps as f64;
+        // Body velocities for this advance, with the wheel noise drawn once.
+        let wn = self.params.wheel_noise_rel;
+        let mut vel = Vec::with_capacity(self.robots.len());
+        for i in 0..self.robots.len() {
+            let (l, r) = (self.robots[i].left, self.robots[i].right);
+            let mut vl = self.drive.wheel_speed_mps(l);
+            let mut vr = self.drive.wheel_speed_mps(r);
+            if wn > 0.0 {
+                vl *= 1.0 + wn * gaussian(&mut self.rng);
+                vr *= 1.0 + wn * gaussian(&mut self.rng);
+            }
+            vel.push(self.drive.body_velocity(vl, vr));
+        }
+        for k in 0..steps {
+            for (robot, &(v, omega)) in self.robots.iter_mut().zip(&vel) {
+                robot.pose = integrate(robot.pose, v, omega, h);
+            }
+            self.time_s += h;
+            if k + 1 == steps {
+                // Keep the clock free of sub-step rounding drift.
+                self.time_s = (self.time_s * 1e9).round() / 1e9;
+            }
+            self.check_contacts();
+        }
+        self.pace(dt_s);
+        Ok(())
+    }
+
+    fn stop_all(&mut self) {
+        for r in &mut self.robots {
+            r.left = 0;
+            r.right = 0;
+        }
+    }
+
+    fn status(&self) -> LinkStatus {
+        LinkStatus {
+            name: "sim".into(),
+            connected: true,
+            round_trip_ms: None,
+            frames_dropped: 0,
+        }
+    }
+
+    fn collisions(&self) -> Option<&[Collision]> {
+        Some(&self.collisions)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world(robots: Vec<SimRobot>) -> SimBackend {
+        let grid = Grid::from_ascii(&["..........", "..........", ".....#....", ".........."]);
+        SimBackend::new(
+            grid,
+            0.05,
+            DriveParams::default(),
+            SimParams::default(),
+            robots,
+            7,
+        )
+    }
+
+    fn pose(x: f64, y: f64, h: f64) -> Pose {
+        Pose {
+            x_m: x,
+            y_m: y,
+            heading_rad: h,
+        }
+    }
+
+    #[test]
+    fn drives_on_the_simulated_clock() {
+        let mut sim = world(vec![SimRobot::new(pose(0.025, 0.025, 0.0), 0.04)]);
+        sim.command(&[MotorCommand {
+            robot: 0,
+            left: 255,
+            right: 255,
+        }])
+        .unwrap();
+        for _ in 0..4 {
+            sim.advance(0.05).unwrap();
+        }
+        let o = sim.observe().unwrap();
+        assert!((o.time_s - 0.2).abs() < 1e-12);
+        assert!((o.poses[0].x_m - (0.025 + 0.2 * 1.2966)).abs() < 1e-3);
+        assert!(sim.collisions().unwrap().is_empty());
+        sim.stop_all();
+        sim.advance(1.0).unwrap();
+        let o2 = sim.observe().unwrap();
+        assert_eq!(o2.poses[0].x_m, o.poses[0].x_m);
+    }
+
+    #[test]
+    fn reports_static_and_robot_contacts_once() {
+        // Robot 0 drives east along row 2 into the blocked cell (5, 2); robot 1 sits still
+        // 0.1 m ahead of robot 2 which drives into it.
+        let mut sim = world(vec![
+            SimRobot::new(pose(0.125, 0.125, 0.0), 0.02),
+            SimRobot::new(pose(0.4, 0.025, 0.0), 0.02),
+            SimRobot::new(pose(0.3, 0.025, 0.0), 0.02),
+        ]);
+        sim.command(&[
+            MotorCommand {
+                robot: 0,
+                left: 100,
+                right: 100,
+            },
+            MotorCommand {
+                robot: 2,
+                left: 100,
+                right: 100,
+            },
+        ])
+        .unwrap();
+        for _ in 0..7 {
+            sim.advance(0.05).unwrap();
+        }
+        let c = sim.collisions().unwrap();
+        assert_eq!(c.len(), 2, "{c:?}");
+        let hit = |with| c.iter().find(|k| k.with == with).copied().unwrap();
+        let s = hit(Contact::Static(Cell::new(5, 2)));
+        assert_eq!(s.robot, 0);
+        // 0.125 m to the cell edge at 0.25 m: at 0.4413 m/s that is 0.2833 s.
+        let v = DriveParams::default().wheel_speed_mps(100);
+        assert!((s.time_s - 0.125 / v).abs() < 0.006, "{}", s.time_s);
+        let r = hit(Contact::Robot(2));
+        assert_eq!(r.robot, 1);
+        assert!((r.time_s - 0.06 / v).abs() < 0.006, "{}", r.time_s);
+    }
+
+    #[test]
+    fn leaving_the_map_is_a_boundary_contact() {
+        let mut sim = world(vec![SimRobot::new(
+            pose(0.025, 0.025, std::f64::consts::PI),
+            0.02,
+        )]);
+        sim.command(&[MotorCommand {
+            robot: 0,
+            left: 200,
+            right: 200,
+        }])
+        .unwrap();
+        sim.advance(0.1).unwrap();
+        assert_eq!(sim.collisions().unwrap()[0].with, Contact::Boundary);
+    }
+
+    #[test]
+    fn noise_is_seeded() {
+        let run = |seed| {
+            let grid = Grid::new(20, 20);
+            let params = SimParams {
+                wheel_noise_rel: 0.05,
+                pose_noise_m: 0.002,
+                ..SimParams::default()
+            };
+            let mut sim = SimBackend::new(
+                grid,
+                0.05,
+                DriveParams::default(),
+                params,
+                vec![SimRobot::new(pose(0.5, 0.5, 0.0), 0.04)],
+                seed,
+            );
+            sim.command(&[MotorCommand {
+                robot: 0,
+                left: 120,
+                right: 100,
+            }])
+            .unwrap();
+            for _ in 0..10 {
+                sim.advance(0.05).unwrap();
+            }
+            sim.observe().unwrap().poses[0]
+        };
+        assert_eq!(run(3), run(3));
+        assert_ne!(run(3), run(4));
+    }
+}

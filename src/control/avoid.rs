@@ -17,8 +17,9 @@
 //! the heading change that Eq. 21 needs (speed kept, dv_a = 0) to bring gamma to
 //! `mu + gamma_margin_rad` on the nearer side; if that turn exceeds `max_turn_rad` (or
 //! Eq. 21 is singular), the speed change that Eq. 21 needs at constant heading, when it is
-//! a slow-down (down to a stop); otherwise the turn, clamped to the limit. Threats farther
-//! than `horizon_s` from contact are ignored.
+//! a slow-down (down to a stop); otherwise the turn, clamped to the limit. A turn whose
+//! heading runs into a static obstacle (the caller's `heading_free`) is never taken: then
+//! the slow-down, or a stop. Threats farther than `horizon_s` from contact are ignored.
 //!
 //! Angles follow the world frame (from +x toward +y, clockwise on the screen): the
 //! equations hold in any consistently oriented frame, so a positive heading change is a
@@ -46,6 +47,9 @@ pub struct AvoidParams {
     /// Floor of the AMR speed used in Eq. 21 (a stopped robot still turns), m/s
     /// (default 0.1).
     pub min_speed_mps: f64,
+    /// A turn is refused when the straight run of this length along the new heading
+    /// leaves the free cells, m (default 0.1).
+    pub turn_check_m: f64,
 }
 
 impl Default for AvoidParams {
@@ -57,6 +61,7 @@ impl Default for AvoidParams {
             max_turn_rad: std::f64::consts::FRAC_PI_4,
             horizon_s: 2.0,
             min_speed_mps: 0.1,
+            turn_check_m: 0.1,
         }
     }
 }
@@ -160,7 +165,12 @@ pub struct Motion {
 }
 
 /// Decide the response to `obstacles` (with their radii) for the AMR `amr` of radius
-/// `amr_radius_m`, heading `alpha` and commanded speed `v_a` (m/s).
+/// `amr_radius_m`, heading `alpha` and commanded speed `v_a` (m/s). `heading_free(h)`
+/// says whether heading `h` (rad) keeps clear of the static obstacles (CHOICE: a turn
+/// toward a wall is not taken; the AMR slows instead, or stops). `active` is the obstacle
+/// avoided in the previous tick and the sign of the turn made for it (0 for a slow-down),
+/// if any: the AMR keeps turning to the same side for the same obstacle (CHOICE).
+#[allow(clippy::too_many_arguments)]
 pub fn decide(
     params: &AvoidParams,
     amr: Motion,
@@ -168,6 +178,8 @@ pub fn decide(
     v_a: f64,
     amr_radius_m: f64,
     obstacles: &[(Motion, f64)],
+    heading_free: &dyn Fn(f64) -> bool,
+    active: Option<(usize, f64)>,
 ) -> Avoidance {
     if !params.enabled {
         return Avoidance::Clear;
@@ -181,7 +193,12 @@ pub fn decide(
             o.v,
             r + amr_radius_m + params.safety_margin_m,
         );
-        if cone.threat()
+        // Hysteresis (CHOICE): the obstacle avoided last tick stays a threat until gamma
+        // passes mu + gamma_margin, so the AMR does not chatter on the cone's edge.
+        let widened = active.is_some_and(|(a, _)| a == i)
+            && cone.closing_mps > 0.0
+            && cone.gamma_rad < cone.mu_rad + params.gamma_margin_rad;
+        if (cone.threat() || widened)
             && cone.time_to_rho_s <= params.horizon_s
             && worst.is_none_or(|(_, w)| cone.time_to_rho_s < w.time_to_rho_s)
         {
@@ -208,6 +225,11 @@ pub fn decide(
         .iter()
         .filter(|_| cos_phi.abs() > 1e-6)
         .map(|&g| -g * dv / (v_a * cos_phi))
+        .filter(|&t| heading_free(alpha + t.clamp(-params.max_turn_rad, params.max_turn_rad)))
+        .filter(|&t| match active {
+            Some((a, side)) if a == i && side != 0.0 => t * side >= 0.0,
+            _ => true,
+        })
         .min_by(|a, b| a.abs().total_cmp(&b.abs()));
     if let Some(t) = turn
         && t.abs() <= params.max_turn_rad
@@ -231,10 +253,15 @@ pub fn decide(
             obstacle: i,
         };
     }
-    let t = turn.unwrap_or(params.max_turn_rad);
-    Avoidance::Turn {
-        d_alpha_rad: t.clamp(-params.max_turn_rad, params.max_turn_rad),
-        obstacle: i,
+    match turn {
+        Some(t) => Avoidance::Turn {
+            d_alpha_rad: t.clamp(-params.max_turn_rad, params.max_turn_rad),
+            obstacle: i,
+        },
+        None => Avoidance::Slow {
+            speed_mps: 0.0,
+            obstacle: i,
+        },
     }
 }
 
@@ -324,7 +351,9 @@ mod tests {
         let p = AvoidParams::default();
         let amr = m(0.0, 0.0, 0.4, 0.0);
         let obs = [(m(1.0, 0.02, -0.3, 0.0), 0.05)];
-        let Avoidance::Turn { d_alpha_rad, .. } = decide(&p, amr, 0.0, 0.4, 0.05, &obs) else {
+        let Avoidance::Turn { d_alpha_rad, .. } =
+            decide(&p, amr, 0.0, 0.4, 0.05, &obs, &|_| true, None)
+        else {
             panic!("expected a turn");
         };
         // The obstacle is slightly to the right (+y): the AMR turns left (negative).
@@ -341,7 +370,10 @@ mod tests {
         assert!(after.gamma_rad > after.mu_rad, "{after:?}");
         // Far away it is ignored (beyond the horizon).
         let far = [(m(3.0, 0.0, -0.3, 0.0), 0.05)];
-        assert_eq!(decide(&p, amr, 0.0, 0.4, 0.05, &far), Avoidance::Clear);
+        assert_eq!(
+            decide(&p, amr, 0.0, 0.4, 0.05, &far, &|_| true, None),
+            Avoidance::Clear
+        );
     }
 
     #[test]
@@ -351,7 +383,7 @@ mod tests {
         let p = AvoidParams::default();
         let amr = m(0.0, 0.0, 0.4, 0.0);
         let obs = [(m(0.15, 0.15, 0.0, -0.3), 0.05)];
-        match decide(&p, amr, 0.0, 0.4, 0.05, &obs) {
+        match decide(&p, amr, 0.0, 0.4, 0.05, &obs, &|_| true, None) {
             Avoidance::Slow { speed_mps, .. } => assert!(speed_mps < 0.4),
             other => panic!("{other:?}"),
         }

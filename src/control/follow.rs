@@ -56,36 +56,37 @@ impl Follower {
         ring_error(&read_ring(raster, pose, self.ring_radius_px, PATH))
     }
 
-    /// One control tick at base command `motor_initial` (Table 3's unless the avoider
-    /// slows the robot): Eq. 8-12.
-    pub fn step_with_base(
-        &mut self,
-        raster: &Raster,
-        pose: Pose,
-        motor_initial: f64,
-    ) -> FollowStep {
+    /// The error to steer by: the measured one (Eq. 9), else the last one. Returns
+    /// (measured, used).
+    pub fn error(&mut self, raster: &Raster, pose: Pose) -> (Option<f64>, f64) {
         let measured = self.sense(raster, pose);
         let error = measured.unwrap_or(self.last_error);
         self.last_error = error;
-        let (left, right) = motor_commands(motor_initial, self.pid.update(error));
+        (measured, error)
+    }
+
+    /// Eq. 10-12 for `error` at base command `motor_initial`, the PID value scaled by
+    /// `scale` (CHOICE: the avoider's slow-down scales the steering with the base speed,
+    /// so the path curvature stays the same and a stopped robot does not spin).
+    pub fn steer_scaled(&mut self, error: f64, motor_initial: f64, scale: f64) -> (i16, i16) {
+        motor_commands(motor_initial, scale * self.pid.update(error))
+    }
+
+    /// Steer by an error in sensor units (also the avoider's heading change), Eq. 10-12.
+    pub fn steer(&mut self, error: f64, motor_initial: f64) -> (i16, i16) {
+        self.steer_scaled(error, motor_initial, 1.0)
+    }
+
+    /// One control tick at the Table 3 base speed: Eq. 8-12.
+    pub fn step(&mut self, raster: &Raster, pose: Pose) -> FollowStep {
+        let (measured, error) = self.error(raster, pose);
+        let (left, right) = self.steer(error, self.pid.gains.motor_initial);
         FollowStep {
             measured,
             error,
             left,
             right,
         }
-    }
-
-    /// One control tick at the Table 3 base speed.
-    pub fn step(&mut self, raster: &Raster, pose: Pose) -> FollowStep {
-        let base = self.pid.gains.motor_initial;
-        self.step_with_base(raster, pose, base)
-    }
-
-    /// Steer by an error given in sensor units (the avoider's heading change), through the
-    /// same PID: Eq. 10-12 with that error.
-    pub fn steer(&mut self, error: f64, motor_initial: f64) -> (i16, i16) {
-        motor_commands(motor_initial, self.pid.update(error))
     }
 
     /// A mode switch: restart the PID memory at `error` so D does not kick.

@@ -2,6 +2,7 @@
 //! terminal. See README.md for the tour and DESIGN notes.
 
 pub mod grid;
+pub mod link;
 pub mod plan;
 pub mod robot;
 

@@ -1,0 +1,613 @@
+//! Host <-> relay line frames over USB serial, as specified in `docs/protocol.md`.
+//!
+//! A frame is one ASCII line `$SEQ,TYPE[,ARG]...*CRC\n`: `SEQ` a decimal `u16`, `TYPE` one
+//! capital letter, `ARG`s canonical decimal integers, `CRC` four upper-case hex digits of the
+//! CRC-16/CCITT-FALSE of the bytes between `$` and `*`. A frame is at most [`MAX_FRAME`]
+//! bytes. Encoding writes into a fixed buffer and decoding reads the line in place: neither
+//! allocates.
+//!
+//! The decoder accepts only the canonical form the encoder writes (no leading zeros, no
+//! `-0`, no spaces, exact argument count), checks the CRC before it parses, and rejects:
+//! - every frame with one byte changed (a CRC-16 catches every error burst of up to 16 bits;
+//!   a changed CRC digit no longer matches; a changed `$`, `*` or newline breaks the syntax),
+//! - every truncated frame (the `*CRC` tail is missing or wrong),
+//! - every line longer than [`MAX_FRAME`],
+//!
+//! and accepts random garbage with probability at most 2^-16 per line (the CRC's width).
+
+use std::fmt::Write as _;
+
+/// Longest frame on the wire, counting the leading `$` and the final `\n`.
+pub const MAX_FRAME: usize = 96;
+/// Longest line the decoder takes: a frame without its `\n`.
+pub const MAX_LINE: usize = MAX_FRAME - 1;
+/// Wheel command limit, the Tiny:bit's PWM range.
+pub const MOTOR_MAX: i16 = 255;
+/// Headings travel in micro-radians, normalised to -pi..=pi.
+pub const HEADING_MAX_URAD: i32 = 3_141_593;
+
+/// CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final xor).
+/// Check value: `crc16(b"123456789") == 0x29B1`.
+pub const fn crc16(data: &[u8]) -> u16 {
+    let mut crc: u16 = 0xFFFF;
+    let mut i = 0;
+    while i < data.len() {
+        crc ^= (data[i] as u16) << 8;
+        let mut bit = 0;
+        while bit < 8 {
+            crc = if crc & 0x8000 != 0 {
+                (crc << 1) ^ 0x1021
+            } else {
+                crc << 1
+            };
+            bit += 1;
+        }
+        i += 1;
+    }
+    crc
+}
+
+/// An error code carried by an `E` reply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ErrorCode(pub u8);
+
+impl ErrorCode {
+    /// A line that failed the checksum or the syntax (its seq cannot be trusted: sent as 0).
+    pub const BAD_FRAME: ErrorCode = ErrorCode(1);
+    /// A well-formed frame of an unknown type.
+    pub const UNKNOWN_TYPE: ErrorCode = ErrorCode(2);
+    /// A known type with wrong arguments (count or range).
+    pub const BAD_ARGUMENT: ErrorCode = ErrorCode(3);
+    /// A robot number the relay does not serve.
+    pub const UNKNOWN_ROBOT: ErrorCode = ErrorCode(4);
+    /// A command this end does not implement (`T` outside lockstep emulation).
+    pub const UNSUPPORTED: ErrorCode = ErrorCode(5);
+
+    pub fn describe(self) -> &'static str {
+        match self.0 {
+            1 => "bad frame (checksum or syntax)",
+            2 => "unknown frame type",
+            3 => "bad argument",
+            4 => "unknown robot",
+            5 => "unsupported command",
+            _ => "unknown error code",
+        }
+    }
+}
+
+impl std::fmt::Display for ErrorCode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "E{} ({})", self.0, self.describe())
+    }
+}
+
+/// One robot's pose in a telemetry frame: micrometres, micro-radians, microseconds, so the
+/// emulator's quantisation (0.5 um, 0.5 urad) stays far below any camera's precision.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Telemetry {
+    /// Which robot (0 = the AMR).
+    pub robot: u8,
+    /// How many robots the sender tracks (so the host knows when it has them all).
+    pub robots: u8,
+    pub x_um: i32,
+    pub y_um: i32,
+    /// -[`HEADING_MAX_URAD`]..=[`HEADING_MAX_URAD`].
+    pub heading_urad: i32,
+    /// World clock of the pose.
+    pub time_us: u64,
+}
+
+impl Telemetry {
+    /// Quantise a pose (metres, radians) for the wire. Positions saturate at +-2147 m.
+    pub fn from_pose(robot: u8, robots: u8, pose: &crate::robot::Pose, time_s: f64) -> Self {
+        let wrapped = (pose.heading_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        let h = (wrapped * 1e6)
+            .round()
+            .clamp(-(HEADING_MAX_URAD as f64), HEADING_MAX_URAD as f64);
+        Telemetry {
+            robot,
+            robots,
+            x_um: (pose.x_m * 1e6).round() as i32,
+            y_um: (pose.y_m * 1e6).round() as i32,
+            heading_urad: h as i32,
+            time_us: (time_s.max(0.0) * 1e6).round() as u64,
+        }
+    }
+
+    pub fn pose(&self) -> crate::robot::Pose {
+        crate::robot::Pose {
+            x_m: self.x_um as f64 * 1e-6,
+            y_m: self.y_um as f64 * 1e-6,
+            heading_rad: self.heading_urad as f64 * 1e-6,
+        }
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.time_us as f64 * 1e-6
+    }
+}
+
+/// What a frame says. Host to relay: `M S L P T`; relay to host: `A R D E`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Message {
+    /// `M,robot,left,right`: wheel commands in -255..=255, held until replaced (the robot
+    /// stops by itself when none came for 300 ms).
+    Motors { robot: u8, left: i16, right: i16 },
+    /// `S`: stop every robot now.
+    StopAll,
+    /// `L,robot,r,g,b`: marker LED colour.
+    Led { robot: u8, r: u8, g: u8, b: u8 },
+    /// `P`: ping; answered by `R`.
+    Ping,
+    /// `T,dt_us`: emulator lockstep only: advance the world by `dt_us` and reply with the
+    /// telemetry of every robot, then `A`. A repeated seq is answered again without advancing.
+    Tick { dt_us: u32 },
+    /// `A`: the frame with this seq was taken.
+    Ack,
+    /// `R,uptime_ms`: answer to `P`.
+    Pong { uptime_ms: u32 },
+    /// `D,robot,robots,x_um,y_um,heading_urad,time_us`: a pose.
+    Telemetry(Telemetry),
+    /// `E,code`: the frame with this seq (0 if unreadable) was refused.
+    Error { code: ErrorCode },
+}
+
+impl Message {
+    /// The type letter on the wire.
+    pub fn letter(&self) -> u8 {
+        match self {
+            Message::Motors { .. } => b'M',
+            Message::StopAll => b'S',
+            Message::Led { .. } => b'L',
+            Message::Ping => b'P',
+            Message::Tick { .. } => b'T',
+            Message::Ack => b'A',
+            Message::Pong { .. } => b'R',
+            Message::Telemetry(_) => b'D',
+            Message::Error { .. } => b'E',
+        }
+    }
+}
+
+/// A message with its sequence number. Replies echo the seq of the frame they answer;
+/// unsolicited frames (streamed telemetry) carry the sender's own counter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Frame {
+    pub seq: u16,
+    pub msg: Message,
+}
+
+/// An encoded frame, `\n` included, in a fixed buffer.
+#[derive(Clone, Copy)]
+pub struct Encoded {
+    buf: [u8; MAX_FRAME],
+    len: usize,
+}
+
+impl Encoded {
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.buf[..self.len]
+    }
+}
+
+impl std::fmt::Debug for Encoded {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", String::from_utf8_lossy(self.as_bytes()))
+    }
+}
+
+impl std::ops::Deref for Encoded {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        self.as_bytes()
+    }
+}
+
+struct Cursor<'a> {
+    buf: &'a mut [u8],
+    len: usize,
+}
+
+impl std::fmt::Write for Cursor<'_> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        let end = self.len + s.len();
+        if end > self.buf.len() {
+            return Err(std::fmt::Error);
+        }
+        self.buf[self.len..end].copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
+impl Frame {
+    pub fn new(seq: u16, msg: Message) -> Self {
+        Frame { seq, msg }
+    }
+
+    /// Encode to the wire form. Every message fits: the longest (telemetry with extreme
+    /// values) is 76 bytes.
+    pub fn encode(&self) -> Encoded {
+        let mut out = Encoded {
+            buf: [0; MAX_FRAME],
+            len: 0,
+        };
+        let mut c = Cursor {
+            buf: &mut out.buf,
+            len: 0,
+        };
+        // The buffer holds the longest frame (see the test `longest_frame_fits`), so the
+        // writes cannot fail.
+        let _ = write!(c, "${},{}", self.seq, self.msg.letter() as char);
+        let _ = match self.msg {
+            Message::Motors { robot, left, right } => write!(c, ",{robot},{left},{right}"),
+            Message::Led { robot, r, g, b } => write!(c, ",{robot},{r},{g},{b}"),
+            Message::Tick { dt_us } => write!(c, ",{dt_us}"),
+            Message::Pong { uptime_ms } => write!(c, ",{uptime_ms}"),
+            Message::Telemetry(t) => write!(
+                c,
+                ",{},{},{},{},{},{}",
+                t.robot, t.robots, t.x_um, t.y_um, t.heading_urad, t.time_us
+            ),
+            Message::Error { code } => write!(c, ",{}", code.0),
+            Message::StopAll | Message::Ping | Message::Ack => Ok(()),
+        };
+        let crc = crc16(&c.buf[1..c.len]);
+        let _ = writeln!(c, "*{crc:04X}");
+        out.len = c.len;
+        out
+    }
+}
+
+/// Why a line is not a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    #[error("line longer than {MAX_FRAME} bytes")]
+    TooLong,
+    #[error("line does not start with '$'")]
+    NoStart,
+    #[error("no '*' and four hex digits at the end")]
+    NoChecksum,
+    #[error("character not allowed in a frame")]
+    BadCharacter,
+    #[error("checksum mismatch (computed {computed:04X}, frame says {found:04X})")]
+    ChecksumMismatch { computed: u16, found: u16 },
+    #[error("malformed sequence number or type")]
+    Syntax,
+    /// The checksum held, so the seq is trustworthy and the sender may be told.
+    #[error("unknown frame type '{}' (seq {seq})", *letter as char)]
+    UnknownType { seq: u16, letter: u8 },
+    #[error("bad arguments for '{}' (seq {seq})", *letter as char)]
+    BadArgument { seq: u16, letter: u8 },
+}
+
+impl DecodeError {
+    /// The seq and error code to answer with, when the frame's seq can be trusted.
+    pub fn reply(&self) -> (u16, ErrorCode) {
+        match *self {
+            DecodeError::UnknownType { seq, .. } => (seq, ErrorCode::UNKNOWN_TYPE),
+            DecodeError::BadArgument { seq, .. } => (seq, ErrorCode::BAD_ARGUMENT),
+            _ => (0, ErrorCode::BAD_FRAME),
+        }
+    }
+}
+
+fn hex_digit(b: u8) -> Option<u16> {
+    match b {
+        b'0'..=b'9' => Some((b - b'0') as u16),
+        b'A'..=b'F' => Some((b - b'A' + 10) as u16),
+        _ => None,
+    }
+}
+
+/// A canonical unsigned decimal: digits only, no leading zero (except "0"), at most `max`.
+fn parse_u(s: &[u8], max: u64) -> Option<u64> {
+    if s.is_empty() || s.len() > 20 || (s.len() > 1 && s[0] == b'0') {
+        return None;
+    }
+    let mut v: u64 = 0;
+    for &b in s {
+        if !b.is_ascii_digit() {
+            return None;
+        }
+        v = v.checked_mul(10)?.checked_add((b - b'0') as u64)?;
+    }
+    (v <= max).then_some(v)
+}
+
+/// A canonical signed decimal in `-bound..=bound` ("-0" refused).
+fn parse_i(s: &[u8], bound: i64) -> Option<i64> {
+    match s.split_first() {
+        Some((b'-', rest)) => {
+            let v = parse_u(rest, bound as u64)?;
+            (v != 0).then_some(-(v as i64))
+        }
+        _ => parse_u(s, bound as u64).map(|v| v as i64),
+    }
+}
+
+/// Decode one line (without its `\n`). See the module doc for what is refused.
+pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
+    if line.len() > MAX_LINE {
+        return Err(DecodeError::TooLong);
+    }
+    if line.first() != Some(&b'$') {
+        return Err(DecodeError::NoStart);
+    }
+    let n = line.len();
+    if n < 9 || line[n - 5] != b'*' {
+        return Err(DecodeError::NoChecksum);
+    }
+    let mut found: u16 = 0;
+    for &b in &line[n - 4..] {
+        found = (found << 4) | hex_digit(b).ok_or(DecodeError::NoChecksum)?;
+    }
+    let body = &line[1..n - 5];
+    if !body
+        .iter()
+        .all(|&b| b.is_ascii_digit() || b.is_ascii_uppercase() || b == b',' || b == b'-')
+    {
+        return Err(DecodeError::BadCharacter);
+    }
+    let computed = crc16(body);
+    if computed != found {
+        return Err(DecodeError::ChecksumMismatch { computed, found });
+    }
+
+    let mut fields = body.split(|&b| b == b',');
+    let seq = fields
+        .next()
+        .and_then(|s| parse_u(s, u16::MAX as u64))
+        .ok_or(DecodeError::Syntax)? as u16;
+    let letter = match fields.next() {
+        Some([l]) if l.is_ascii_uppercase() => *l,
+        _ => return Err(DecodeError::Syntax),
+    };
+    let mut args = [&b""[..]; 6];
+    let mut count = 0;
+    for f in fields {
+        if count == args.len() {
+            return Err(DecodeError::BadArgument { seq, letter });
+        }
+        args[count] = f;
+        count += 1;
+    }
+    let bad = DecodeError::BadArgument { seq, letter };
+    let want = |k: usize| if count == k { Ok(()) } else { Err(bad) };
+    let u = |i: usize, max: u64| parse_u(args[i], max).ok_or(bad);
+    let i = |i: usize, bound: i64| parse_i(args[i], bound).ok_or(bad);
+    let msg = match letter {
+        b'M' => {
+            want(3)?;
+            Message::Motors {
+                robot: u(0, 255)? as u8,
+                left: i(1, MOTOR_MAX as i64)? as i16,
+                right: i(2, MOTOR_MAX as i64)? as i16,
+            }
+        }
+        b'S' => {
+            want(0)?;
+            Message::StopAll
+        }
+        b'L' => {
+            want(4)?;
+            Message::Led {
+                robot: u(0, 255)? as u8,
+                r: u(1, 255)? as u8,
+                g: u(2, 255)? as u8,
+                b: u(3, 255)? as u8,
+            }
+        }
+        b'P' => {
+            want(0)?;
+            Message::Ping
+        }
+        b'T' => {
+            want(1)?;
+            Message::Tick {
+                dt_us: u(0, u32::MAX as u64)? as u32,
+            }
+        }
+        b'A' => {
+            want(0)?;
+            Message::Ack
+        }
+        b'R' => {
+            want(1)?;
+            Message::Pong {
+                uptime_ms: u(0, u32::MAX as u64)? as u32,
+            }
+        }
+        b'D' => {
+            want(6)?;
+            let t = Telemetry {
+                robot: u(0, 255)? as u8,
+                robots: u(1, 255)? as u8,
+                x_um: i(2, i32::MAX as i64)? as i32,
+                y_um: i(3, i32::MAX as i64)? as i32,
+                heading_urad: i(4, HEADING_MAX_URAD as i64)? as i32,
+                time_us: u(5, u64::MAX)?,
+            };
+            if t.robot >= t.robots {
+                return Err(bad);
+            }
+            Message::Telemetry(t)
+        }
+        b'E' => {
+            want(1)?;
+            Message::Error {
+                code: ErrorCode(u(0, 255)? as u8),
+            }
+        }
+        _ => return Err(DecodeError::UnknownType { seq, letter }),
+    };
+    Ok(Frame { seq, msg })
+}
+
+/// Splits a byte stream into lines of at most [`MAX_LINE`] bytes and decodes each. An
+/// over-long line is dropped whole (up to its `\n`) and reported once as
+/// [`DecodeError::TooLong`]. One trailing `\r` is ignored (MakeCode's `writeLine` sends
+/// `\r\n`); empty lines are skipped. Fixed memory, no allocation.
+#[derive(Clone)]
+pub struct LineReader {
+    buf: [u8; MAX_LINE],
+    len: usize,
+    overflow: bool,
+}
+
+impl Default for LineReader {
+    fn default() -> Self {
+        LineReader {
+            buf: [0; MAX_LINE],
+            len: 0,
+            overflow: false,
+        }
+    }
+}
+
+impl LineReader {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feed received bytes; `on_line` gets one result per completed line.
+    pub fn feed(&mut self, bytes: &[u8], mut on_line: impl FnMut(Result<Frame, DecodeError>)) {
+        self.feed_raw(bytes, |line| on_line(line.and_then(decode)));
+    }
+
+    /// Like [`LineReader::feed`] but hands over each line undecoded (without `\n` or the
+    /// trailing `\r`), so a caller may inspect or alter it first (the emulator's faults).
+    pub fn feed_raw(&mut self, bytes: &[u8], mut on_line: impl FnMut(Result<&[u8], DecodeError>)) {
+        for &b in bytes {
+            if b == b'\n' {
+                if self.overflow {
+                    on_line(Err(DecodeError::TooLong));
+                } else {
+                    let mut line = &self.buf[..self.len];
+                    if let [head @ .., b'\r'] = line {
+                        line = head;
+                    }
+                    if !line.is_empty() {
+                        on_line(Ok(line));
+                    }
+                }
+                self.len = 0;
+                self.overflow = false;
+            } else if self.overflow {
+                continue;
+            } else if self.len < MAX_LINE {
+                self.buf[self.len] = b;
+                self.len += 1;
+            } else {
+                self.overflow = true;
+            }
+        }
+    }
+
+    /// Forget a partial line (after a reconnect).
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.overflow = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crc_check_value() {
+        assert_eq!(crc16(b"123456789"), 0x29B1);
+    }
+
+    #[test]
+    fn documented_examples() {
+        // These exact bytes appear in docs/protocol.md.
+        let m = Frame::new(
+            17,
+            Message::Motors {
+                robot: 0,
+                left: 120,
+                right: -80,
+            },
+        );
+        assert_eq!(m.encode().as_bytes(), b"$17,M,0,120,-80*608A\n");
+        assert_eq!(
+            Frame::new(3, Message::Ping).encode().as_bytes(),
+            b"$3,P*4917\n"
+        );
+        assert_eq!(
+            Frame::new(0, Message::StopAll).encode().as_bytes(),
+            b"$0,S*2024\n"
+        );
+        assert_eq!(
+            Frame::new(17, Message::Ack).encode().as_bytes(),
+            b"$17,A*85C6\n"
+        );
+    }
+
+    #[test]
+    fn longest_frame_fits() {
+        let t = Telemetry {
+            robot: 254,
+            robots: 255,
+            x_um: i32::MIN + 1,
+            y_um: -i32::MAX,
+            heading_urad: -HEADING_MAX_URAD,
+            time_us: u64::MAX,
+        };
+        let e = Frame::new(u16::MAX, Message::Telemetry(t)).encode();
+        assert!(e.len() <= MAX_FRAME, "{}", e.len());
+        assert_eq!(
+            decode(&e[..e.len() - 1]).unwrap().msg,
+            Message::Telemetry(t)
+        );
+    }
+
+    #[test]
+    fn refuses_non_canonical_numbers() {
+        for body in [
+            "01,P",
+            "1,M,0,07,1",
+            "1,M,0,-0,1",
+            "1,M,0,256,1",
+            "1,M,0,1",
+            "1,PP",
+        ] {
+            let line = format!("${body}*{:04X}", crc16(body.as_bytes()));
+            assert!(decode(line.as_bytes()).is_err(), "{line}");
+        }
+    }
+
+    #[test]
+    fn unknown_type_keeps_seq() {
+        let line = format!("$9,Z*{:04X}", crc16(b"9,Z"));
+        let err = decode(line.as_bytes()).unwrap_err();
+        assert_eq!(err.reply(), (9, ErrorCode::UNKNOWN_TYPE));
+    }
+
+    #[test]
+    fn line_reader_handles_crlf_overflow_and_split_input() {
+        let mut r = LineReader::new();
+        let mut got = Vec::new();
+        let f = Frame::new(5, Message::Ping).encode();
+        let mut stream = Vec::new();
+        stream.extend_from_slice(&f[..f.len() - 1]);
+        stream.extend_from_slice(b"\r\n");
+        stream.extend(std::iter::repeat_n(b'x', 300));
+        stream.push(b'\n');
+        stream.extend_from_slice(&f);
+        for chunk in stream.chunks(7) {
+            r.feed(chunk, |x| got.push(x));
+        }
+        assert_eq!(
+            got,
+            vec![
+                Ok(Frame::new(5, Message::Ping)),
+                Err(DecodeError::TooLong),
+                Ok(Frame::new(5, Message::Ping))
+            ]
+        );
+    }
+}

@@ -168,6 +168,7 @@ fn real_time_link_streams_telemetry_and_heartbeats() {
     let emu = emulate("realtime", 2, false, Faults::default());
     let mut b = MicrobitBackend::open(host(&emu.link, false)).unwrap();
     let start = b.observe().unwrap();
+    let t_cmd = Instant::now();
     b.command(&[MotorCommand {
         robot: 1,
         left: 255,
@@ -180,6 +181,7 @@ fn real_time_link_streams_telemetry_and_heartbeats() {
     }
     let waited = t0.elapsed();
     let end = b.observe().unwrap();
+    let t_end = Instant::now();
     let stats = b.stats().clone();
     drop(b);
     let r = emu.finish();
@@ -189,8 +191,12 @@ fn real_time_link_streams_telemetry_and_heartbeats() {
         "advance waits real time"
     );
     let moved = end.poses[1].x_m - start.poses[1].x_m;
-    // 0.5 m/s for ~0.6 s of wall time (the emulator steps in 10 ms; allow scheduling slack).
-    assert!(moved > 0.2 && moved < 0.6, "robot 1 moved {moved} m");
+    // 0.5 m/s while commanded, in 10 ms world steps; a loaded machine may skip steps, never add.
+    let most = 0.5 * t_end.duration_since(t_cmd).as_secs_f64() + 0.02;
+    assert!(
+        moved > 0.15 && moved <= most,
+        "robot 1 moved {moved} m (at most {most})"
+    );
     assert!(
         (end.poses[0].x_m - start.poses[0].x_m).abs() < 1e-9,
         "robot 0 held still"
@@ -205,6 +211,13 @@ fn real_time_link_streams_telemetry_and_heartbeats() {
         r.watchdog_stops
     );
     assert!(stats.telemetry > 20 && stats.rtt_samples >= 5, "{stats:?}");
+    eprintln!(
+        "real time: {} telemetry frames in {waited:?}, rtt smoothed {:.3} ms, max {:.3} ms over {} samples",
+        stats.telemetry,
+        stats.rtt_smoothed_ms.unwrap(),
+        stats.rtt_max_ms,
+        stats.rtt_samples
+    );
 }
 
 #[test]
@@ -215,7 +228,11 @@ fn silent_disconnect_is_link_lost_and_the_robots_stop() {
     };
     let emu = emulate("silent", 2, false, faults);
     let o = host(&emu.link, false);
-    let bound = o.reply_budget + o.reconnect_attempts * (o.reconnect_wait + o.reply_budget);
+    // The next request comes within one refresh; then one budget, then each reconnect.
+    let bound = o.refresh
+        + o.reply_budget
+        + o.reconnect_attempts * (o.reconnect_wait + o.reply_budget)
+        + Duration::from_millis(400); // scheduling slack on a loaded machine
     let mut b = MicrobitBackend::open(o).unwrap();
     let mut err = None;
     let mut last_ok = Instant::now();
@@ -252,10 +269,10 @@ fn silent_disconnect_is_link_lost_and_the_robots_stop() {
     let cut = r.disconnected_at.expect("disconnected");
     let detect = failed_at.duration_since(cut);
     assert!(
-        detect <= bound + Duration::from_millis(300),
+        detect <= bound,
         "detected after {detect:?} (bound {bound:?})"
     );
-    assert!(failed_at.duration_since(last_ok) <= bound + Duration::from_millis(300));
+    assert!(failed_at.duration_since(last_ok) <= bound);
 
     // The robot stopped by itself within 300 ms of its last valid command.
     let last_valid = r.last_valid_frame_at.unwrap();
@@ -297,8 +314,12 @@ fn hang_up_is_link_lost_quickly() {
             break;
         }
     }
+    let failed_at = Instant::now();
     drop(b);
-    emu.finish();
+    let r = emu.finish();
+    let detect = failed_at.duration_since(r.disconnected_at.expect("hung up"));
+    // A hang-up is seen at once (read error); only the reconnect attempt takes time.
+    assert!(detect < Duration::from_millis(500), "{detect:?}");
     let err = err.expect("link lost");
     assert!(matches!(err, BackendError::LinkLost(_)), "{err}");
     assert!(err.to_string().contains("reconnect"), "{err}");

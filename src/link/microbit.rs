@@ -764,3 +764,55 @@ pub fn install_signal_stop() {
         previous(info);
     }));
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn marks_microbits_by_usb_id() {
+        let usb = |vid, pid| serialport::SerialPortInfo {
+            port_name: "/dev/ttyACM0".into(),
+            port_type: serialport::SerialPortType::UsbPort(serialport::UsbPortInfo {
+                vid,
+                pid,
+                serial_number: Some("9904".into()),
+                manufacturer: Some("ARM".into()),
+                product: Some("BBC micro:bit CMSIS-DAP".into()),
+            }),
+        };
+        let p = port_info(usb(0x0D28, 0x0204));
+        assert!(p.is_microbit);
+        assert_eq!(
+            p.description,
+            "USB 0d28:0204 ARM BBC micro:bit CMSIS-DAP (serial 9904)"
+        );
+        assert!(p.to_string().contains("micro:bit"));
+        assert!(!port_info(usb(0x0403, 0x6001)).is_microbit);
+    }
+
+    #[test]
+    fn telemetry_feed_needs_every_robot_and_fresh_poses() {
+        let table = Arc::new(Mutex::new(TelemetryTable::default()));
+        let mut feed = TelemetryFeed {
+            table: table.clone(),
+            max_age: Duration::from_secs(1),
+        };
+        assert!(feed.poses().is_err());
+        let t = |robot, x_um| Telemetry {
+            robot,
+            robots: 2,
+            x_um,
+            y_um: 0,
+            heading_urad: 0,
+            time_us: 1_000,
+        };
+        table.lock().unwrap().store(t(0, 5));
+        assert!(feed.poses().unwrap_err().to_string().contains("robot 1"));
+        table.lock().unwrap().store(t(1, 7));
+        let obs = feed.poses().unwrap();
+        assert_eq!(obs.poses.len(), 2);
+        assert!((obs.poses[1].x_m - 7e-6).abs() < 1e-12);
+        assert!((obs.time_s - 1e-3).abs() < 1e-12);
+    }
+}

@@ -545,6 +545,44 @@ mod tests {
             Frame::new(17, Message::Ack).encode().as_bytes(),
             b"$17,A*85C6\n"
         );
+        let pong = Frame::new(3, Message::Pong { uptime_ms: 52113 });
+        assert_eq!(pong.encode().as_bytes(), b"$3,R,52113*334D\n");
+        let led = Frame::new(
+            5,
+            Message::Led {
+                robot: 1,
+                r: 255,
+                g: 0,
+                b: 0,
+            },
+        );
+        assert_eq!(led.encode().as_bytes(), b"$5,L,1,255,0,0*8508\n");
+        let tick = Frame::new(42, Message::Tick { dt_us: 50_000 });
+        assert_eq!(tick.encode().as_bytes(), b"$42,T,50000*59A4\n");
+        let t = Telemetry {
+            robot: 0,
+            robots: 3,
+            x_um: 1_250_000,
+            y_um: -340_500,
+            heading_urad: 1_570_796,
+            time_us: 12_500_000,
+        };
+        assert_eq!(
+            Frame::new(42, Message::Telemetry(t)).encode().as_bytes(),
+            b"$42,D,0,3,1250000,-340500,1570796,12500000*EC66\n"
+        );
+        assert_eq!(
+            Frame::new(42, Message::Ack).encode().as_bytes(),
+            b"$42,A*D273\n"
+        );
+        let nak = Frame::new(
+            0,
+            Message::Error {
+                code: ErrorCode::BAD_FRAME,
+            },
+        );
+        assert_eq!(nak.encode().as_bytes(), b"$0,E,1*F63A\n");
+        assert_eq!(&crate::link::microbit::STOP_FRAME, b"$0,S*2024\n");
     }
 
     #[test]

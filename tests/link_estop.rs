@@ -1,0 +1,70 @@
+//! Stopping paths of `MicrobitBackend`: `emergency_stop` (what a signal handler calls) and
+//! `Drop`. In its own test binary because `emergency_stop` writes to every open port of
+//! the process.
+
+mod link_support;
+
+use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+use amrlab::link::{Emulator, EmulatorOptions, MicrobitBackend, MicrobitOptions, emergency_stop};
+use amrlab::robot::{Backend, MotorCommand};
+use link_support::{CommandLog, PointWorld, link_path};
+
+fn stopped_since(log: &CommandLog, since: Instant) -> Option<Instant> {
+    log.lock()
+        .unwrap()
+        .iter()
+        .find(|(t, c)| *t >= since && c[0].left == 0 && c[0].right == 0)
+        .map(|(t, _)| *t)
+}
+
+#[test]
+fn emergency_stop_and_drop_stop_the_robots_at_once() {
+    let link = link_path("estop");
+    let world = PointWorld::new(1);
+    let log = world.log.clone();
+    let emu = Emulator::start(EmulatorOptions::new(&link), Box::new(world)).unwrap();
+    let stop = emu.stop_handle();
+    let thread = std::thread::spawn(move || emu.run().unwrap());
+
+    let go = MotorCommand {
+        robot: 0,
+        left: 150,
+        right: 150,
+    };
+    let mut b = MicrobitBackend::open(MicrobitOptions::path(&link)).unwrap();
+    b.command(&[go]).unwrap();
+    let t0 = Instant::now();
+    emergency_stop();
+    std::thread::sleep(Duration::from_millis(100));
+    let at = stopped_since(&log, t0).expect("emergency stop reached the robots");
+    assert!(
+        at.duration_since(t0) < Duration::from_millis(100),
+        "well before the 250 ms watchdog"
+    );
+
+    b.command(&[go]).unwrap();
+    let t1 = Instant::now();
+    drop(b);
+    std::thread::sleep(Duration::from_millis(100));
+    let at = stopped_since(&log, t1).expect("drop stopped the robots");
+    assert!(at.duration_since(t1) < Duration::from_millis(100));
+
+    stop.store(true, Ordering::Relaxed);
+    let r = thread.join().unwrap();
+    assert!(
+        r.watchdog_stops.is_empty(),
+        "stopped by frames, not by the watchdog: {:?}",
+        r.watchdog_stops
+    );
+}
+
+#[test]
+fn list_ports_does_not_panic() {
+    for p in amrlab::link::list_ports() {
+        assert!(!p.path.is_empty());
+        let row = p.to_string();
+        assert!(row.contains(&p.path));
+    }
+}

@@ -68,3 +68,58 @@ fn list_ports_does_not_panic() {
         assert!(row.contains(&p.path));
     }
 }
+
+const CHILD_ENV: &str = "AMRLAB_ESTOP_CHILD_LINK";
+
+/// Runs only as the child of `sigint_stops_the_robots`: drive, then take a SIGINT.
+#[test]
+fn child_takes_sigint() {
+    let Ok(link) = std::env::var(CHILD_ENV) else {
+        return; // an ordinary test run: nothing to do
+    };
+    let mut b = MicrobitBackend::open(MicrobitOptions::path(link)).unwrap();
+    b.command(&[MotorCommand {
+        robot: 0,
+        left: 150,
+        right: 150,
+    }])
+    .unwrap();
+    amrlab::link::install_signal_stop();
+    // SAFETY: raising a signal on ourselves; the handler ends the process.
+    unsafe { libc::raise(libc::SIGINT) };
+    unreachable!("SIGINT must end the process");
+}
+
+#[test]
+fn sigint_stops_the_robots() {
+    use std::os::unix::process::ExitStatusExt;
+    let link = link_path("sigint");
+    let world = PointWorld::new(1);
+    let log = world.log.clone();
+    let emu = Emulator::start(EmulatorOptions::new(&link), Box::new(world)).unwrap();
+    let stop = emu.stop_handle();
+    let thread = std::thread::spawn(move || emu.run().unwrap());
+
+    let t0 = Instant::now();
+    let status = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "child_takes_sigint",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env(CHILD_ENV, &link)
+        .status()
+        .unwrap();
+    assert_eq!(status.signal(), Some(libc::SIGINT), "{status:?}");
+    std::thread::sleep(Duration::from_millis(400)); // past the watchdog
+    stop.store(true, Ordering::Relaxed);
+    let r = thread.join().unwrap();
+
+    let moved = log.lock().unwrap().iter().any(|(_, c)| c[0].left == 150);
+    assert!(moved, "the child drove the robot");
+    assert!(stopped_since(&log, t0).is_some());
+    // No Drop ran in the killed child: only the signal handler's frame can have stopped it
+    // before the watchdog would have.
+    assert!(r.watchdog_stops.is_empty(), "{:?}", r.watchdog_stops);
+}

@@ -371,3 +371,38 @@ fn random_bytes_on_the_wire_do_not_hurt_the_emulator() {
     let r = emu.finish();
     assert!(r.frames_bad > 9_000, "{r:?}");
 }
+
+#[test]
+fn real_time_link_tolerates_corruption_and_drops() {
+    let faults = Faults {
+        drop_prob: 0.05,
+        corrupt_prob: 0.10,
+        seed: 11,
+        ..Faults::default()
+    };
+    let emu = emulate("rtfaults", 1, false, faults);
+    let mut o = host(&emu.link, false);
+    o.reply_timeout = Duration::from_millis(25);
+    let mut b = MicrobitBackend::open(o).unwrap();
+    let start = b.observe().unwrap();
+    for _ in 0..10 {
+        b.command(&[MotorCommand {
+            robot: 0,
+            left: 255,
+            right: 255,
+        }])
+        .unwrap();
+        b.advance(0.08).unwrap();
+    }
+    let end = b.observe().unwrap();
+    let stats = b.stats().clone();
+    drop(b);
+    let r = emu.finish();
+    assert!(end.poses[0].x_m - start.poses[0].x_m > 0.2, "{end:?}");
+    assert!(
+        r.corrupted_in + r.corrupted_out > 0 && stats.retransmits > 0,
+        "{stats:?}"
+    );
+    // Refreshes kept robot 0 going: it never fell to its watchdog while driven.
+    assert!(r.watchdog_stops.is_empty(), "{:?}", r.watchdog_stops);
+}

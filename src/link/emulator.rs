@@ -99,6 +99,31 @@ impl EmulatorOptions {
             stop: Arc::new(AtomicBool::new(false)),
         }
     }
+
+    /// Check values that come from the command line; the message names the option.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, p) in [
+            ("--drop", self.faults.drop_prob),
+            ("--corrupt", self.faults.corrupt_prob),
+        ] {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(format!("{name} is a probability in 0..=1, found {p}"));
+            }
+        }
+        if !(self.telemetry_hz > 0.0 && self.telemetry_hz <= 1000.0) {
+            return Err(format!(
+                "--telemetry-hz must be in (0, 1000], found {}",
+                self.telemetry_hz
+            ));
+        }
+        if self.step.is_zero() || self.step > Duration::from_secs(1) {
+            return Err(format!(
+                "--step must be in 1 ms..=1 s, found {:?}",
+                self.step
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A robot stopped by the watchdog.
@@ -136,6 +161,8 @@ pub struct EmulatorReport {
 
 #[derive(Debug, thiserror::Error)]
 pub enum EmulatorError {
+    #[error("{0}")]
+    Options(String),
     #[error("cannot open a pseudo-terminal: {0}")]
     Pty(io::Error),
     #[error("cannot create the link {path}: {source}")]
@@ -192,6 +219,7 @@ impl Emulator {
         opts: EmulatorOptions,
         mut world: Box<dyn Backend>,
     ) -> Result<Self, EmulatorError> {
+        opts.validate().map_err(EmulatorError::Options)?;
         let (master, slave) = open_pty().map_err(EmulatorError::Pty)?;
         let slave_path = tty_name(&slave).map_err(EmulatorError::Pty)?;
         make_link(&slave_path, &opts.link).map_err(|source| EmulatorError::Link {

@@ -23,7 +23,10 @@ fn message() -> impl Strategy<Value = Message> {
         Just(Message::Ping),
         any::<u32>().prop_map(|dt_us| Message::Tick { dt_us }),
         Just(Message::Ack),
-        any::<u32>().prop_map(|uptime_ms| Message::Pong { uptime_ms }),
+        (any::<u32>(), any::<u8>()).prop_map(|(uptime_ms, radio_group)| Message::Pong {
+            uptime_ms,
+            radio_group
+        }),
         (
             1u8..=255,
             any::<u8>(),
@@ -133,7 +136,13 @@ fn single_byte_corruption_exhaustive() {
         Frame::new(3, Message::Ping),
         Frame::new(42, Message::Tick { dt_us: 50_000 }),
         Frame::new(42, Message::Ack),
-        Frame::new(3, Message::Pong { uptime_ms: 52_113 }),
+        Frame::new(
+            3,
+            Message::Pong {
+                uptime_ms: 52_113,
+                radio_group: 42,
+            },
+        ),
         Frame::new(
             42,
             Message::Telemetry(Telemetry {

@@ -406,3 +406,23 @@ fn real_time_link_tolerates_corruption_and_drops() {
     // Refreshes kept robot 0 going: it never fell to its watchdog while driven.
     assert!(r.watchdog_stops.is_empty(), "{:?}", r.watchdog_stops);
 }
+
+#[test]
+fn open_checks_the_relays_radio_group() {
+    let emu = emulate("group", 1, true, Faults::default());
+    let mut o = host(&emu.link, true);
+    o.radio_group = Some(7);
+    let err = MicrobitBackend::open(o.clone())
+        .err()
+        .expect("group mismatch");
+    assert!(
+        err.to_string()
+            .contains("radio group 42 but the experiment says 7"),
+        "{err}"
+    );
+    o.radio_group = Some(42);
+    let b = MicrobitBackend::open(o).unwrap();
+    assert_eq!(b.stats().relay_radio_group, Some(42));
+    drop(b);
+    emu.finish();
+}

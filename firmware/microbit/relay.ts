@@ -217,7 +217,7 @@ function handleLine(line: string): void {
         if (args != 0) {
             reply(seq, "E," + E_BAD_ARGUMENT)
         } else {
-            reply(seq, "R," + input.runningTime())
+            reply(seq, "R," + input.runningTime() + "," + RADIO_GROUP)
         }
     } else if (t == "T" || t == "A" || t == "R" || t == "D" || t == "E") {
         reply(seq, "E," + E_UNSUPPORTED) // T is the emulator's lockstep tick

@@ -84,6 +84,8 @@ pub struct EmulatorOptions {
     /// while the host has spoken in the last second.
     pub telemetry_hz: f64,
     pub faults: Faults,
+    /// Radio group the emulated relay reports in its pongs (default 42, the firmware's).
+    pub radio_group: u8,
     /// Set it to end [`Emulator::run`] (e.g. from a Ctrl-C handler).
     pub stop: Arc<AtomicBool>,
 }
@@ -96,6 +98,7 @@ impl EmulatorOptions {
             step: Duration::from_millis(10),
             telemetry_hz: 50.0,
             faults: Faults::default(),
+            radio_group: super::DEFAULT_RADIO_GROUP,
             stop: Arc::new(AtomicBool::new(false)),
         }
     }
@@ -446,7 +449,14 @@ impl Emulator {
             }
             Message::Ping => {
                 let uptime_ms = self.started.elapsed().as_millis().min(u32::MAX as u128) as u32;
-                self.send(Frame::new(seq, Message::Pong { uptime_ms }));
+                let radio_group = self.opts.radio_group;
+                self.send(Frame::new(
+                    seq,
+                    Message::Pong {
+                        uptime_ms,
+                        radio_group,
+                    },
+                ));
             }
             Message::Tick { dt_us } => {
                 if !self.opts.lockstep {

@@ -134,6 +134,9 @@ pub struct MicrobitOptions {
     pub lockstep: bool,
     /// Telemetry older than this is refused by the [`TelemetryFeed`] (default 1 s).
     pub max_pose_age: Duration,
+    /// The radio group the experiment expects (`[robot] radio_group`); `open` fails if the
+    /// relay's firmware reports another. `None`: accept any.
+    pub radio_group: Option<u8>,
 }
 
 impl MicrobitOptions {
@@ -149,6 +152,7 @@ impl MicrobitOptions {
             reconnect_wait: Duration::from_millis(200),
             lockstep: false,
             max_pose_age: Duration::from_secs(1),
+            radio_group: None,
         }
     }
 
@@ -237,6 +241,9 @@ pub struct LinkStats {
     pub rtt_smoothed_ms: Option<f64>,
     pub rtt_max_ms: f64,
     pub rtt_samples: u64,
+    /// Radio group and uptime from the relay's last pong.
+    pub relay_radio_group: Option<u8>,
+    pub relay_uptime_ms: Option<u32>,
 }
 
 impl LinkStats {
@@ -300,6 +307,16 @@ impl MicrobitBackend {
                 b.path.display()
             ))
         })?;
+        if let (Some(want), Some(got)) = (b.opts.radio_group, b.stats.relay_radio_group)
+            && want != got
+        {
+            return Err(BackendError::Other(format!(
+                "the relay on {} uses radio group {got} but the experiment says {want}: \
+                 set RADIO_GROUP = {want} in firmware/microbit/relay.ts and robot.ts and reflash, \
+                 or change radio_group",
+                b.path.display()
+            )));
+        }
         Ok(b)
     }
 
@@ -474,7 +491,17 @@ impl MicrobitBackend {
                                 }
                                 got[t.robot as usize] = true;
                             }
-                            Message::Ack | Message::Pong { .. } if f.seq == seq => {
+                            Message::Pong {
+                                uptime_ms,
+                                radio_group,
+                            } if f.seq == seq => {
+                                self.stats.relay_uptime_ms = Some(uptime_ms);
+                                self.stats.relay_radio_group = Some(radio_group);
+                                self.stats.replies += 1;
+                                self.stats.rtt(sent_at.elapsed());
+                                acked = true;
+                            }
+                            Message::Ack if f.seq == seq => {
                                 self.stats.replies += 1;
                                 self.stats.rtt(sent_at.elapsed());
                                 acked = true;

@@ -11,6 +11,9 @@ pub mod emulator;
 pub mod microbit;
 pub mod protocol;
 
+/// The radio group of `firmware/microbit/relay.ts` and `robot.ts` as shipped.
+pub const DEFAULT_RADIO_GROUP: u8 = 42;
+
 pub use emulator::{
     Emulator, EmulatorError, EmulatorOptions, EmulatorReport, Faults, run_emulator,
 };

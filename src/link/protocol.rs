@@ -145,8 +145,9 @@ pub enum Message {
     Tick { dt_us: u32 },
     /// `A`: the frame with this seq was taken.
     Ack,
-    /// `R,uptime_ms`: answer to `P`.
-    Pong { uptime_ms: u32 },
+    /// `R,uptime_ms,radio_group`: answer to `P`, with the relay's running time and the
+    /// radio group its firmware uses (so the host can check the experiment's).
+    Pong { uptime_ms: u32, radio_group: u8 },
     /// `D,robot,robots,x_um,y_um,heading_urad,time_us`: a pose.
     Telemetry(Telemetry),
     /// `E,code`: the frame with this seq (0 if unreadable) was refused.
@@ -244,7 +245,10 @@ impl Frame {
             Message::Motors { robot, left, right } => write!(c, ",{robot},{left},{right}"),
             Message::Led { robot, r, g, b } => write!(c, ",{robot},{r},{g},{b}"),
             Message::Tick { dt_us } => write!(c, ",{dt_us}"),
-            Message::Pong { uptime_ms } => write!(c, ",{uptime_ms}"),
+            Message::Pong {
+                uptime_ms,
+                radio_group,
+            } => write!(c, ",{uptime_ms},{radio_group}"),
             Message::Telemetry(t) => write!(
                 c,
                 ",{},{},{},{},{},{}",
@@ -414,9 +418,10 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
             Message::Ack
         }
         b'R' => {
-            want(1)?;
+            want(2)?;
             Message::Pong {
                 uptime_ms: u(0, u32::MAX as u64)? as u32,
+                radio_group: u(1, 255)? as u8,
             }
         }
         b'D' => {
@@ -545,8 +550,14 @@ mod tests {
             Frame::new(17, Message::Ack).encode().as_bytes(),
             b"$17,A*85C6\n"
         );
-        let pong = Frame::new(3, Message::Pong { uptime_ms: 52113 });
-        assert_eq!(pong.encode().as_bytes(), b"$3,R,52113*334D\n");
+        let pong = Frame::new(
+            3,
+            Message::Pong {
+                uptime_ms: 52113,
+                radio_group: 42,
+            },
+        );
+        assert_eq!(pong.encode().as_bytes(), b"$3,R,52113,42*CB82\n");
         let led = Frame::new(
             5,
             Message::Led {

@@ -51,7 +51,7 @@ test('ping is answered with a pong', () => {
   relay.hostWrite(frame(3, 'P'));
   ether.run(2);
   const [line] = relay.hostRead();
-  assert.match(line, /^\$3,R,\d+\*[0-9A-F]{4}$/);
+  assert.match(line, /^\$3,R,\d+,42\*[0-9A-F]{4}$/);
 });
 
 test('corrupted and malformed frames are refused and send nothing', () => {

@@ -4,6 +4,7 @@
 pub mod control;
 pub mod experiment;
 pub mod grid;
+pub mod link;
 pub mod optim;
 pub mod plan;
 pub mod robot;

@@ -6,7 +6,7 @@ mod movingai;
 mod scen;
 
 pub use movingai::{MapError, parse_map, read_map, write_map};
-pub use scen::{Problem, ScenError, Scenario, read_scen};
+pub use scen::{Problem, ScenError, Scenario, parse_scen, read_scen};
 
 use std::f64::consts::SQRT_2;
 
@@ -321,7 +321,10 @@ mod tests {
         assert_eq!(Move::ALL[0].delta(), (0, -1));
         assert_eq!(Move::ALL[3].delta(), (1, 1));
         assert!(Move::NE.is_diagonal() && !Move::E.is_diagonal());
-        assert_eq!(Move::between(Cell::new(2, 2), Cell::new(1, 3)), Some(Move::SW));
+        assert_eq!(
+            Move::between(Cell::new(2, 2), Cell::new(1, 3)),
+            Some(Move::SW)
+        );
         assert_eq!(Move::between(Cell::new(2, 2), Cell::new(4, 2)), None);
     }
 
@@ -351,7 +354,12 @@ mod tests {
 
     #[test]
     fn length_and_turns() {
-        let p = [Cell::new(0, 0), Cell::new(1, 1), Cell::new(2, 1), Cell::new(3, 1)];
+        let p = [
+            Cell::new(0, 0),
+            Cell::new(1, 1),
+            Cell::new(2, 1),
+            Cell::new(3, 1),
+        ];
         assert!((path_length(&p) - (SQRT_2 + 2.0)).abs() < 1e-12);
         assert_eq!(path_turns(&p), 1);
     }

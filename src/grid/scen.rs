@@ -1,6 +1,10 @@
-//! Moving AI `.scen` files: `version 1` (or the old form, no header and a map path), then
-//! rows of bucket, map, width, height, start x, start y, goal x, goal y, optimal length.
-//! The map is found beside the `.scen` by its file name.
+//! Moving AI `.scen` files (Sturtevant 2012): a `version 1` header (the oldest files have
+//! none), then one problem a row: bucket, map, width, height, start x, start y, goal x,
+//! goal y, optimal length. Fields are tab-separated; rows split on other whitespace are
+//! accepted when that gives exactly 9 fields. The map field may be a path
+//! (`maps/dao/arena.map` in the old arena file): only its file name counts, and the map is
+//! found beside the `.scen`. Optimal lengths may be rounded (4-5 decimals in old files).
+//! CRLF line ends, a byte-order mark and a missing final newline are accepted.
 
 use super::{Cell, Grid, MapError, read_map};
 use std::path::{Path, PathBuf};
@@ -63,60 +67,125 @@ impl Scenario {
     }
 }
 
+/// Read a `.scen` file; the map path is resolved beside it (see the module doc).
 pub fn read_scen(path: &Path) -> Result<Scenario, ScenError> {
     let text = std::fs::read_to_string(path).map_err(|source| ScenError::Io {
         path: path.to_path_buf(),
         source,
     })?;
+    parse_scen(&text, path)
+}
+
+/// Parse the text of a `.scen` file. `path` names the file in errors, and its directory
+/// is where the map is looked for.
+pub fn parse_scen(text: &str, path: &Path) -> Result<Scenario, ScenError> {
     let syntax = |line: usize, message: String| ScenError::Syntax {
         path: path.to_path_buf(),
         line,
         message,
     };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut problems = Vec::new();
-    let mut map_name: Option<String> = None;
-    let mut size = (0usize, 0usize);
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.trim_end_matches('\r');
-        if line.trim().is_empty() || (i == 0 && line.starts_with("version")) {
+    // (map field, width, height, line) of the first row: every row must agree.
+    let mut first: Option<(String, usize, usize)> = None;
+    for (i, raw) in text.split('\n').enumerate() {
+        let line_no = i + 1;
+        let line = raw.strip_suffix('\r').unwrap_or(raw);
+        if line.trim().is_empty() {
             continue;
         }
-        let f: Vec<&str> = line.split('\t').collect();
-        let f: Vec<&str> = if f.len() == 9 {
-            f
+        if i == 0 && line.split_whitespace().next() == Some("version") {
+            match line.split_whitespace().nth(1).map(str::parse::<f64>) {
+                Some(Ok(v)) if v >= 1.0 => continue,
+                _ => {
+                    return Err(syntax(
+                        line_no,
+                        format!("expected `version 1`, found `{}`", line.trim()),
+                    ));
+                }
+            }
+        }
+        let tabbed: Vec<&str> = line.split('\t').collect();
+        let f: Vec<&str> = if tabbed.len() == 9 {
+            tabbed
         } else {
             line.split_whitespace().collect()
         };
         if f.len() != 9 {
             return Err(syntax(
-                i + 1,
-                format!("expected 9 fields, found {}", f.len()),
+                line_no,
+                format!(
+                    "expected 9 fields (bucket, map, width, height, start x, start y, goal x, \
+                     goal y, optimal length), found {}",
+                    f.len()
+                ),
             ));
         }
-        let num = |k: usize, what: &str| -> Result<i64, ScenError> {
-            f[k].parse::<i64>()
-                .map_err(|_| syntax(i + 1, format!("{what} must be a whole number, found `{}`", f[k])))
+        let whole = |k: usize, what: &str| -> Result<u32, ScenError> {
+            f[k].trim().parse::<u32>().map_err(|_| {
+                syntax(
+                    line_no,
+                    format!("{what} must be a whole number >= 0, found `{}`", f[k]),
+                )
+            })
         };
-        let bucket = num(0, "bucket")? as u32;
-        let w = num(2, "width")? as usize;
-        let h = num(3, "height")? as usize;
-        let start = Cell::new(num(4, "start x")? as i32, num(5, "start y")? as i32);
-        let goal = Cell::new(num(6, "goal x")? as i32, num(7, "goal y")? as i32);
-        let optimal: f64 = f[8]
-            .parse()
-            .map_err(|_| syntax(i + 1, format!("optimal length must be a number, found `{}`", f[8])))?;
-        if map_name.is_none() {
-            map_name = Some(f[1].to_string());
-            size = (w, h);
+        let bucket = whole(0, "bucket")?;
+        let (w, h) = (whole(2, "width")?, whole(3, "height")?);
+        if w == 0 || h == 0 {
+            return Err(syntax(line_no, format!("the map size {w}x{h} is empty")));
         }
+        let (sx, sy) = (whole(4, "start x")?, whole(5, "start y")?);
+        let (gx, gy) = (whole(6, "goal x")?, whole(7, "goal y")?);
+        for (what, x, y) in [("start", sx, sy), ("goal", gx, gy)] {
+            if x >= w || y >= h {
+                return Err(syntax(
+                    line_no,
+                    format!("{what} ({x}, {y}) is off the {w}x{h} map"),
+                ));
+            }
+        }
+        let optimal = f[8]
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v >= 0.0)
+            .ok_or_else(|| {
+                syntax(
+                    line_no,
+                    format!("optimal length must be a number >= 0, found `{}`", f[8]),
+                )
+            })?;
+        let (map, w, h) = (f[1].trim(), w as usize, h as usize);
+        match &first {
+            None => first = Some((map.to_string(), w, h)),
+            Some((m0, w0, h0)) if (m0.as_str(), *w0, *h0) != (map, w, h) => {
+                return Err(syntax(
+                    line_no,
+                    format!(
+                        "every row must name the same map: this row has `{map}` {w}x{h}, \
+                         the first row `{m0}` {w0}x{h0}"
+                    ),
+                ));
+            }
+            Some(_) => {}
+        }
+        // Cells fit i32: the sizes are u32 and a map larger than 64 Mi cells is refused by
+        // the map reader, but check rather than wrap.
+        let cell = |x: u32, y: u32| -> Result<Cell, ScenError> {
+            match (i32::try_from(x), i32::try_from(y)) {
+                (Ok(x), Ok(y)) => Ok(Cell::new(x, y)),
+                _ => Err(syntax(line_no, format!("cell ({x}, {y}) is too large"))),
+            }
+        };
         problems.push(Problem {
             bucket,
-            start,
-            goal,
+            start: cell(sx, sy)?,
+            goal: cell(gx, gy)?,
             optimal,
         });
     }
-    let map_name = map_name.ok_or_else(|| syntax(1, "no problems in the file".into()))?;
+    let (map_name, width, height) =
+        first.ok_or_else(|| syntax(1, "no problems in the file".into()))?;
     // The old format stores a path like `maps/dao/arena.map`: only the file name counts.
     let file_name = map_name.rsplit(['/', '\\']).next().unwrap_or(&map_name);
     let map_path = path
@@ -125,8 +194,88 @@ pub fn read_scen(path: &Path) -> Result<Scenario, ScenError> {
         .join(file_name);
     Ok(Scenario {
         map_path,
-        width: size.0,
-        height: size.1,
+        width,
+        height,
         problems,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario, ScenError> {
+        parse_scen(text, Path::new("dir/x.map.scen"))
+    }
+
+    fn line_of(e: ScenError) -> usize {
+        match e {
+            ScenError::Syntax { line, .. } => line,
+            other => panic!("expected a syntax error, got {other}"),
+        }
+    }
+
+    #[test]
+    fn new_form_with_version_line() {
+        let s = parse(
+            "version 1\n0\tarena2.map\t281\t209\t99\t159\t101\t162\t3.82842712\n\
+             3\tarena2.map\t281\t209\t5\t6\t5\t6\t0.00000000\n",
+        )
+        .unwrap();
+        assert_eq!(s.map_path, Path::new("dir/arena2.map"));
+        assert_eq!((s.width, s.height), (281, 209));
+        assert_eq!(s.problems.len(), 2);
+        let p = &s.problems[0];
+        assert_eq!(
+            (p.bucket, p.start, p.goal),
+            (0, Cell::new(99, 159), Cell::new(101, 162))
+        );
+        assert!((p.optimal - 3.82842712).abs() < 1e-12);
+        assert_eq!((s.problems[1].bucket, s.problems[1].optimal), (3, 0.0));
+    }
+
+    #[test]
+    fn old_form_map_path_rounded_lengths_crlf_no_header_no_final_newline() {
+        // The old arena file: the map field is a path, lengths have 0-5 decimals.
+        let rows = "0\tmaps/dao/arena.map\t49\t49\t1\t11\t1\t12\t1\r\n\
+                    0\tmaps/dao/arena.map\t49\t49\t1\t13\t4\t12\t3.41421";
+        for text in [rows.to_string(), format!("version 1.0\r\n{rows}")] {
+            let s = parse(&text).unwrap();
+            assert_eq!(s.map_path, Path::new("dir/arena.map"));
+            assert_eq!(s.problems.len(), 2);
+            assert_eq!(s.problems[0].optimal, 1.0);
+            assert_eq!(s.problems[1].optimal, 3.41421);
+            assert_eq!(s.problems[1].goal, Cell::new(4, 12));
+        }
+        // Space-separated rows, a Windows map path and a BOM.
+        let s = parse("\u{feff}version 1\n1 maps\\dao\\arena.map 49 49 1 2 3 4 2.5\n").unwrap();
+        assert_eq!(s.map_path, Path::new("dir/arena.map"));
+        assert_eq!(s.problems[0].bucket, 1);
+    }
+
+    #[test]
+    fn faults_name_the_line() {
+        let row = "0\ta.map\t4\t4\t0\t0\t1\t1\t1.41421356";
+        assert_eq!(line_of(parse("").unwrap_err()), 1);
+        assert_eq!(line_of(parse("version one\n").unwrap_err()), 1);
+        assert_eq!(
+            line_of(parse(&format!("version 1\n{row}\n0\ta.map\t4\t4\t0\t0\n")).unwrap_err()),
+            3
+        );
+        let bad = [
+            "x\ta.map\t4\t4\t0\t0\t1\t1\t1",   // bucket
+            "0\ta.map\t-4\t4\t0\t0\t1\t1\t1",  // negative width
+            "0\ta.map\t0\t4\t0\t0\t0\t0\t0",   // empty map
+            "0\ta.map\t4\t4\t4\t0\t1\t1\t1",   // start off the map
+            "0\ta.map\t4\t4\t0\t0\t1\t9\t1",   // goal off the map
+            "0\ta.map\t4\t4\t0\t0\t1\t1\tnan", // length not finite
+            "0\ta.map\t4\t4\t0\t0\t1\t1\t-1",  // negative length
+            "0\tb.map\t4\t4\t0\t0\t1\t1\t1",   // another map
+            "0\ta.map\t5\t4\t0\t0\t1\t1\t1",   // another size
+        ];
+        for b in bad {
+            let e = parse(&format!("version 1\n{row}\n{b}\n")).unwrap_err();
+            assert!(e.to_string().starts_with("dir/x.map.scen:3: "), "{b}: {e}");
+        }
+    }
 }

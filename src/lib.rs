@@ -1,6 +1,7 @@
 //! amrlab: Q-learning path-planning experiments for mobile robots (Low, Ong & Low), from a
 //! terminal. See README.md for the tour and DESIGN notes.
 
+pub mod experiment;
 pub mod grid;
 pub mod plan;
 pub mod robot;

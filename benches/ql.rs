@@ -6,9 +6,9 @@
 
 use amrlab::Rng;
 use amrlab::grid::read_scen;
+use amrlab::plan::GridWorld;
 use amrlab::plan::ql::{QlParams, run_episode};
 use amrlab::plan::qtable::QTable;
-use amrlab::plan::GridWorld;
 use divan::counter::ItemsCount;
 use rand::SeedableRng;
 use std::path::Path;

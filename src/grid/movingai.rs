@@ -96,7 +96,9 @@ pub fn parse_map(text: &str) -> Result<Grid, MapError> {
                     return Err(err(
                         line_no,
                         x + 1,
-                        format!("unknown terrain `{other}` (allowed: . G S passable, @ O T W blocked)"),
+                        format!(
+                            "unknown terrain `{other}` (allowed: . G S passable, @ O T W blocked)"
+                        ),
                     ));
                 }
             };
@@ -130,7 +132,11 @@ pub fn write_map(grid: &Grid) -> String {
     );
     for y in 0..grid.height() as i32 {
         for x in 0..grid.width() as i32 {
-            out.push(if grid.is_free(Cell::new(x, y)) { '.' } else { '@' });
+            out.push(if grid.is_free(Cell::new(x, y)) {
+                '.'
+            } else {
+                '@'
+            });
         }
         out.push('\n');
     }

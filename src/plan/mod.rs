@@ -5,8 +5,8 @@ pub mod astar;
 pub mod ql;
 pub mod qtable;
 
-use crate::grid::{Cell, Grid, Transitions, path_length, path_turns};
 use crate::Rng;
+use crate::grid::{Cell, Grid, Transitions, path_length, path_turns};
 
 /// What a planner sees: the static grid with its transition table, start and goal.
 #[derive(Debug, Clone)]

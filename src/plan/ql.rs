@@ -232,7 +232,11 @@ mod tests {
     use rand::SeedableRng;
 
     fn world(rows: &[&str], s: (i32, i32), g: (i32, i32)) -> GridWorld {
-        GridWorld::new(Grid::from_ascii(rows), Cell::new(s.0, s.1), Cell::new(g.0, g.1))
+        GridWorld::new(
+            Grid::from_ascii(rows),
+            Cell::new(s.0, s.1),
+            Cell::new(g.0, g.1),
+        )
     }
 
     #[test]
@@ -267,16 +271,32 @@ mod tests {
             q.set(0, a, if a == 2 { 0.0 } else { -1.0 });
         }
         let mut rng = Rng::seed_from_u64(0);
-        let (steps, end) = run_episode(&mut q, &w.transitions, 0, 1, &QlParams::default(), 10, &mut rng);
+        let (steps, end) = run_episode(
+            &mut q,
+            &w.transitions,
+            0,
+            1,
+            &QlParams::default(),
+            10,
+            &mut rng,
+        );
         assert_eq!((steps, end), (1, EpisodeEnd::Obstacle));
         assert!((q.get(0, 2) + 0.1).abs() < 1e-12);
     }
 
     #[test]
     fn learns_around_a_wall_and_is_deterministic() {
-        let rows = ["..........", "....#.....", "....#.....", "....#.....", ".........."];
+        let rows = [
+            "..........",
+            "....#.....",
+            "....#.....",
+            "....#.....",
+            "..........",
+        ];
         let w = world(&rows, (1, 2), (8, 2));
-        let run = |seed| Ql::new(QlParams::default()).learn(&w, &mut Rng::seed_from_u64(seed), &mut |_| {});
+        let run = |seed| {
+            Ql::new(QlParams::default()).learn(&w, &mut Rng::seed_from_u64(seed), &mut |_| {})
+        };
         let a = run(3);
         assert!(a.success, "{:?}", a.failure);
         assert_eq!(a, run(3));

@@ -34,7 +34,10 @@ impl QTable {
 
     #[inline]
     pub fn max(&self, s: usize) -> f64 {
-        self.row(s).iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        self.row(s)
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The first action with the highest value (ties go to the fixed move order).

@@ -1,13 +1,17 @@
 //! A* with the octile heuristic (Hart, Nilsson & Raphael 1968): the optimal reference.
 //! Same moves and corner rule as the learners (it reads the grid's [`Transitions`]).
 //!
-//! Flat arrays indexed by cell and an indexed binary min-heap with decrease-key, so a cell
-//! is in the open list at most once and no stale entries are popped; no hashing in the
+//! Flat arrays indexed by cell and an indexed 4-ary min-heap with decrease-key, so a cell
+//! is in the open list at most once and no stale entry is ever popped; no hashing in the
 //! loop. Keys are (f, g) with f = g + octile(cell, goal): the smallest f first, among
 //! equal f the largest g (the deeper node, which settles ties toward the goal). Costs are
-//! `f64` (1 straight, sqrt 2 diagonal); the heap compares their bit patterns as `u64`,
-//! which orders non-negative floats exactly like the numbers. The length returned is
-//! recounted from the path as `straight + diagonal * sqrt 2`.
+//! `f64` (1 straight, sqrt 2 diagonal); the heap compares their bit patterns as one
+//! `u128`, which orders non-negative floats exactly like the numbers, without branches.
+//! A newly reached cell whose f is no larger than the heap's smallest (within
+//! [`F_SLACK`]) skips the heap and goes on a stack that is expanded first. The length
+//! returned is recounted from the path as `straight + diagonal * sqrt 2`.
+//!
+//! Measured against the `pathfinding` crate's `astar` in `benches/astar.rs`.
 //!
 //! ```
 //! use amrlab::grid::{Cell, Grid};
@@ -370,6 +374,62 @@ mod tests {
             .distance(&g.transitions(), &g, Cell::new(0, 0), Cell::new(1, 1))
             .unwrap();
         assert_eq!(d, 2.0);
+    }
+
+    /// Plain Dijkstra by repeated relaxation: slow, obviously right.
+    fn reference(g: &Grid, start: usize) -> Vec<f64> {
+        let tr = g.transitions();
+        let mut d = vec![f64::INFINITY; g.len()];
+        d[start] = 0.0;
+        let mut changed = true;
+        while changed {
+            changed = false;
+            for u in 0..g.len() {
+                for a in 0..8 {
+                    let v = tr.get(u, a);
+                    if v != Transitions::BLOCKED && d[u] + STEP_COST[a] < d[v as usize] - 1e-12 {
+                        d[v as usize] = d[u] + STEP_COST[a];
+                        changed = true;
+                    }
+                }
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn matches_dijkstra_on_random_grids() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = Rng::seed_from_u64(11);
+        for _ in 0..20 {
+            let (w, h) = (rng.random_range(2..14), rng.random_range(2..10));
+            let mut g = Grid::new(w, h);
+            for i in 0..g.len() {
+                if rng.random::<f64>() < 0.3 {
+                    g.set_blocked(g.cell(i), true);
+                }
+            }
+            let tr = g.transitions();
+            let mut a = AStar::new(g.len());
+            for s in (0..g.len()).filter(|&i| g.is_free(g.cell(i))) {
+                let d = reference(&g, s);
+                for t in 0..g.len() {
+                    let (sc, tc) = (g.cell(s), g.cell(t));
+                    match a.search(&tr, &g, sc, tc) {
+                        None => assert!(d[t].is_infinite() || g.is_blocked(tc)),
+                        Some((len, path)) => {
+                            assert!((len - d[t]).abs() < 1e-9, "{sc} -> {tc}: {len} vs {}", d[t]);
+                            assert!((crate::grid::path_length(&path) - len).abs() < 1e-9);
+                            assert_eq!((path[0], *path.last().unwrap()), (sc, tc));
+                            for st in path.windows(2) {
+                                let m = Move::between(st[0], st[1]).expect("neighbours");
+                                assert_eq!(g.step(st[0], m), Some(st[1]));
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -385,10 +385,10 @@ mod tests {
         while changed {
             changed = false;
             for u in 0..g.len() {
-                for a in 0..8 {
+                for (a, &cost) in STEP_COST.iter().enumerate() {
                     let v = tr.get(u, a);
-                    if v != Transitions::BLOCKED && d[u] + STEP_COST[a] < d[v as usize] - 1e-12 {
-                        d[v as usize] = d[u] + STEP_COST[a];
+                    if v != Transitions::BLOCKED && d[u] + cost < d[v as usize] - 1e-12 {
+                        d[v as usize] = d[u] + cost;
                         changed = true;
                     }
                 }
@@ -413,12 +413,12 @@ mod tests {
             let mut a = AStar::new(g.len());
             for s in (0..g.len()).filter(|&i| g.is_free(g.cell(i))) {
                 let d = reference(&g, s);
-                for t in 0..g.len() {
+                for (t, &dt) in d.iter().enumerate() {
                     let (sc, tc) = (g.cell(s), g.cell(t));
                     match a.search(&tr, &g, sc, tc) {
-                        None => assert!(d[t].is_infinite() || g.is_blocked(tc)),
+                        None => assert!(dt.is_infinite() || g.is_blocked(tc)),
                         Some((len, path)) => {
-                            assert!((len - d[t]).abs() < 1e-9, "{sc} -> {tc}: {len} vs {}", d[t]);
+                            assert!((len - dt).abs() < 1e-9, "{sc} -> {tc}: {len} vs {dt}");
                             assert!((crate::grid::path_length(&path) - len).abs() < 1e-9);
                             assert_eq!((path[0], *path.last().unwrap()), (sc, tc));
                             for st in path.windows(2) {

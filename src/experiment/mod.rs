@@ -4,4 +4,5 @@ pub mod execute;
 pub mod metrics;
 pub mod report;
 pub mod runner;
+pub mod scen;
 pub mod spec;

@@ -148,3 +148,82 @@ mod tests {
         assert_eq!(improvement_pct(5.0, 5.0), 0.0);
     }
 }
+
+/// The execution-level outcome of one run (seed's "real-world environment", sec. 4.4).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExecutionRecord {
+    /// Target area reached, no collision, within the time limit.
+    pub success: bool,
+    /// Backend clock from start to end, s (simulated seconds on the simulator).
+    pub time_taken_s: f64,
+    /// Eq. 5 over the AMR's positions, m.
+    pub distance_m: f64,
+    /// The same in image pixels, the seed's "units" (Tables 8 and 15).
+    pub distance_px: f64,
+    pub mean_deviation_m: f64,
+    pub max_deviation_m: f64,
+    /// Smallest gap between the AMR and a dynamic obstacle, m; None without obstacles.
+    pub min_clearance_m: Option<f64>,
+    pub collisions: u32,
+    /// Wall-clock seconds the execution took.
+    pub wall_time_s: f64,
+    pub failure: Option<String>,
+}
+
+/// Aggregates of the execution level. Time taken and distance average the successful
+/// executions (a failed one stops early); deviation and clearance average every execution.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExecutionSummary {
+    /// Successful executions / executions (runs whose planning failed are not executed).
+    pub success_rate: f64,
+    pub executed: u32,
+    /// Executions with a collision / executions.
+    pub collision_rate: f64,
+    pub time_taken_s: Stat,
+    pub distance_m: Stat,
+    pub distance_px: Stat,
+    pub mean_deviation_m: Stat,
+    pub max_deviation_m: Stat,
+    pub min_clearance_m: Stat,
+}
+
+impl ExecutionSummary {
+    pub fn of(records: &[&ExecutionRecord]) -> Self {
+        let ok: Vec<&&ExecutionRecord> = records.iter().filter(|r| r.success).collect();
+        let n = records.len();
+        let rate = |k: usize| {
+            if n == 0 {
+                f64::NAN
+            } else {
+                k as f64 / n as f64
+            }
+        };
+        ExecutionSummary {
+            success_rate: rate(ok.len()),
+            executed: n as u32,
+            collision_rate: rate(records.iter().filter(|r| r.collisions > 0).count()),
+            time_taken_s: Stat::of(ok.iter().map(|r| r.time_taken_s)),
+            distance_m: Stat::of(ok.iter().map(|r| r.distance_m)),
+            distance_px: Stat::of(ok.iter().map(|r| r.distance_px)),
+            mean_deviation_m: Stat::of(records.iter().map(|r| r.mean_deviation_m)),
+            max_deviation_m: Stat::of(records.iter().map(|r| r.max_deviation_m)),
+            min_clearance_m: Stat::of(records.iter().filter_map(|r| r.min_clearance_m)),
+        }
+    }
+}
+
+/// Improvement % of the execution metrics against the reference (seed Tables 6, 8, 13, 15).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExecutionImprovement {
+    pub time_taken_s: f64,
+    pub distance_m: f64,
+}
+
+impl ExecutionImprovement {
+    pub fn of(baseline: &ExecutionSummary, reference: &ExecutionSummary) -> Self {
+        ExecutionImprovement {
+            time_taken_s: improvement_pct(baseline.time_taken_s.mean, reference.time_taken_s.mean),
+            distance_m: improvement_pct(baseline.distance_m.mean, reference.distance_m.mean),
+        }
+    }
+}

@@ -1,5 +1,6 @@
 //! Experiments: the TOML schema, the runner, the metrics and the reporters.
 
+pub mod backend;
 pub mod execute;
 pub mod metrics;
 pub mod report;

@@ -2,7 +2,11 @@
 //! The runner knows nothing of screens: the headless reporters and the console consume the
 //! same events, so a scripted and an interactive run cannot disagree.
 
-use super::metrics::{PlanningImprovement, PlanningRecord, PlanningSummary};
+use super::execute::{ExecWorld, TickRecord, execute};
+use super::metrics::{
+    ExecutionImprovement, ExecutionRecord, ExecutionSummary, PlanningImprovement, PlanningRecord,
+    PlanningSummary,
+};
 use super::spec::Experiment;
 use crate::Rng;
 use crate::grid::{Cell, path_length, path_turns};
@@ -32,6 +36,12 @@ pub enum RunEvent {
         plan: Plan,
         trace: Vec<TraceStep>,
     },
+    /// One control tick of the execution (only with [`RunOptions::tick_events`]).
+    Tick {
+        planner: usize,
+        run: u32,
+        tick: TickRecord,
+    },
     RunFinished {
         record: RunRecord,
     },
@@ -58,6 +68,8 @@ pub struct RunOptions {
     pub episode_events: bool,
     /// Record per-step traces (modes, distortions, virtual targets) for `PlanReady`.
     pub trace: bool,
+    /// Send a `Tick` event per control tick of the execution (`--trace`, the console).
+    pub tick_events: bool,
 }
 
 impl Default for RunOptions {
@@ -66,6 +78,7 @@ impl Default for RunOptions {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
             episode_events: false,
             trace: false,
+            tick_events: false,
         }
     }
 }
@@ -78,6 +91,8 @@ pub struct RunRecord {
     /// The seed of this run's generator, derived from the experiment seed.
     pub seed: u64,
     pub planning: PlanningRecord,
+    /// Present when the experiment executes its plans and planning succeeded.
+    pub execution: Option<ExecutionRecord>,
     #[serde(skip)]
     pub path: Vec<Cell>,
 }
@@ -88,8 +103,18 @@ pub struct PlannerResult {
     pub name: String,
     pub kind: String,
     pub planning: PlanningSummary,
-    /// Improvement % against the reference planner (seed Tables 6-16).
+    /// Improvement % against the reference planner (seed Tables 7, 9, 14, 16).
     pub improvement_pct: PlanningImprovement,
+    /// Present when the experiment executes its plans (seed Tables 6, 8, 10, 13, 15, 17).
+    pub execution: Option<ExecutionResult>,
+}
+
+/// Per-planner aggregates of the execution level.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExecutionResult {
+    #[serde(flatten)]
+    pub summary: ExecutionSummary,
+    pub improvement_pct: ExecutionImprovement,
 }
 
 /// Everything a run produces; every reporter formats this one struct.
@@ -103,6 +128,8 @@ pub struct Results {
     pub optimal_length: f64,
     /// Whether the map has dynamic obstacles (adds the collision rate to the tables).
     pub dynamic: bool,
+    /// Backend seconds per wall second over all executions (the simulator's speed-up).
+    pub execution_time_per_wall_time: Option<f64>,
     pub planners: Vec<PlannerResult>,
     pub records: Vec<RunRecord>,
 }
@@ -195,10 +222,17 @@ fn run_one(
     // Waits repeat a cell; they are neither distance nor a turn.
     let mut moved = path.clone();
     moved.dedup();
+    let execution = match &exp.execution {
+        Some(params) if success => Some(execute_run(
+            exp, params, planner, run, seed, &moved, opts, obs,
+        )),
+        _ => None,
+    };
     let record = RunRecord {
         planner,
         run,
         seed,
+        execution,
         planning: PlanningRecord {
             success,
             path_length: path_length(&moved),
@@ -220,6 +254,74 @@ fn run_one(
         record: record.clone(),
     });
     record
+}
+
+/// The execution level of one run: the planned cells driven on the experiment's backend.
+#[allow(clippy::too_many_arguments)]
+fn execute_run(
+    exp: &Experiment,
+    params: &super::execute::ExecutionParams,
+    planner: usize,
+    run: u32,
+    seed: u64,
+    path: &[Cell],
+    opts: &RunOptions,
+    obs: &dyn Observer,
+) -> ExecutionRecord {
+    let patrols = exp.patrol_lines();
+    let world = ExecWorld {
+        grid: &exp.world.grid,
+        cell_size_m: exp.cell_size_m,
+        patrols: &patrols,
+    };
+    // A stream of its own, so the execution's noise does not shift with the planner's draws.
+    let exec_seed = seed ^ 0x5EED;
+    let mut backend = match exp.robot.open(path, &world, params, exec_seed) {
+        Ok(b) => b,
+        Err(e) => {
+            return ExecutionRecord {
+                success: false,
+                time_taken_s: 0.0,
+                distance_m: 0.0,
+                distance_px: 0.0,
+                mean_deviation_m: 0.0,
+                max_deviation_m: 0.0,
+                min_clearance_m: None,
+                collisions: 0,
+                wall_time_s: 0.0,
+                failure: Some(format!(
+                    "cannot open the {} backend: {e}",
+                    exp.robot.backend.as_str()
+                )),
+            };
+        }
+    };
+    let mut on_tick = |tick: &TickRecord| {
+        obs.on_event(RunEvent::Tick {
+            planner,
+            run,
+            tick: tick.clone(),
+        })
+    };
+    let trace: Option<&mut dyn FnMut(&TickRecord)> = if opts.tick_events {
+        Some(&mut on_tick)
+    } else {
+        None
+    };
+    let out = execute(path, &world, backend.as_mut(), params, trace);
+    backend.stop_all();
+    ExecutionRecord {
+        success: out.success,
+        time_taken_s: out.time_taken_s,
+        distance_m: out.distance_m,
+        distance_px: out.distance_px,
+        mean_deviation_m: out.mean_deviation_m,
+        max_deviation_m: out.max_deviation_m,
+        min_clearance_m: out.min_clearance_m,
+        collisions: out.collisions.len() as u32,
+        wall_time_s: out.wall_time_s,
+        failure: out.failure.map(|f| f.to_string()),
+    }
 }
 
 /// Run the experiment (its `runs`, or `runs_override`) and aggregate.
@@ -270,15 +372,32 @@ pub fn aggregate(exp: &Experiment, records: Vec<RunRecord>) -> Results {
         })
         .collect();
     let reference = &summaries[exp.reference];
+    let executions: Option<Vec<ExecutionSummary>> = exp.execution.as_ref().map(|_| {
+        (0..exp.planners.len())
+            .map(|i| {
+                let mine: Vec<&ExecutionRecord> = records
+                    .iter()
+                    .filter(|r| r.planner == i)
+                    .filter_map(|r| r.execution.as_ref())
+                    .collect();
+                ExecutionSummary::of(&mine)
+            })
+            .collect()
+    });
     let planners = exp
         .planners
         .iter()
         .zip(&summaries)
-        .map(|(spec, s)| PlannerResult {
+        .enumerate()
+        .map(|(i, (spec, s))| PlannerResult {
             name: spec.name.clone(),
             kind: spec.config.kind().to_string(),
             planning: s.clone(),
             improvement_pct: PlanningImprovement::of(s, reference),
+            execution: executions.as_ref().map(|e| ExecutionResult {
+                summary: e[i].clone(),
+                improvement_pct: ExecutionImprovement::of(&e[i], &e[exp.reference]),
+            }),
         })
         .collect();
     Results {
@@ -288,6 +407,15 @@ pub fn aggregate(exp: &Experiment, records: Vec<RunRecord>) -> Results {
         reference: exp.planners[exp.reference].name.clone(),
         optimal_length: exp.optimal_length,
         dynamic: !exp.obstacles.is_empty(),
+        execution_time_per_wall_time: {
+            let (sim, wall) = records
+                .iter()
+                .filter_map(|r| r.execution.as_ref())
+                .fold((0.0, 0.0), |(s, w), e| {
+                    (s + e.time_taken_s, w + e.wall_time_s)
+                });
+            (wall > 0.0).then(|| sim / wall)
+        },
         planners,
         records,
     }

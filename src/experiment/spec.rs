@@ -3,6 +3,8 @@
 //! Every fault names the file, line and column, the field, what was found and what to do.
 //! Relative paths (the map) are resolved against the experiment file's folder.
 
+use super::backend::RobotSpec;
+use super::execute::{ExecutionParams, PatrolLine};
 use crate::grid::{Cell, CornerRule, Grid, read_map};
 use crate::plan::astar::{AStar, AStarPlanner};
 use crate::plan::dmmtql::{Dmmtql, DmmtqlParams};
@@ -52,6 +54,9 @@ struct ExperimentFile {
     planners: Spanned<Vec<Spanned<PlannerEntry>>>,
     #[serde(rename = "dynamic_obstacle", default)]
     dynamic_obstacles: Vec<Spanned<DynamicObstacle>>,
+    /// Present = execute every plan on robots (seed sec. 4.4-4.5).
+    execution: Option<Spanned<ExecutionParams>>,
+    robot: Option<RobotSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -140,6 +145,23 @@ pub struct Experiment {
     pub optimal_length: f64,
     /// Patrols on the grid; empty for a static map.
     pub obstacles: Vec<DynamicObstacle>,
+    /// Execution on robots, when the file has an `[execution]` table.
+    pub execution: Option<ExecutionParams>,
+    /// Which robots execute: the `[robot]` table (default: simulated).
+    pub robot: RobotSpec,
+}
+
+impl Experiment {
+    /// The dynamic obstacles as patrol lines for the continuous world (robots 1..).
+    pub fn patrol_lines(&self) -> Vec<PatrolLine> {
+        self.obstacles
+            .iter()
+            .map(|o| PatrolLine {
+                cells: o.path.clone(),
+                speed_mps: None,
+            })
+            .collect()
+    }
 }
 
 /// 1-based line and column of a byte offset.
@@ -442,6 +464,16 @@ pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
         obstacles.push(o.get_ref().clone());
     }
 
+    let execution = match raw.execution {
+        Some(e) => {
+            e.get_ref()
+                .validate()
+                .map_err(|why| ctx.at(e.span(), "execution", why))?;
+            Some(e.into_inner())
+        }
+        None => None,
+    };
+
     Ok(Experiment {
         name: raw.name,
         description: raw.description,
@@ -455,6 +487,8 @@ pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
         reference,
         optimal_length,
         obstacles,
+        execution,
+        robot: raw.robot.unwrap_or_default(),
     })
 }
 

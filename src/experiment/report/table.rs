@@ -177,6 +177,9 @@ pub fn to_string(res: &Results) -> String {
             )
         },
     );
+    if res.planners.iter().any(|p| p.execution.is_some()) {
+        execution_tables(&mut out, res);
+    }
     let failures: Vec<String> = res
         .records
         .iter()
@@ -201,4 +204,140 @@ pub fn to_string(res: &Results) -> String {
         }
     }
     out
+}
+
+/// The execution tables in the form of the seed's Tables 6, 8, 10 (static) and 13, 15, 17
+/// (dynamic), then deviation and clearance.
+fn execution_tables(out: &mut String, res: &Results) {
+    let ex = |i: usize| {
+        res.planners[i]
+            .execution
+            .as_ref()
+            .expect("checked by the caller")
+    };
+    let (t, d, s) = if res.dynamic {
+        ("13", "15", "17")
+    } else {
+        ("6", "8", "10")
+    };
+    let _ = writeln!(out, "Execution on robots (the seed's real-world level)\n");
+    let title = format!("  [cf. seed Table {t}]");
+    stat_table(
+        out,
+        res,
+        &Column {
+            title: "Time taken",
+            unit: "s, successful executions",
+            seed_table: &title,
+            decimals: 3,
+        },
+        |i| {
+            (
+                ex(i).summary.time_taken_s,
+                Some(ex(i).improvement_pct.time_taken_s),
+            )
+        },
+    );
+    let title = format!("  [cf. seed Table {d}]");
+    stat_table(
+        out,
+        res,
+        &Column {
+            title: "Distance travelled",
+            unit: "m, successful executions",
+            seed_table: &title,
+            decimals: 4,
+        },
+        |i| {
+            (
+                ex(i).summary.distance_m,
+                Some(ex(i).improvement_pct.distance_m),
+            )
+        },
+    );
+    stat_table(
+        out,
+        res,
+        &Column {
+            title: "Distance travelled",
+            unit: "image px, the seed's units",
+            seed_table: "",
+            decimals: 1,
+        },
+        |i| {
+            (
+                ex(i).summary.distance_px,
+                Some(ex(i).improvement_pct.distance_m),
+            )
+        },
+    );
+    let name_w = res
+        .planners
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(9)
+        .max(9);
+    let _ = writeln!(
+        out,
+        "Success rate (target reached, no collision)  [cf. seed Table {s}]"
+    );
+    let _ = writeln!(
+        out,
+        "  {:<name_w$}  {:>12}  {:>14}  {:>8}",
+        "Algorithm", "Success rate", "Collision rate", "Executed"
+    );
+    for (i, p) in res.planners.iter().enumerate() {
+        let e = &ex(i).summary;
+        let _ = writeln!(
+            out,
+            "  {:<name_w$}  {:>12}  {:>14}  {:>8}",
+            p.name,
+            num(e.success_rate, 2),
+            num(e.collision_rate, 2),
+            e.executed
+        );
+    }
+    out.push('\n');
+    stat_table(
+        out,
+        res,
+        &Column {
+            title: "Mean deviation from the planned path",
+            unit: "m",
+            seed_table: "",
+            decimals: 4,
+        },
+        |i| (ex(i).summary.mean_deviation_m, None),
+    );
+    stat_table(
+        out,
+        res,
+        &Column {
+            title: "Max deviation from the planned path",
+            unit: "m",
+            seed_table: "",
+            decimals: 4,
+        },
+        |i| (ex(i).summary.max_deviation_m, None),
+    );
+    if res.dynamic {
+        stat_table(
+            out,
+            res,
+            &Column {
+                title: "Minimum clearance to a dynamic obstacle",
+                unit: "m, disc to disc",
+                seed_table: "",
+                decimals: 4,
+            },
+            |i| (ex(i).summary.min_clearance_m, None),
+        );
+    }
+    if let Some(x) = res.execution_time_per_wall_time {
+        let _ = writeln!(
+            out,
+            "Execution ran at {x:.0}x real time (backend seconds per wall second)\n"
+        );
+    }
 }

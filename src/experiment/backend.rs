@@ -1,0 +1,84 @@
+//! Which robots an experiment executes on: the `[robot]` table, and opening that backend
+//! for one run. The same planners and controllers drive both kinds (DESIGN.md).
+
+use super::execute::{ExecWorld, ExecutionParams, sim_backend};
+use crate::grid::Cell;
+use crate::link::{MicrobitBackend, MicrobitOptions, PortChoice};
+use crate::robot::{Backend, BackendError};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendKind {
+    /// Simulated Tiny:bits (`robot::sim`).
+    #[default]
+    Sim,
+    /// Real robots through a micro:bit relay on a serial port (`link::microbit`).
+    Microbit,
+}
+
+impl BackendKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BackendKind::Sim => "sim",
+            BackendKind::Microbit => "microbit",
+        }
+    }
+}
+
+/// The `[robot]` table.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotSpec {
+    /// `"sim"` or `"microbit"`.
+    pub backend: BackendKind,
+    /// Serial port of the micro:bit relay; absent = found by its USB id (0D28:0204).
+    pub port: Option<PathBuf>,
+    /// Serial speed, baud (115200, the relay firmware's).
+    pub baud: u32,
+    /// Radio group the relay must report; absent = not checked.
+    pub radio_group: Option<u8>,
+    /// Drive an emulator in lockstep (`amrlab emulate --lockstep`): the world advances
+    /// only when the host says, so runs are reproducible. Never for real hardware.
+    pub lockstep: bool,
+}
+
+impl Default for RobotSpec {
+    fn default() -> Self {
+        RobotSpec {
+            backend: BackendKind::Sim,
+            port: None,
+            baud: crate::link::microbit::DEFAULT_BAUD,
+            radio_group: None,
+            lockstep: false,
+        }
+    }
+}
+
+impl RobotSpec {
+    pub fn microbit_options(&self) -> MicrobitOptions {
+        let mut o = MicrobitOptions::new(match &self.port {
+            Some(p) => PortChoice::Path(p.clone()),
+            None => PortChoice::Auto,
+        });
+        o.baud = self.baud;
+        o.radio_group = self.radio_group;
+        o.lockstep = self.lockstep;
+        o
+    }
+
+    /// A backend for one run of `path`. The simulator is built fresh with the run's seed;
+    /// the micro:bit link is opened anew (and stopped when dropped).
+    pub fn open(
+        &self,
+        path: &[Cell],
+        world: &ExecWorld,
+        params: &ExecutionParams,
+        seed: u64,
+    ) -> Result<Box<dyn Backend>, BackendError> {
+        match self.backend {
+            BackendKind::Sim => Ok(Box::new(sim_backend(path, world, params, seed))),
+            BackendKind::Microbit => Ok(Box::new(MicrobitBackend::open(self.microbit_options())?)),
+        }
+    }
+}

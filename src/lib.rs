@@ -5,6 +5,7 @@ pub mod experiment;
 pub mod grid;
 pub mod plan;
 pub mod robot;
+pub mod tui;
 
 /// The portable seeded generator every run uses: identical streams on every machine.
 pub type Rng = rand_chacha::ChaCha8Rng;

@@ -45,6 +45,17 @@ enum Command {
     },
     /// Check an experiment file without running it.
     Check { experiment: PathBuf },
+    /// Open the console's run view (or, with --script, play keys off-screen).
+    Tui {
+        /// The experiment definition (TOML).
+        experiment: PathBuf,
+        /// Play these keys (one per line; `wait N` lets N runner steps pass) off-screen.
+        #[arg(long)]
+        script: Option<PathBuf>,
+        /// Write the final screen as text here (stdout when only --script is given).
+        #[arg(long)]
+        screen_dump: Option<PathBuf>,
+    },
     /// Grid map tools.
     Map {
         #[command(subcommand)]
@@ -105,6 +116,13 @@ fn failed(message: impl std::fmt::Display) -> Failure {
     Failure {
         code: 1,
         message: message.to_string(),
+    }
+}
+
+fn tui_failure(e: amrlab::tui::TuiError) -> Failure {
+    Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
     }
 }
 
@@ -250,11 +268,7 @@ fn cmd_map_show(path: &Path, start: Option<Cell>, goal: Option<Cell>) -> Result<
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        None => {
-            use clap::CommandFactory;
-            let _ = Cli::command().print_help();
-            Ok(())
-        }
+        None => amrlab::tui::browse(Path::new("experiments")).map_err(tui_failure),
         Some(Command::Run {
             experiment,
             runs,
@@ -264,6 +278,12 @@ fn main() -> ExitCode {
             threads,
         }) => cmd_run(&experiment, runs, seed, format, out.as_deref(), threads),
         Some(Command::Check { experiment }) => cmd_check(&experiment),
+        Some(Command::Tui {
+            experiment,
+            script,
+            screen_dump,
+        }) => amrlab::tui::tui_command(&experiment, script.as_deref(), screen_dump.as_deref())
+            .map_err(tui_failure),
         Some(Command::Map {
             command: MapCommand::Show { map, start, goal },
         }) => cmd_map_show(&map, start, goal),

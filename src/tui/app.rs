@@ -1,0 +1,547 @@
+//! The console's state and one small method per key (ratatui demo2's shape). Drawing is in
+//! `view/`, which only borrows this.
+
+use super::catalog::Catalog;
+use super::driver::{Control, Runner};
+use super::input::{Action, Key, action_of};
+use super::model::RunModel;
+use crate::experiment::report::{self, write_atomic};
+use crate::experiment::runner;
+use crate::experiment::spec::Experiment;
+use crate::robot::Backend;
+use std::cell::Cell as StdCell;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Speeds in step events (episodes) per second; `None` is full speed.
+pub const SPEEDS: &[Option<u32>] = &[
+    Some(1),
+    Some(2),
+    Some(5),
+    Some(10),
+    Some(20),
+    Some(50),
+    Some(100),
+    Some(200),
+    Some(500),
+    Some(1000),
+    Some(2000),
+    Some(5000),
+    None,
+];
+const DEFAULT_SPEED: usize = 6;
+
+/// The smallest terminal the console draws in.
+pub const MIN_SIZE: (u16, u16) = (80, 24);
+
+/// How the console was started; tests and scripts change these.
+#[derive(Clone)]
+pub struct Options {
+    /// Scripted console: the runner is stepped in lock-step (each release is waited for),
+    /// and nothing depends on the wall clock.
+    pub sync: bool,
+    /// Hide time-dependent numbers (elapsed, CPU seconds) so screens are reproducible.
+    pub frozen_clock: bool,
+    /// Where `s` writes (`<save_root>/<name>-<seed>/`).
+    pub save_root: PathBuf,
+    /// micro:bit serial ports.
+    pub find_ports: fn() -> Vec<String>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            sync: false,
+            frozen_clock: false,
+            save_root: PathBuf::from("results"),
+            find_ports: microbit_ports,
+        }
+    }
+}
+
+/// micro:bit serial ports: USB VID 0x0D28, PID 0x0204 (the DAPLink interface).
+/// `link::list_ports` replaces this when the link branch lands.
+pub fn microbit_ports() -> Vec<String> {
+    serialport::available_ports()
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|p| {
+            matches!(&p.port_type, serialport::SerialPortType::UsbPort(u)
+                if u.vid == 0x0D28 && u.pid == 0x0204)
+        })
+        .map(|p| p.port_name)
+        .collect()
+}
+
+/// Which robots the experiment would drive.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum BackendChoice {
+    Sim,
+    Microbit { port: String },
+}
+
+/// How the grid panel maps the map to the screen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Zoom {
+    /// The most detailed level at which the whole map fits.
+    Fit,
+    /// 0: each cell is two screen columns with a glyph; k >= 1: each half of a screen
+    /// cell (upper/lower half block) covers k x k map cells.
+    Level(u32),
+}
+
+pub struct RunView {
+    pub exp: Experiment,
+    pub model: RunModel,
+    runner: Option<Runner>,
+    pub paused: bool,
+    pub speed: usize,
+    /// The planner drawn on top and in bold.
+    pub selected: usize,
+    pub zoom: Zoom,
+    /// Top-left map cell of the grid viewport.
+    pub scroll: (i32, i32),
+    pub backend: BackendChoice,
+    /// The active execution backend (none until execution lands); stopped on quit.
+    pub robots: Option<Box<dyn Backend>>,
+    /// The last message for the user (also in the log).
+    pub message: Option<String>,
+    pub saved_to: Option<PathBuf>,
+    started_at: Instant,
+    credit: f64,
+    /// The level `Fit` resolved to at the last draw, and the grid panel's inner size.
+    pub last_fit: StdCell<u32>,
+    pub last_grid_size: StdCell<(u16, u16)>,
+}
+
+impl RunView {
+    fn new(exp: Experiment, opts: &Options) -> RunView {
+        let mut v = RunView {
+            model: RunModel::new(&exp),
+            exp,
+            runner: None,
+            paused: false,
+            speed: DEFAULT_SPEED,
+            selected: 0,
+            zoom: Zoom::Fit,
+            scroll: (0, 0),
+            backend: BackendChoice::Sim,
+            robots: None,
+            message: None,
+            saved_to: None,
+            started_at: Instant::now(),
+            credit: 0.0,
+            last_fit: StdCell::new(0),
+            last_grid_size: StdCell::new((0, 0)),
+        };
+        v.start(opts);
+        v
+    }
+
+    fn start(&mut self, opts: &Options) {
+        self.model = RunModel::new(&self.exp);
+        self.started_at = Instant::now();
+        self.credit = 0.0;
+        match Runner::start(self.exp.clone()) {
+            Ok(r) => self.runner = Some(r),
+            Err(e) => self.say(format!("cannot start the runner thread: {e}")),
+        }
+        if !opts.sync && SPEEDS[self.speed].is_none() && !self.paused {
+            self.control(Control::Unlimited(true));
+        }
+        self.settle(opts);
+    }
+
+    fn say(&mut self, msg: String) {
+        self.model.log.push(msg.clone());
+        self.message = Some(msg);
+    }
+
+    fn control(&mut self, c: Control) {
+        if let Some(r) = &mut self.runner {
+            r.send(c);
+        }
+    }
+
+    /// Fold every event that has arrived into the model, without waiting.
+    pub fn pump(&mut self) {
+        let events = self
+            .runner
+            .as_mut()
+            .map(|r| r.drain(200_000))
+            .unwrap_or_default();
+        for e in events {
+            self.model.apply(&self.exp, e);
+        }
+    }
+
+    /// Scripted console only: wait for the runner to stop at the gate.
+    fn settle(&mut self, opts: &Options) {
+        if !opts.sync {
+            return;
+        }
+        let events = self.runner.as_mut().map(|r| r.settle()).unwrap_or_default();
+        for e in events {
+            self.model.apply(&self.exp, e);
+        }
+    }
+
+    fn release(&mut self, n: u64, opts: &Options) {
+        if n > 0 {
+            self.control(Control::Release(n));
+            self.settle(opts);
+        }
+    }
+
+    pub fn finished(&self) -> bool {
+        self.model.finished
+    }
+
+    /// Real time has passed: release steps at the chosen speed.
+    pub fn on_frame(&mut self, dt: Duration) {
+        if self.paused || self.finished() {
+            return;
+        }
+        let Some(rate) = SPEEDS[self.speed] else {
+            return;
+        };
+        self.credit += f64::from(rate) * dt.as_secs_f64();
+        let want = self.credit.floor();
+        self.credit -= want;
+        // Never let releases pile up ahead of a slow runner: pausing must stop it soon.
+        let cap = u64::from((rate / 10).max(2));
+        let outstanding = self.runner.as_ref().map_or(0, |r| r.outstanding());
+        let n = (want as u64).min(cap.saturating_sub(outstanding));
+        if n > 0 {
+            self.control(Control::Release(n));
+        }
+    }
+
+    /// Scripted time: `ticks` steps pass unless paused.
+    pub fn on_ticks(&mut self, ticks: u64, opts: &Options) {
+        if !self.paused && !self.finished() {
+            self.release(ticks, opts);
+        }
+    }
+
+    pub fn pause_resume(&mut self, opts: &Options) {
+        self.paused = !self.paused;
+        let full = SPEEDS[self.speed].is_none() && !opts.sync;
+        if full {
+            self.control(Control::Unlimited(!self.paused));
+        }
+        self.say(if self.paused { "paused" } else { "resumed" }.into());
+    }
+
+    pub fn step(&mut self, opts: &Options) {
+        if !self.paused {
+            self.paused = true;
+            if SPEEDS[self.speed].is_none() && !opts.sync {
+                self.control(Control::Unlimited(false));
+            }
+        }
+        if self.finished() {
+            self.say("finished: nothing to step (r restarts)".into());
+            return;
+        }
+        self.release(1, opts);
+    }
+
+    pub fn set_speed(&mut self, faster: bool, opts: &Options) {
+        let was_full = SPEEDS[self.speed].is_none();
+        self.speed = if faster {
+            (self.speed + 1).min(SPEEDS.len() - 1)
+        } else {
+            self.speed.saturating_sub(1)
+        };
+        let full = SPEEDS[self.speed].is_none();
+        if !opts.sync && !self.paused && was_full != full {
+            self.control(Control::Unlimited(full));
+        }
+        self.say(format!("speed {}", speed_label(self.speed)));
+    }
+
+    pub fn next_planner(&mut self, forward: bool) {
+        let n = self.model.planners.len().max(1);
+        self.selected = if forward {
+            (self.selected + 1) % n
+        } else {
+            (self.selected + n - 1) % n
+        };
+        let name = self.model.planners[self.selected].name.clone();
+        self.say(format!("planner {name} on top"));
+    }
+
+    pub fn restart(&mut self, opts: &Options) {
+        self.runner = None;
+        self.start(opts);
+        self.say("restarted from run 1".into());
+    }
+
+    pub fn switch_backend(&mut self, opts: &Options) {
+        match &self.backend {
+            BackendChoice::Sim => {
+                let ports = (opts.find_ports)();
+                match ports.first() {
+                    None => self.say("no micro:bit found (USB 0D28:0204); staying on sim".into()),
+                    Some(port) => {
+                        let port = port.clone();
+                        self.say(format!(
+                            "backend micro:bit on {port} (execution is not wired yet: planning only)"
+                        ));
+                        self.backend = BackendChoice::Microbit { port };
+                    }
+                }
+            }
+            BackendChoice::Microbit { .. } => {
+                self.stop_robots();
+                self.backend = BackendChoice::Sim;
+                self.say("backend sim".into());
+            }
+        }
+    }
+
+    /// Stop every robot of the active backend (safe to call more than once).
+    pub fn stop_robots(&mut self) {
+        if let Some(b) = &mut self.robots {
+            b.stop_all();
+        }
+    }
+
+    /// The folder `s` writes to.
+    pub fn save_dir(&self, opts: &Options) -> PathBuf {
+        opts.save_root
+            .join(format!("{}-{}", self.exp.name, self.exp.seed))
+    }
+
+    pub fn save(&mut self, opts: &Options) {
+        if self.model.records.is_empty() {
+            self.say("nothing to save yet: no run has finished".into());
+            return;
+        }
+        let results = self
+            .model
+            .results
+            .clone()
+            .unwrap_or_else(|| runner::aggregate(&self.exp, self.model.records.clone()));
+        let dir = self.save_dir(opts);
+        let csv = dir.join("results.csv");
+        let json = dir.join("results.json");
+        let outcome = write_atomic(&csv, report::csv::to_string(&results).as_bytes())
+            .and_then(|()| write_atomic(&json, report::json::to_string(&results).as_bytes()));
+        match outcome {
+            Ok(()) => {
+                self.say(format!(
+                    "saved {} runs to {}/results.csv and results.json",
+                    self.model.records.len(),
+                    dir.display()
+                ));
+                self.saved_to = Some(dir);
+            }
+            Err(e) => self.say(format!("cannot save to {}: {e}", dir.display())),
+        }
+    }
+
+    fn zoom_level(&self) -> u32 {
+        match self.zoom {
+            Zoom::Fit => self.last_fit.get(),
+            Zoom::Level(k) => k,
+        }
+    }
+
+    pub fn zoom(&mut self, inward: bool) {
+        let k = self.zoom_level();
+        let k = if inward {
+            k.saturating_sub(1)
+        } else {
+            (k + 1).min(64)
+        };
+        self.zoom = Zoom::Level(k);
+        self.say(format!("zoom {}", zoom_label(k)));
+    }
+
+    pub fn zoom_fit(&mut self) {
+        self.zoom = Zoom::Fit;
+        self.scroll = (0, 0);
+        self.say("zoom: whole map".into());
+    }
+
+    pub fn scroll_by(&mut self, dx: i32, dy: i32) {
+        let (w, h) = self.last_grid_size.get();
+        let k = self.zoom_level();
+        // Map cells per screen column and row at this level.
+        let (cx, cy) = if k == 0 {
+            (0.5, 1.0)
+        } else {
+            (k as f64, 2.0 * k as f64)
+        };
+        let step_x = ((f64::from(w) * cx) / 4.0).max(1.0) as i32;
+        let step_y = ((f64::from(h) * cy) / 4.0).max(1.0) as i32;
+        let gw = self.exp.world.grid.width() as i32;
+        let gh = self.exp.world.grid.height() as i32;
+        self.scroll.0 = (self.scroll.0 + dx * step_x).clamp(0, (gw - 1).max(0));
+        self.scroll.1 = (self.scroll.1 + dy * step_y).clamp(0, (gh - 1).max(0));
+    }
+
+    pub fn elapsed(&self) -> Duration {
+        self.started_at.elapsed()
+    }
+}
+
+pub fn speed_label(i: usize) -> String {
+    match SPEEDS.get(i).copied().flatten() {
+        Some(r) => format!("{r} ep/s"),
+        None => "full".into(),
+    }
+}
+
+pub fn zoom_label(k: u32) -> String {
+    if k == 0 {
+        "1 cell = 2 columns".into()
+    } else {
+        format!("{k}x{k} cells per half block")
+    }
+}
+
+pub enum Screen {
+    Browser(Catalog),
+    Run(Box<RunView>),
+}
+
+pub struct App {
+    pub screen: Screen,
+    pub help: bool,
+    pub quit: bool,
+    pub opts: Options,
+}
+
+impl App {
+    /// The experiment browser over a folder of `*.toml`.
+    pub fn browser(catalog: Catalog, opts: Options) -> App {
+        App {
+            screen: Screen::Browser(catalog),
+            help: false,
+            quit: false,
+            opts,
+        }
+    }
+
+    /// The run view of one experiment; its runner starts now.
+    pub fn run_view(exp: Experiment, opts: Options) -> App {
+        let view = RunView::new(exp, &opts);
+        App {
+            screen: Screen::Run(Box::new(view)),
+            help: false,
+            quit: false,
+            opts,
+        }
+    }
+
+    pub fn run(&self) -> Option<&RunView> {
+        match &self.screen {
+            Screen::Run(v) => Some(v),
+            Screen::Browser(_) => None,
+        }
+    }
+
+    pub fn run_mut(&mut self) -> Option<&mut RunView> {
+        match &mut self.screen {
+            Screen::Run(v) => Some(v),
+            Screen::Browser(_) => None,
+        }
+    }
+
+    /// Fold arrived events (non-blocking).
+    pub fn pump(&mut self) {
+        if let Some(v) = self.run_mut() {
+            v.pump();
+        }
+    }
+
+    pub fn on_frame(&mut self, dt: Duration) {
+        if let Some(v) = self.run_mut() {
+            v.on_frame(dt);
+        }
+    }
+
+    pub fn on_ticks(&mut self, ticks: u64) {
+        let opts = self.opts.clone();
+        if let Some(v) = self.run_mut() {
+            v.on_ticks(ticks, &opts);
+        }
+    }
+
+    pub fn quit(&mut self) {
+        if let Some(v) = self.run_mut() {
+            v.stop_robots();
+            v.runner = None;
+        }
+        self.quit = true;
+    }
+
+    pub fn on_key(&mut self, key: Key) {
+        if key == Key::CtrlC {
+            self.quit();
+            return;
+        }
+        if self.help {
+            self.help = false;
+            return;
+        }
+        let Some(action) = action_of(key) else {
+            return;
+        };
+        match action {
+            Action::Help => self.help = true,
+            Action::Quit => self.quit(),
+            _ => {
+                let opts = self.opts.clone();
+                match &mut self.screen {
+                    Screen::Browser(cat) => {
+                        if let Some(exp) = browser_action(cat, action) {
+                            self.screen = Screen::Run(Box::new(RunView::new(exp, &opts)));
+                        }
+                    }
+                    Screen::Run(v) => run_action(v, action, &opts),
+                }
+            }
+        }
+    }
+}
+
+/// A browser key; returns the experiment to open.
+fn browser_action(cat: &mut Catalog, action: Action) -> Option<Experiment> {
+    match action {
+        Action::ScrollDown | Action::NextPlanner => cat.next(),
+        Action::ScrollUp | Action::PrevPlanner => cat.prev(),
+        Action::Open => {
+            if let Some(Ok(exp)) = cat.current().map(|e| &e.experiment) {
+                return Some(exp.clone());
+            }
+        }
+        _ => {}
+    }
+    None
+}
+
+fn run_action(v: &mut RunView, action: Action, opts: &Options) {
+    match action {
+        Action::PauseResume => v.pause_resume(opts),
+        Action::Step => v.step(opts),
+        Action::Faster => v.set_speed(true, opts),
+        Action::Slower => v.set_speed(false, opts),
+        Action::NextPlanner => v.next_planner(true),
+        Action::PrevPlanner => v.next_planner(false),
+        Action::Restart => v.restart(opts),
+        Action::SwitchBackend => v.switch_backend(opts),
+        Action::Save => v.save(opts),
+        Action::ZoomIn => v.zoom(true),
+        Action::ZoomOut => v.zoom(false),
+        Action::ZoomFit => v.zoom_fit(),
+        Action::ScrollUp => v.scroll_by(0, -1),
+        Action::ScrollDown => v.scroll_by(0, 1),
+        Action::ScrollLeft => v.scroll_by(-1, 0),
+        Action::ScrollRight => v.scroll_by(1, 0),
+        Action::Open | Action::Help | Action::Quit => {}
+    }
+}

@@ -1,0 +1,294 @@
+//! The runner on its own named thread, behind a gate.
+//!
+//! [`GateObserver`] forwards every [`RunEvent`] over a std mpsc channel to the console and,
+//! after a *step* event (an `Episode` now; a `Tick` once execution lands, see
+//! [`is_step`]), blocks until the console has released it over the control channel. The
+//! console releases steps at the chosen speed (or all of them at full speed), one for
+//! `n`, none while paused. So the runner never runs ahead of what the user asked for, and
+//! the console never waits for learning.
+//!
+//! Determinism: after the console has released `r` steps in total, the runner stops
+//! inside step event number `r` (0-based), having sent exactly the events before it; the
+//! scripted console waits for that point ([`Runner::settle`]), so a script always sees
+//! the same events.
+//!
+//! Cancelling (restart, quit): the runner cannot be told to stop, so the gate unwinds the
+//! runner thread out of `on_event` with [`std::panic::resume_unwind`] (no panic hook runs,
+//! nothing is printed) and the thread ends.
+
+use crate::experiment::runner::{self, Observer, RunEvent, RunOptions};
+use crate::experiment::spec::Experiment;
+use std::sync::Mutex;
+use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::thread::JoinHandle;
+
+/// Whether the runner waits for a release after this event. The lead adds `Tick` here.
+pub fn is_step(event: &RunEvent) -> bool {
+    matches!(event, RunEvent::Episode { .. })
+}
+
+/// From the console to the gate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Let this many more step events pass.
+    Release(u64),
+    /// Let every step pass (full speed) or go back to counted releases.
+    Unlimited(bool),
+    /// Stop the runner.
+    Cancel,
+}
+
+/// The unwinding payload of a cancelled runner.
+struct Cancelled;
+
+struct GateState {
+    control: Receiver<Control>,
+    budget: u64,
+    unlimited: bool,
+}
+
+/// The observer the console hands to the runner.
+pub struct GateObserver {
+    events: Mutex<Sender<RunEvent>>,
+    gate: Mutex<GateState>,
+}
+
+impl GateObserver {
+    fn cancel(&self) -> ! {
+        std::panic::resume_unwind(Box::new(Cancelled))
+    }
+
+    fn apply(st: &mut GateState, c: Control) -> bool {
+        match c {
+            Control::Release(n) => st.budget = st.budget.saturating_add(n),
+            Control::Unlimited(u) => st.unlimited = u,
+            Control::Cancel => return false,
+        }
+        true
+    }
+}
+
+impl Observer for GateObserver {
+    fn on_event(&self, event: RunEvent) {
+        let step = is_step(&event);
+        let sent = self
+            .events
+            .lock()
+            .map(|tx| tx.send(event).is_ok())
+            .unwrap_or(false);
+        if !sent {
+            // The console is gone.
+            self.cancel();
+        }
+        if !step {
+            return;
+        }
+        let Ok(mut st) = self.gate.lock() else {
+            self.cancel()
+        };
+        loop {
+            loop {
+                match st.control.try_recv() {
+                    Ok(c) => {
+                        if !Self::apply(&mut st, c) {
+                            drop(st);
+                            self.cancel();
+                        }
+                    }
+                    Err(TryRecvError::Empty) => break,
+                    Err(TryRecvError::Disconnected) => {
+                        drop(st);
+                        self.cancel();
+                    }
+                }
+            }
+            if st.unlimited {
+                return;
+            }
+            if st.budget > 0 {
+                st.budget -= 1;
+                return;
+            }
+            match st.control.recv() {
+                Ok(c) => {
+                    if !Self::apply(&mut st, c) {
+                        drop(st);
+                        self.cancel();
+                    }
+                }
+                Err(_) => {
+                    drop(st);
+                    self.cancel();
+                }
+            }
+        }
+    }
+}
+
+/// A runner thread and the console's ends of its two channels.
+pub struct Runner {
+    events: Receiver<RunEvent>,
+    control: Sender<Control>,
+    handle: Option<JoinHandle<()>>,
+    /// Steps released so far (counted releases only).
+    pub released: u64,
+    /// Step events received so far.
+    pub steps_seen: u64,
+    /// Whether `Finished` has arrived.
+    pub finished: bool,
+    /// Full speed: every step is released.
+    unlimited: bool,
+}
+
+impl Runner {
+    /// Start `exp` on a thread named `amrlab-runner`, one job at a time and with episode
+    /// events, gated (nothing is released yet).
+    pub fn start(exp: Experiment) -> std::io::Result<Runner> {
+        let (etx, erx) = mpsc::channel();
+        let (ctx, crx) = mpsc::channel();
+        let obs = GateObserver {
+            events: Mutex::new(etx),
+            gate: Mutex::new(GateState {
+                control: crx,
+                budget: 0,
+                unlimited: false,
+            }),
+        };
+        let handle = std::thread::Builder::new()
+            .name("amrlab-runner".into())
+            .spawn(move || {
+                let opts = RunOptions {
+                    threads: 1,
+                    episode_events: true,
+                };
+                let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    runner::run(&exp, &opts, &obs);
+                }));
+                if let Err(payload) = outcome
+                    && !payload.is::<Cancelled>()
+                {
+                    // A real panic: its message was already printed by the hook.
+                    let _ = obs
+                        .events
+                        .lock()
+                        .map(|tx| tx.send(RunEvent::Finished).is_ok());
+                }
+            })?;
+        Ok(Runner {
+            events: erx,
+            control: ctx,
+            handle: Some(handle),
+            released: 0,
+            steps_seen: 0,
+            finished: false,
+            unlimited: false,
+        })
+    }
+
+    pub fn send(&mut self, c: Control) {
+        match c {
+            Control::Release(n) => self.released = self.released.saturating_add(n),
+            Control::Unlimited(u) => self.unlimited = u,
+            Control::Cancel => {}
+        }
+        let _ = self.control.send(c);
+    }
+
+    /// Steps released but not yet seen.
+    pub fn outstanding(&self) -> u64 {
+        self.released.saturating_sub(self.steps_seen)
+    }
+
+    fn note(&mut self, e: &RunEvent) {
+        if is_step(e) {
+            self.steps_seen += 1;
+        }
+        if matches!(e, RunEvent::Finished) {
+            self.finished = true;
+        }
+    }
+
+    /// Every event that has arrived, without waiting.
+    pub fn drain(&mut self, max: usize) -> Vec<RunEvent> {
+        let mut out = Vec::new();
+        while out.len() < max {
+            match self.events.try_recv() {
+                Ok(e) => {
+                    self.note(&e);
+                    out.push(e);
+                }
+                Err(_) => break,
+            }
+        }
+        out
+    }
+
+    /// Wait until the runner has stopped at the gate after the released steps (or has
+    /// finished), and return every event up to there. Used by the scripted console only:
+    /// only it may wait for the runner.
+    pub fn settle(&mut self) -> Vec<RunEvent> {
+        let mut out = Vec::new();
+        while !self.finished && (self.unlimited || self.steps_seen <= self.released) {
+            match self.events.recv() {
+                Ok(e) => {
+                    self.note(&e);
+                    out.push(e);
+                }
+                Err(_) => {
+                    self.finished = true;
+                }
+            }
+        }
+        out.extend(self.drain(usize::MAX));
+        out
+    }
+}
+
+impl Drop for Runner {
+    fn drop(&mut self) {
+        let _ = self.control.send(Control::Cancel);
+        // Do not join: a runner inside a long A* would hold the console up. It ends at
+        // its next event.
+        let _ = self.handle.take();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::spec;
+    use std::path::Path;
+
+    fn fig1(runs: u32) -> Experiment {
+        let mut e = spec::load(Path::new("experiments/fig1.toml")).expect("fig1 loads");
+        e.runs = runs;
+        e
+    }
+
+    #[test]
+    fn released_steps_are_exact() {
+        let mut r = Runner::start(fig1(1)).expect("thread");
+        let first = r.settle();
+        assert!(matches!(first[0], RunEvent::Started { .. }));
+        assert_eq!(first.iter().filter(|e| is_step(e)).count(), 1);
+        r.send(Control::Release(5));
+        let more = r.settle();
+        assert_eq!(more.iter().filter(|e| is_step(e)).count(), 5);
+        assert_eq!(r.steps_seen, 6);
+        r.send(Control::Unlimited(true));
+        let rest = r.settle();
+        assert!(r.finished);
+        assert!(matches!(rest.last(), Some(RunEvent::Finished)));
+    }
+
+    #[test]
+    fn dropping_cancels_the_thread() {
+        let mut r = Runner::start(fig1(3)).expect("thread");
+        r.settle();
+        let handle = r.handle.take().expect("handle");
+        drop(r);
+        handle
+            .join()
+            .expect("cancelled thread ends without a panic");
+    }
+}

@@ -1,0 +1,220 @@
+//! The console's picture of a run: a fold over [`RunEvent`]s. Each panel reads its own
+//! part (grid: plans and [`GridOverlay`]; chart: curves; metrics: results; log: lines).
+//! A new event kind adds a field here and an arm in [`RunModel::apply`], and a drawing
+//! layer in its panel; nothing else changes.
+
+use super::overlay::GridOverlay;
+use crate::experiment::runner::{self, Results, RunEvent, RunRecord};
+use crate::experiment::spec::Experiment;
+use crate::plan::{Episode, Plan};
+use std::collections::VecDeque;
+
+/// One planner's live state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannerTrack {
+    pub name: String,
+    pub kind: String,
+    /// The latest plan and the run it came from.
+    pub plan: Option<(u32, Plan)>,
+    /// Steps per episode of the run that is learning (or learned last): (episode, steps).
+    pub curve: Vec<(f64, f64)>,
+    /// The run `curve` belongs to.
+    pub curve_run: Option<u32>,
+    /// Finished runs.
+    pub runs_done: u32,
+}
+
+/// The event log: newest last, bounded.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Log {
+    pub lines: VecDeque<String>,
+}
+
+impl Log {
+    pub const CAPACITY: usize = 500;
+
+    pub fn push(&mut self, line: impl Into<String>) {
+        if self.lines.len() == Self::CAPACITY {
+            self.lines.pop_front();
+        }
+        self.lines.push_back(line.into());
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct RunModel {
+    pub planners: Vec<PlannerTrack>,
+    /// Runs per planner.
+    pub runs: u32,
+    /// The (planner, run) learning now.
+    pub current: Option<(usize, u32)>,
+    pub last_episode: Option<Episode>,
+    /// Episode events seen (all planners and runs).
+    pub episodes_seen: u64,
+    pub records: Vec<RunRecord>,
+    /// `runner::aggregate` over the finished runs, as the final report computes it.
+    pub results: Option<Results>,
+    pub started: bool,
+    pub finished: bool,
+    /// Robots, dynamic obstacles, distortion, virtual target, mode (filled by the lead).
+    pub overlay: GridOverlay,
+    pub log: Log,
+}
+
+impl RunModel {
+    pub fn new(exp: &Experiment) -> RunModel {
+        RunModel {
+            planners: exp
+                .planners
+                .iter()
+                .map(|p| PlannerTrack {
+                    name: p.name.clone(),
+                    kind: p.config.kind().to_string(),
+                    plan: None,
+                    curve: Vec::new(),
+                    curve_run: None,
+                    runs_done: 0,
+                })
+                .collect(),
+            runs: exp.runs,
+            current: None,
+            last_episode: None,
+            episodes_seen: 0,
+            records: Vec::new(),
+            results: None,
+            started: false,
+            finished: false,
+            overlay: GridOverlay::default(),
+            log: Log::default(),
+        }
+    }
+
+    /// Jobs (planner x run) in the experiment.
+    pub fn jobs(&self) -> u32 {
+        self.runs * self.planners.len() as u32
+    }
+
+    /// 1-based number of the job in progress (the last one once finished).
+    pub fn job_now(&self) -> u32 {
+        (self.records.len() as u32 + u32::from(!self.finished)).min(self.jobs())
+    }
+
+    fn name(&self, planner: usize) -> &str {
+        self.planners.get(planner).map_or("?", |p| p.name.as_str())
+    }
+
+    pub fn apply(&mut self, exp: &Experiment, event: RunEvent) {
+        match event {
+            RunEvent::Started { planners, runs } => {
+                self.started = true;
+                self.log.push(format!(
+                    "started {}: {} x {runs} run{}",
+                    exp.name,
+                    planners.join(", "),
+                    if runs == 1 { "" } else { "s" }
+                ));
+            }
+            RunEvent::Episode {
+                planner,
+                run,
+                episode,
+            } => {
+                self.current = Some((planner, run));
+                self.last_episode = Some(episode);
+                self.episodes_seen += 1;
+                if let Some(p) = self.planners.get_mut(planner) {
+                    if p.curve_run != Some(run) {
+                        p.curve.clear();
+                        p.curve_run = Some(run);
+                    }
+                    p.curve
+                        .push((f64::from(episode.n), f64::from(episode.steps)));
+                }
+            }
+            RunEvent::PlanReady { planner, run, plan } => {
+                let line = if plan.success {
+                    format!(
+                        "{} run {}: path {:.2} cells, {} turns, {} episodes",
+                        self.name(planner),
+                        run + 1,
+                        plan.length(),
+                        plan.turns(),
+                        plan.episodes
+                    )
+                } else {
+                    format!(
+                        "{} run {}: FAILED after {} episodes: {}",
+                        self.name(planner),
+                        run + 1,
+                        plan.episodes,
+                        plan.failure.as_deref().unwrap_or("no path")
+                    )
+                };
+                self.log.push(line);
+                self.current = Some((planner, run));
+                if let Some(p) = self.planners.get_mut(planner) {
+                    p.plan = Some((run, plan));
+                }
+            }
+            RunEvent::RunFinished { record } => {
+                if let Some(p) = self.planners.get_mut(record.planner) {
+                    p.runs_done += 1;
+                }
+                self.records.push(record);
+                self.results = Some(runner::aggregate(exp, self.records.clone()));
+            }
+            RunEvent::Finished => {
+                self.finished = true;
+                self.current = None;
+                self.log.push(format!(
+                    "finished: {} runs; s saves the results",
+                    self.records.len()
+                ));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::runner::{Observer, RunOptions};
+    use crate::experiment::spec;
+    use std::path::Path;
+    use std::sync::Mutex;
+
+    struct Collect(Mutex<Vec<RunEvent>>);
+    impl Observer for Collect {
+        fn on_event(&self, e: RunEvent) {
+            if let Ok(mut v) = self.0.lock() {
+                v.push(e);
+            }
+        }
+    }
+
+    #[test]
+    fn folding_all_events_matches_the_final_report() {
+        let mut exp = spec::load(Path::new("experiments/fig1.toml")).expect("fig1");
+        exp.runs = 2;
+        let c = Collect(Mutex::new(Vec::new()));
+        let opts = RunOptions {
+            threads: 1,
+            episode_events: true,
+        };
+        let results = runner::run(&exp, &opts, &c);
+        let mut m = RunModel::new(&exp);
+        for e in c.0.into_inner().expect("events") {
+            m.apply(&exp, e);
+        }
+        assert!(m.finished);
+        assert_eq!(m.records.len(), 4);
+        assert_eq!(m.job_now(), 4);
+        // JSON, not ==: an undefined improvement is NaN, and NaN != NaN.
+        let json = crate::experiment::report::json::to_string;
+        assert_eq!(m.results.as_ref().map(json), Some(json(&results)));
+        let ql = &m.planners[0];
+        assert_eq!(ql.curve_run, Some(1));
+        assert_eq!(ql.curve.len() as u32, results.records[1].planning.episodes);
+        assert!(m.planners[1].plan.as_ref().is_some_and(|(_, p)| p.success));
+    }
+}

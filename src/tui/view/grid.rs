@@ -1,0 +1,372 @@
+//! The grid panel: the map, each planner's planned path in its colour, and the dynamic
+//! layers of [`GridOverlay`] (travelled trajectory, robots with heading, dynamic
+//! obstacles and their patrol lines, distorted cells, virtual target).
+//!
+//! Two densities: level 0 draws each map cell as two screen columns with a glyph; level
+//! k >= 1 draws each half of a screen cell (upper / lower half block) as a k x k block
+//! of map cells, an obstacle if any of them is blocked, so a 512 x 512 map fits a
+//! 110 x 52 panel at k = 5. Point marks (start, goal, robots, ...) are drawn on top as
+//! characters in both densities.
+
+use crate::grid::{Cell, Grid};
+use crate::tui::overlay::{GridOverlay, heading_arrow, segment_cells};
+use crate::tui::theme;
+use ratatui::buffer::Buffer;
+use ratatui::layout::Rect;
+use ratatui::style::{Color, Style};
+
+/// A planned path to draw.
+pub struct PathLayer<'a> {
+    pub cells: &'a [Cell],
+    pub colour: Color,
+    pub glyph: char,
+}
+
+/// Everything the grid panel draws, borrowed.
+pub struct GridView<'a> {
+    pub grid: &'a Grid,
+    pub start: Option<Cell>,
+    pub goal: Option<Cell>,
+    /// Bottom first: the selected planner goes last.
+    pub paths: Vec<PathLayer<'a>>,
+    pub overlay: &'a GridOverlay,
+    /// 0: glyphs; k >= 1: k x k cells per half block.
+    pub level: u32,
+    /// Requested top-left map cell (clamped when drawn).
+    pub scroll: (i32, i32),
+}
+
+/// The most detailed level at which the whole `gw x gh` map fits `w x h` screen cells.
+pub fn fit_level(gw: usize, gh: usize, w: u16, h: u16) -> u32 {
+    let (w, h) = (usize::from(w.max(1)), usize::from(h.max(1)));
+    if gw * 2 <= w && gh <= h {
+        return 0;
+    }
+    let mut k = 1usize;
+    while gw.div_ceil(k) > w || gh.div_ceil(k) > 2 * h {
+        k += 1;
+    }
+    k as u32
+}
+
+/// Map cells visible across and down at `level` in `w x h` screen cells.
+pub fn visible_cells(level: u32, w: u16, h: u16) -> (i32, i32) {
+    if level == 0 {
+        (i32::from(w / 2), i32::from(h))
+    } else {
+        let k = level as i32;
+        (i32::from(w) * k, i32::from(h) * 2 * k)
+    }
+}
+
+/// Where the drawing goes: the clamped viewport and the centring pad.
+struct Canvas<'b> {
+    buf: &'b mut Buffer,
+    level: u32,
+    /// First visible map cell.
+    ox: i32,
+    oy: i32,
+    /// Visible map cells.
+    vw: i32,
+    vh: i32,
+    /// Screen origin of map cell (ox, oy).
+    sx: u16,
+    sy: u16,
+    /// Screen columns and rows used.
+    cols: u16,
+    rows: u16,
+    /// Half-block pixels (level >= 1): cols x (2 rows), colour or nothing.
+    px: Vec<Option<Color>>,
+}
+
+impl Canvas<'_> {
+    fn visible(&self, c: Cell) -> bool {
+        c.x >= self.ox && c.y >= self.oy && c.x < self.ox + self.vw && c.y < self.oy + self.vh
+    }
+
+    /// Screen position of a map cell (the first column at level 0).
+    fn screen(&self, c: Cell) -> Option<(u16, u16)> {
+        if !self.visible(c) {
+            return None;
+        }
+        let (dx, dy) = (c.x - self.ox, c.y - self.oy);
+        let (col, row) = if self.level == 0 {
+            (dx * 2, dy)
+        } else {
+            let k = self.level as i32;
+            (dx / k, dy / (2 * k))
+        };
+        let (col, row) = (col as u16, row as u16);
+        (col < self.cols && row < self.rows).then(|| (self.sx + col, self.sy + row))
+    }
+
+    /// An area layer: a glyph at level 0, a coloured pixel when scaled.
+    fn fill(&mut self, c: Cell, glyph: char, colour: Color) {
+        if self.level == 0 {
+            if let Some((x, y)) = self.screen(c) {
+                self.buf[(x, y)].set_char(glyph).set_fg(colour);
+                self.buf[(x + 1, y)].set_char(' ');
+            }
+        } else if self.visible(c) {
+            let k = self.level as i32;
+            let (px, py) = ((c.x - self.ox) / k, (c.y - self.oy) / k);
+            let i = py as usize * usize::from(self.cols) + px as usize;
+            if (px as u16) < self.cols
+                && let Some(p) = self.px.get_mut(i)
+            {
+                *p = Some(colour);
+            }
+        }
+    }
+
+    /// A point mark: a character in both densities.
+    fn mark(&mut self, c: Cell, ch: char, colour: Color) {
+        if let Some((x, y)) = self.screen(c) {
+            let cell = &mut self.buf[(x, y)];
+            cell.set_char(ch).set_fg(colour).set_bg(Color::Reset);
+        }
+    }
+
+    /// Turn the half-block pixels into characters.
+    fn flush(&mut self) {
+        if self.level == 0 {
+            return;
+        }
+        let cols = usize::from(self.cols);
+        for row in 0..self.rows {
+            for col in 0..self.cols {
+                let top = self.px[usize::from(row) * 2 * cols + usize::from(col)];
+                let bottom = self.px[(usize::from(row) * 2 + 1) * cols + usize::from(col)];
+                let cell = &mut self.buf[(self.sx + col, self.sy + row)];
+                match (top, bottom) {
+                    (None, None) => {
+                        cell.set_char(' ');
+                    }
+                    (Some(t), Some(b)) if t == b => {
+                        cell.set_char('█').set_fg(t);
+                    }
+                    (Some(t), None) => {
+                        cell.set_char('▀').set_fg(t);
+                    }
+                    (None, Some(b)) => {
+                        cell.set_char('▄').set_fg(b);
+                    }
+                    (Some(t), Some(b)) => {
+                        cell.set_char('▀').set_fg(t).set_bg(b);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Draw `view` into `area` of `buf`.
+pub fn render(view: &GridView, area: Rect, buf: &mut Buffer) {
+    buf.set_style(area, Style::reset());
+    for y in area.top()..area.bottom() {
+        for x in area.left()..area.right() {
+            buf[(x, y)].set_char(' ');
+        }
+    }
+    if area.width < 2 || area.height < 1 {
+        return;
+    }
+    let grid = view.grid;
+    let (gw, gh) = (grid.width() as i32, grid.height() as i32);
+    let (vw, vh) = visible_cells(view.level, area.width, area.height);
+    let (vw, vh) = (vw.min(gw), vh.min(gh));
+    let ox = view.scroll.0.clamp(0, (gw - vw).max(0));
+    let oy = view.scroll.1.clamp(0, (gh - vh).max(0));
+    let (cols, rows) = if view.level == 0 {
+        (vw * 2, vh)
+    } else {
+        let k = view.level as i32;
+        ((vw + k - 1) / k, (vh + 2 * k - 1) / (2 * k))
+    }
+    .into_pair();
+    let cols = cols.min(area.width);
+    let rows = rows.min(area.height);
+    let sx = area.x + (area.width - cols) / 2;
+    let sy = area.y + (area.height - rows) / 2;
+    let px = if view.level == 0 {
+        Vec::new()
+    } else {
+        vec![None; usize::from(cols) * usize::from(rows) * 2]
+    };
+    let mut cv = Canvas {
+        buf,
+        level: view.level,
+        ox,
+        oy,
+        vw,
+        vh,
+        sx,
+        sy,
+        cols,
+        rows,
+        px,
+    };
+
+    // Layer 1: the map.
+    for y in oy..oy + vh {
+        for x in ox..ox + vw {
+            let c = Cell::new(x, y);
+            if grid.is_blocked(c) {
+                if cv.level == 0 {
+                    if let Some((sx, sy)) = cv.screen(c) {
+                        cv.buf[(sx, sy)]
+                            .set_char(theme::G_OBSTACLE)
+                            .set_fg(theme::OBSTACLE);
+                        cv.buf[(sx + 1, sy)]
+                            .set_char(theme::G_OBSTACLE)
+                            .set_fg(theme::OBSTACLE);
+                    }
+                } else {
+                    cv.fill(c, theme::G_OBSTACLE, theme::OBSTACLE);
+                }
+            } else if cv.level == 0 {
+                cv.fill(c, theme::G_FREE, theme::FREE_DOT);
+            }
+        }
+    }
+    let ov = view.overlay;
+    // Layer 2: patrol lines, distorted cells.
+    for o in &ov.obstacles {
+        for w in o.patrol.windows(2) {
+            for c in segment_cells(w[0], w[1]) {
+                cv.fill(c, theme::G_PATROL, theme::PATROL);
+            }
+        }
+    }
+    for &c in &ov.distorted {
+        cv.fill(c, theme::G_DISTORTED, theme::DISTORTED);
+    }
+    // Layer 3: planned paths, the selected one last.
+    for p in &view.paths {
+        for &c in p.cells {
+            cv.fill(c, p.glyph, p.colour);
+        }
+    }
+    // Layer 4: the travelled trajectory.
+    for w in ov.trajectory.windows(2) {
+        for c in segment_cells(w[0], w[1]) {
+            cv.fill(c, theme::G_TRAJECTORY, theme::TRAJECTORY);
+        }
+    }
+    cv.flush();
+    // Layer 5: point marks.
+    if let Some(c) = ov.virtual_target {
+        cv.mark(c, theme::G_VIRTUAL_TARGET, theme::VIRTUAL_TARGET);
+    }
+    for o in &ov.obstacles {
+        cv.mark(o.at.cell(), theme::G_DYN_OBSTACLE, theme::DYN_OBSTACLE);
+    }
+    if let Some(c) = view.start {
+        cv.mark(c, theme::G_START, theme::START);
+    }
+    if let Some(c) = view.goal {
+        cv.mark(c, theme::G_GOAL, theme::GOAL);
+    }
+    for r in &ov.robots {
+        cv.mark(r.cell(), heading_arrow(r.heading_rad), theme::ROBOT);
+    }
+}
+
+trait IntoPair {
+    fn into_pair(self) -> (u16, u16);
+}
+
+impl IntoPair for (i32, i32) {
+    fn into_pair(self) -> (u16, u16) {
+        (
+            self.0.clamp(0, i32::from(u16::MAX)) as u16,
+            self.1.clamp(0, i32::from(u16::MAX)) as u16,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tui::overlay::{ObstacleView, RobotView};
+
+    fn text(buf: &Buffer) -> Vec<String> {
+        let a = buf.area;
+        (a.top()..a.bottom())
+            .map(|y| {
+                (a.left()..a.right())
+                    .map(|x| buf[(x, y)].symbol())
+                    .collect::<String>()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn fit_levels() {
+        assert_eq!(fit_level(37, 29, 80, 30), 0);
+        assert_eq!(fit_level(37, 29, 60, 30), 1);
+        assert_eq!(fit_level(512, 512, 110, 52), 5);
+        assert_eq!(visible_cells(5, 110, 52), (550, 520));
+    }
+
+    #[test]
+    fn glyph_layers_stack_in_order() {
+        let grid = Grid::from_ascii(&["......", "..#...", "......"]);
+        let path = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(2, 0)];
+        let ov = GridOverlay {
+            robots: vec![RobotView {
+                x: 1.5,
+                y: 0.5,
+                heading_rad: 0.0,
+            }],
+            obstacles: vec![ObstacleView {
+                at: RobotView {
+                    x: 5.5,
+                    y: 2.5,
+                    heading_rad: 0.0,
+                },
+                patrol: vec![(3.5, 2.5), (5.5, 2.5)],
+            }],
+            distorted: vec![Cell::new(4, 1)],
+            virtual_target: Some(Cell::new(5, 0)),
+            ..GridOverlay::default()
+        };
+        let view = GridView {
+            grid: &grid,
+            start: Some(Cell::new(0, 0)),
+            goal: Some(Cell::new(5, 1)),
+            paths: vec![PathLayer {
+                cells: &path,
+                colour: Color::Cyan,
+                glyph: '•',
+            }],
+            overlay: &ov,
+            level: 0,
+            scroll: (0, 0),
+        };
+        let mut buf = Buffer::empty(Rect::new(0, 0, 12, 3));
+        render(&view, buf.area, &mut buf);
+        assert_eq!(
+            text(&buf),
+            vec!["S → • · · ◎ ", "· · ██· ▒ G ", "· · · ░ ░ ● "]
+        );
+    }
+
+    #[test]
+    fn scaled_map_uses_half_blocks() {
+        let grid = Grid::from_ascii(&["#...", "....", "...#", "...."]);
+        let ov = GridOverlay::default();
+        let view = GridView {
+            grid: &grid,
+            start: None,
+            goal: None,
+            paths: vec![],
+            overlay: &ov,
+            level: 2,
+            scroll: (0, 0),
+        };
+        let mut buf = Buffer::empty(Rect::new(0, 0, 2, 1));
+        render(&view, buf.area, &mut buf);
+        assert_eq!(text(&buf), vec!["▀▄"]);
+    }
+}

@@ -230,10 +230,13 @@ pub fn play(mut exp: Experiment, script: &script::Script) -> Result<String, TuiE
         exp.seed = s;
     }
     let mut app = App::run_view(exp, scripted_options());
-    play_app(&mut app, script)
+    let screen = play_app(&mut app, script);
+    app.quit();
+    screen
 }
 
-/// Play a script against `app` (already built) and return the final screen.
+/// Play a script against `app` (already built) and return the final screen. The app
+/// lives on (tests play several scripts against one app); `App::quit` ends it.
 pub fn play_app(app: &mut App, script: &script::Script) -> Result<String, TuiError> {
     let (w, h) = script.size;
     let mut terminal = Terminal::new(TestBackend::new(w, h))
@@ -243,6 +246,5 @@ pub fn play_app(app: &mut App, script: &script::Script) -> Result<String, TuiErr
         app,
         &mut ScriptInput::new(script.steps.clone()),
     )?;
-    app.quit();
     Ok(view::buffer_text(terminal.backend().buffer()))
 }

@@ -100,12 +100,16 @@ impl Canvas<'_> {
         (col < self.cols && row < self.rows).then(|| (self.sx + col, self.sy + row))
     }
 
-    /// An area layer: a glyph at level 0, a coloured pixel when scaled.
-    fn fill(&mut self, c: Cell, glyph: char, colour: Color) {
+    /// A layer cell: at level 0 a glyph in the first column (and, for `wide` area
+    /// layers such as distorted cells, the second column too, so a path drawn over it
+    /// still shows the area beside its glyph); a coloured pixel when scaled.
+    fn fill(&mut self, c: Cell, glyph: char, colour: Color, wide: bool) {
         if self.level == 0 {
             if let Some((x, y)) = self.screen(c) {
                 self.buf[(x, y)].set_char(glyph).set_fg(colour);
-                self.buf[(x + 1, y)].set_char(' ');
+                if wide {
+                    self.buf[(x + 1, y)].set_char(glyph).set_fg(colour);
+                }
             }
         } else if self.visible(c) {
             let k = self.level as i32;
@@ -222,10 +226,15 @@ pub fn render(view: &GridView, area: Rect, buf: &mut Buffer) {
                             .set_fg(theme::OBSTACLE);
                     }
                 } else {
-                    cv.fill(c, theme::G_OBSTACLE, theme::OBSTACLE);
+                    cv.fill(c, theme::G_OBSTACLE, theme::OBSTACLE, true);
                 }
-            } else if cv.level == 0 {
-                cv.fill(c, theme::G_FREE, theme::FREE_DOT);
+            } else if cv.level == 0
+                && let Some((sx, sy)) = cv.screen(c)
+            {
+                cv.buf[(sx, sy)]
+                    .set_char(theme::G_FREE)
+                    .set_fg(theme::FREE_DOT);
+                cv.buf[(sx + 1, sy)].set_char(' ');
             }
         }
     }
@@ -234,23 +243,23 @@ pub fn render(view: &GridView, area: Rect, buf: &mut Buffer) {
     for o in &ov.obstacles {
         for w in o.patrol.windows(2) {
             for c in segment_cells(w[0], w[1]) {
-                cv.fill(c, theme::G_PATROL, theme::PATROL);
+                cv.fill(c, theme::G_PATROL, theme::PATROL, true);
             }
         }
     }
     for &c in &ov.distorted {
-        cv.fill(c, theme::G_DISTORTED, theme::DISTORTED);
+        cv.fill(c, theme::G_DISTORTED, theme::DISTORTED, true);
     }
     // Layer 3: planned paths, the selected one last.
     for p in &view.paths {
         for &c in p.cells {
-            cv.fill(c, p.glyph, p.colour);
+            cv.fill(c, p.glyph, p.colour, false);
         }
     }
     // Layer 4: the travelled trajectory.
     for w in ov.trajectory.windows(2) {
         for c in segment_cells(w[0], w[1]) {
-            cv.fill(c, theme::G_TRAJECTORY, theme::TRAJECTORY);
+            cv.fill(c, theme::G_TRAJECTORY, theme::TRAJECTORY, false);
         }
     }
     cv.flush();
@@ -348,7 +357,7 @@ mod tests {
         render(&view, buf.area, &mut buf);
         assert_eq!(
             text(&buf),
-            vec!["S → • · · ◎ ", "· · ██· ▒ G ", "· · · ░ ░ ● "]
+            vec!["S → • · · ◎ ", "· · ██· ▒▒G ", "· · · ░░░░●░"]
         );
     }
 

@@ -22,7 +22,7 @@ pub fn render(area: Rect, buf: &mut Buffer) {
         .collect();
     lines.push(Line::from(""));
     lines.push(Line::from(
-        " Scripts: amrlab tui EXP.toml --script FILE --screen-dump OUT.txt",
+        " scripts: amrlab tui EXP --script FILE --screen-dump OUT",
     ));
     let h = (lines.len() as u16 + 2).min(area.height);
     let w = 64.min(area.width);

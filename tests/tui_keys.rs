@@ -122,3 +122,22 @@ fn screen_dump_command() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("line 2: unknown key `frobnicate`"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn real_time_speed_releases_at_the_chosen_rate() {
+    let opts = amrlab::tui::app::Options {
+        find_ports: Vec::new,
+        ..Default::default()
+    };
+    let mut app = fig1_app(opts);
+    // 30 frames of 33 ms at 100 ep/s: about 100 episodes, never more than the credit.
+    for _ in 0..30 {
+        app.on_frame(std::time::Duration::from_millis(33));
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        app.pump();
+    }
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    app.pump();
+    let n = episodes(&app);
+    assert!((90..=101).contains(&n), "{n} episodes");
+}

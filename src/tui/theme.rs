@@ -22,6 +22,8 @@ pub fn planner_glyph(i: usize) -> char {
 }
 
 pub const OBSTACLE: Color = Color::Gray;
+/// A scaled block with some, but under half, of its cells blocked.
+pub const OBSTACLE_SPARSE: Color = Color::DarkGray;
 pub const FREE_DOT: Color = Color::DarkGray;
 pub const START: Color = Color::LightGreen;
 pub const GOAL: Color = Color::LightRed;

@@ -142,6 +142,16 @@ impl Canvas<'_> {
                 let top = self.px[usize::from(row) * 2 * cols + usize::from(col)];
                 let bottom = self.px[(usize::from(row) * 2 + 1) * cols + usize::from(col)];
                 let cell = &mut self.buf[(self.sx + col, self.sy + row)];
+                // Sparse obstacles shade a cell that nothing else fills ('░'), so they
+                // read as clutter in text dumps too; next to a solid half they are empty.
+                let sparse = |p: Option<Color>| p == Some(theme::OBSTACLE_SPARSE);
+                let any_sparse = sparse(top) || sparse(bottom);
+                let top = top.filter(|_| !sparse(top));
+                let bottom = bottom.filter(|_| !sparse(bottom));
+                if any_sparse && top.is_none() && bottom.is_none() {
+                    cell.set_char('░').set_fg(theme::OBSTACLE_SPARSE);
+                    continue;
+                }
                 match (top, bottom) {
                     (None, None) => {
                         cell.set_char(' ');
@@ -211,30 +221,45 @@ pub fn render(view: &GridView, area: Rect, buf: &mut Buffer) {
         px,
     };
 
-    // Layer 1: the map.
+    // Layer 1: the map. Scaled, a pixel is an obstacle when at least half its cells are
+    // blocked and a sparse obstacle (darker) when fewer are, so thin walls and random
+    // clutter both stay visible.
+    let mut blocked = vec![0u32; cv.px.len()];
     for y in oy..oy + vh {
         for x in ox..ox + vw {
             let c = Cell::new(x, y);
-            if grid.is_blocked(c) {
-                if cv.level == 0 {
-                    if let Some((sx, sy)) = cv.screen(c) {
-                        cv.buf[(sx, sy)]
-                            .set_char(theme::G_OBSTACLE)
-                            .set_fg(theme::OBSTACLE);
-                        cv.buf[(sx + 1, sy)]
-                            .set_char(theme::G_OBSTACLE)
-                            .set_fg(theme::OBSTACLE);
-                    }
-                } else {
-                    cv.fill(c, theme::G_OBSTACLE, theme::OBSTACLE, true);
+            let is_blocked = grid.is_blocked(c);
+            if cv.level == 0 {
+                if let Some((sx, sy)) = cv.screen(c) {
+                    let (g, col) = if is_blocked {
+                        (theme::G_OBSTACLE, theme::OBSTACLE)
+                    } else {
+                        (theme::G_FREE, theme::FREE_DOT)
+                    };
+                    cv.buf[(sx, sy)].set_char(g).set_fg(col);
+                    cv.buf[(sx + 1, sy)]
+                        .set_char(if is_blocked { g } else { ' ' })
+                        .set_fg(col);
                 }
-            } else if cv.level == 0
-                && let Some((sx, sy)) = cv.screen(c)
-            {
-                cv.buf[(sx, sy)]
-                    .set_char(theme::G_FREE)
-                    .set_fg(theme::FREE_DOT);
-                cv.buf[(sx + 1, sy)].set_char(' ');
+            } else if is_blocked {
+                let k = cv.level as i32;
+                let (px, py) = ((x - ox) / k, (y - oy) / k);
+                if (px as u16) < cv.cols
+                    && let Some(n) =
+                        blocked.get_mut(py as usize * usize::from(cv.cols) + px as usize)
+                {
+                    *n += 1;
+                }
+            }
+        }
+    }
+    if cv.level > 0 {
+        let k2 = cv.level * cv.level;
+        for (p, &n) in cv.px.iter_mut().zip(&blocked) {
+            if n * 2 >= k2 {
+                *p = Some(theme::OBSTACLE);
+            } else if n > 0 {
+                *p = Some(theme::OBSTACLE_SPARSE);
             }
         }
     }
@@ -363,19 +388,25 @@ mod tests {
 
     #[test]
     fn scaled_map_uses_half_blocks() {
-        let grid = Grid::from_ascii(&["#...", "....", "...#", "...."]);
         let ov = GridOverlay::default();
-        let view = GridView {
-            grid: &grid,
-            start: None,
-            goal: None,
-            paths: vec![],
-            overlay: &ov,
-            level: 2,
-            scroll: (0, 0),
+        let draw = |rows: &[&str]| {
+            let grid = Grid::from_ascii(rows);
+            let view = GridView {
+                grid: &grid,
+                start: None,
+                goal: None,
+                paths: vec![],
+                overlay: &ov,
+                level: 2,
+                scroll: (0, 0),
+            };
+            let mut buf = Buffer::empty(Rect::new(0, 0, 2, 1));
+            render(&view, buf.area, &mut buf);
+            text(&buf)
         };
-        let mut buf = Buffer::empty(Rect::new(0, 0, 2, 1));
-        render(&view, buf.area, &mut buf);
-        assert_eq!(text(&buf), vec!["▀▄"]);
+        // Half or more of a 2x2 block blocked: a solid half block.
+        assert_eq!(draw(&["##..", "....", "...#", "...#"]), vec!["▀▄"]);
+        // Fewer: shaded clutter.
+        assert_eq!(draw(&["#...", "....", "....", "...."]), vec!["░ "]);
     }
 }

@@ -61,7 +61,9 @@ pub fn render(planners: &[PlannerTrack], level: u32, area: Rect, buf: &mut Buffe
     let scale = if level == 0 {
         "1 cell = 2 columns".to_string()
     } else {
-        format!("scaled: each ▀/▄ half is {level}x{level} cells, coloured as its layer")
+        format!(
+            "scaled: each ▀/▄ half is {level}x{level} cells, coloured by its top layer; grey: half or more blocked, dark grey: some"
+        )
     };
     spans.push(Span::raw(scale));
     // Break between items only, never inside one.

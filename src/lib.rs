@@ -8,6 +8,7 @@ pub mod link;
 pub mod optim;
 pub mod plan;
 pub mod robot;
+pub mod tui;
 
 /// The portable seeded generator every run uses: identical streams on every machine.
 pub type Rng = rand_chacha::ChaCha8Rng;

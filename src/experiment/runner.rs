@@ -222,6 +222,21 @@ fn run_one(
     // Waits repeat a cell; they are neither distance nor a turn.
     let mut moved = path.clone();
     moved.dedup();
+    let planning = PlanningRecord {
+        success,
+        path_length: path_length(&moved),
+        planning_time_s,
+        episodes: plan.episodes,
+        turns: path_turns(&moved),
+        collisions,
+        failure,
+    };
+    obs.on_event(RunEvent::PlanReady {
+        planner,
+        run,
+        plan,
+        trace,
+    });
     let execution = match &exp.execution {
         Some(params) if success => Some(execute_run(
             exp, params, planner, run, seed, &moved, opts, obs,
@@ -233,23 +248,9 @@ fn run_one(
         run,
         seed,
         execution,
-        planning: PlanningRecord {
-            success,
-            path_length: path_length(&moved),
-            planning_time_s,
-            episodes: plan.episodes,
-            turns: path_turns(&moved),
-            collisions,
-            failure,
-        },
+        planning,
         path,
     };
-    obs.on_event(RunEvent::PlanReady {
-        planner,
-        run,
-        plan,
-        trace,
-    });
     obs.on_event(RunEvent::RunFinished {
         record: record.clone(),
     });

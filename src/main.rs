@@ -1,8 +1,11 @@
 //! The `amrlab` command: parse, dispatch, and map errors to exit codes
 //! (2 bad input, 1 a failed run).
 
+use amrlab::experiment::backend::BackendKind;
+use amrlab::experiment::execute::TickRecord;
 use amrlab::experiment::report::{self, write_atomic};
 use amrlab::experiment::runner::{self, Observer, RunEvent, RunOptions};
+use amrlab::experiment::scen::{ScenPlanner, run_scenario};
 use amrlab::experiment::spec;
 use amrlab::grid::{Cell, read_map};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -42,6 +45,69 @@ enum Command {
         /// Worker threads (default: all cores). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Write every execution tick (time, poses, motor commands, sensor errors, mode)
+        /// of every run to this CSV file.
+        #[arg(long)]
+        trace: Option<PathBuf>,
+        /// Execute on the micro:bit relay at this serial port (overrides `[robot]`).
+        #[arg(long)]
+        port: Option<PathBuf>,
+    },
+    /// Run a planner on every problem of a Moving AI scenario (.scen) and compare with the
+    /// stored optimal lengths.
+    Scen {
+        scen: PathBuf,
+        #[arg(long, value_enum, default_value_t = ScenPlanner::Astar)]
+        planner: ScenPlanner,
+        /// Only the first N problems.
+        #[arg(long)]
+        limit: Option<usize>,
+        /// Seed of the learners' generators (problem k uses stream k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_enum, default_value_t = ScenFormat::Table)]
+        format: ScenFormat,
+    },
+    /// List serial ports and mark the micro:bits (USB 0D28:0204).
+    Ports,
+    /// Emulate the micro:bit relay and the robots of an experiment behind a pseudo-terminal,
+    /// so the micro:bit backend can be tried without hardware.
+    Emulate {
+        /// The experiment whose map and robots to simulate.
+        experiment: PathBuf,
+        /// Path of the symlink to create to the pseudo-terminal (give it as the port).
+        #[arg(long)]
+        link: PathBuf,
+        /// Advance the world only when the host says (`[robot] lockstep = true`).
+        #[arg(long)]
+        lockstep: bool,
+        /// Probability that a frame is lost, each direction.
+        #[arg(long, default_value_t = 0.0)]
+        drop: f64,
+        /// Probability that a byte of a frame is changed, each direction.
+        #[arg(long, default_value_t = 0.0)]
+        corrupt: f64,
+        /// Delay every reply by this many milliseconds.
+        #[arg(long, default_value_t = 0)]
+        delay_ms: u64,
+        /// Go silent after this many frames from the host.
+        #[arg(long)]
+        disconnect_after_frames: Option<u64>,
+        /// Go silent this many seconds after the start.
+        #[arg(long)]
+        disconnect_after_s: Option<f64>,
+        /// On disconnect also close the pseudo-terminal (a USB unplug).
+        #[arg(long)]
+        hang_up: bool,
+        /// Seed of the fault generator.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Radio group the emulated relay reports.
+        #[arg(long, default_value_t = amrlab::link::DEFAULT_RADIO_GROUP)]
+        radio_group: u8,
+        /// Telemetry frames per second per robot (real-time mode).
+        #[arg(long, default_value_t = 50.0)]
+        telemetry_hz: f64,
     },
     /// Check an experiment file without running it.
     Check { experiment: PathBuf },
@@ -75,6 +141,12 @@ enum MapCommand {
         #[arg(long, value_parser = parse_cell)]
         goal: Option<Cell>,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ScenFormat {
+    Table,
+    Json,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -126,27 +198,65 @@ fn tui_failure(e: amrlab::tui::TuiError) -> Failure {
     }
 }
 
-/// A progress bar on stderr, only when stderr is a terminal.
+/// A progress bar on stderr, only when stderr is a terminal; collects the ticks for
+/// `--trace`.
 struct Progress {
     bar: Option<indicatif::ProgressBar>,
+    ticks: Option<std::sync::Mutex<Vec<(usize, u32, TickRecord)>>>,
+}
+
+/// The `--trace` CSV: planner and run, then the tick's own columns.
+fn trace_csv(exp: &spec::Experiment, ticks: &[(usize, u32, TickRecord)]) -> csv::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let robots = 1 + exp.obstacles.len();
+    let mut header = vec!["planner".to_string(), "run".to_string()];
+    header.extend(TickRecord::csv_header(robots));
+    w.write_record(&header)?;
+    for (p, r, t) in ticks {
+        let mut row = vec![exp.planners[*p].name.clone(), r.to_string()];
+        row.extend(t.csv_row());
+        w.write_record(&row)?;
+    }
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
 }
 
 impl Observer for Progress {
     fn on_event(&self, event: RunEvent) {
+        if let (Some(ticks), RunEvent::Tick { planner, run, tick }) = (&self.ticks, &event) {
+            if let Ok(mut v) = ticks.lock() {
+                v.push((*planner, *run, tick.clone()));
+            }
+            return;
+        }
         if let (Some(bar), RunEvent::RunFinished { .. }) = (&self.bar, event) {
             bar.inc(1);
         }
     }
 }
 
-fn cmd_run(
-    path: &Path,
+struct RunArgs {
+    path: PathBuf,
     runs: Option<u32>,
     seed: Option<u64>,
     format: Format,
-    out: Option<&Path>,
+    out: Option<PathBuf>,
     threads: Option<usize>,
-) -> Result<(), Failure> {
+    trace: Option<PathBuf>,
+    port: Option<PathBuf>,
+}
+
+fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
+    let RunArgs {
+        path,
+        runs,
+        seed,
+        format,
+        out,
+        threads,
+        trace,
+        port,
+    } = args;
+    let (runs, seed, format, threads) = (*runs, *seed, *format, *threads);
     let mut exp = spec::load(path).map_err(bad_input)?;
     if let Some(r) = runs {
         if r == 0 {
@@ -157,9 +267,27 @@ fn cmd_run(
     if let Some(s) = seed {
         exp.seed = s;
     }
+    if let Some(p) = port {
+        exp.robot.backend = BackendKind::Microbit;
+        exp.robot.port = Some(p.clone());
+    }
     let mut opts = RunOptions::default();
     if let Some(t) = threads {
         opts.threads = t.max(1);
+    }
+    if exp.robot.backend == BackendKind::Microbit {
+        // One serial link, one robot world: executions must take turns.
+        opts.threads = 1;
+        amrlab::link::install_signal_stop();
+    }
+    if trace.is_some() {
+        if exp.execution.is_none() {
+            return Err(bad_input(format!(
+                "--trace records execution ticks, but {} has no [execution] table",
+                path.display()
+            )));
+        }
+        opts.tick_events = true;
     }
     let total = exp.runs as u64 * exp.planners.len() as u64;
     let bar = std::io::stderr().is_terminal().then(|| {
@@ -172,10 +300,23 @@ fn cmd_run(
         b.set_message(exp.name.clone());
         b
     });
-    let progress = Progress { bar };
+    let progress = Progress {
+        bar,
+        ticks: trace.as_ref().map(|_| std::sync::Mutex::new(Vec::new())),
+    };
     let results = runner::run(&exp, &opts, &progress);
     if let Some(b) = &progress.bar {
         b.finish_and_clear();
+    }
+    if let (Some(file), Some(ticks)) = (trace, progress.ticks) {
+        let mut ticks = ticks.into_inner().unwrap_or_else(|e| e.into_inner());
+        // Runs finish in any order on many threads; the file is in (planner, run, tick) order.
+        ticks.sort_by_key(|(p, r, t)| (*p, *r, t.tick));
+        let bytes =
+            trace_csv(&exp, &ticks).map_err(|e| failed(format!("cannot write the trace: {e}")))?;
+        write_atomic(file, &bytes)
+            .map_err(|e| failed(format!("cannot write {}: {e}", file.display())))?;
+        eprintln!("wrote {} ({} ticks)", file.display(), ticks.len());
     }
     if let Some(dir) = out {
         let csv_path = dir.join("results.csv");
@@ -192,7 +333,115 @@ fn cmd_run(
         Format::Json => report::json::to_string(&results),
     };
     print!("{text}");
+    // A robot link that failed is not a result but a run that could not be carried out.
+    let link_failures: Vec<String> = results
+        .records
+        .iter()
+        .filter_map(|r| {
+            let why = r.execution.as_ref()?.failure.as_ref()?;
+            (why.starts_with("backend:") || why.starts_with("cannot open"))
+                .then(|| format!("{} run {}: {why}", results.planners[r.planner].name, r.run))
+        })
+        .collect();
+    if let Some(first) = link_failures.first() {
+        return Err(failed(format!(
+            "{} execution(s) failed on the robot link (results above are kept); first: {first}",
+            link_failures.len()
+        )));
+    }
     Ok(())
+}
+
+fn cmd_scen(
+    path: &Path,
+    planner: ScenPlanner,
+    limit: Option<usize>,
+    seed: u64,
+    format: ScenFormat,
+) -> Result<(), Failure> {
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(0);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} problems, ~{eta} left",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.set_message(path.display().to_string());
+        b
+    });
+    let report = run_scenario(path, planner, limit, seed, &mut |done, total| {
+        if let Some(b) = &bar {
+            b.set_length(total as u64);
+            b.set_position(done as u64);
+        }
+    })
+    .map_err(bad_input)?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    match format {
+        ScenFormat::Table => print!("{}", report.table()),
+        ScenFormat::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(|e| failed(e.to_string()))?
+        ),
+    }
+    Ok(())
+}
+
+fn cmd_ports() -> Result<(), Failure> {
+    let ports = amrlab::link::list_ports();
+    if ports.is_empty() {
+        println!(
+            "no serial ports found (a micro:bit shows as USB 0D28:0204; try `amrlab emulate` without one)"
+        );
+    }
+    for p in ports {
+        println!("{p}");
+    }
+    Ok(())
+}
+
+fn cmd_emulate(path: &Path, opts: amrlab::link::EmulatorOptions) -> Result<(), Failure> {
+    opts.validate().map_err(bad_input)?;
+    let exp = spec::load(path).map_err(bad_input)?;
+    let world = amrlab::experiment::backend::emulated_world(&exp);
+    let stop = opts.stop.clone();
+    install_stop_flag(stop);
+    eprintln!(
+        "emulating {} robot(s) of {} at {} ({}); Ctrl-C stops",
+        1 + exp.obstacles.len(),
+        exp.name,
+        opts.link.display(),
+        if opts.lockstep {
+            "lockstep"
+        } else {
+            "real time"
+        }
+    );
+    let report = amrlab::link::run_emulator(opts, Box::new(world)).map_err(failed)?;
+    eprintln!("{report:?}");
+    Ok(())
+}
+
+/// Ctrl-C (SIGINT) and SIGTERM set `stop`, so the emulator closes its pseudo-terminal and
+/// removes its link before it exits.
+fn install_stop_flag(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+    static FLAG: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicBool>> =
+        std::sync::OnceLock::new();
+    if FLAG.set(stop).is_err() {
+        return;
+    }
+    extern "C" fn on_signal(_: libc::c_int) {
+        if let Some(f) = FLAG.get() {
+            f.store(true, std::sync::atomic::Ordering::SeqCst);
+        }
+    }
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
 }
 
 fn cmd_check(path: &Path) -> Result<(), Failure> {
@@ -276,7 +525,55 @@ fn main() -> ExitCode {
             format,
             out,
             threads,
-        }) => cmd_run(&experiment, runs, seed, format, out.as_deref(), threads),
+            trace,
+            port,
+        }) => cmd_run(&RunArgs {
+            path: experiment,
+            runs,
+            seed,
+            format,
+            out,
+            threads,
+            trace,
+            port,
+        }),
+        Some(Command::Scen {
+            scen,
+            planner,
+            limit,
+            seed,
+            format,
+        }) => cmd_scen(&scen, planner, limit, seed, format),
+        Some(Command::Ports) => cmd_ports(),
+        Some(Command::Emulate {
+            experiment,
+            link,
+            lockstep,
+            drop,
+            corrupt,
+            delay_ms,
+            disconnect_after_frames,
+            disconnect_after_s,
+            hang_up,
+            seed,
+            radio_group,
+            telemetry_hz,
+        }) => {
+            let mut opts = amrlab::link::EmulatorOptions::new(link);
+            opts.lockstep = lockstep;
+            opts.telemetry_hz = telemetry_hz;
+            opts.radio_group = radio_group;
+            opts.faults = amrlab::link::Faults {
+                drop_prob: drop,
+                corrupt_prob: corrupt,
+                delay: std::time::Duration::from_millis(delay_ms),
+                disconnect_after_frames,
+                disconnect_after: disconnect_after_s.map(std::time::Duration::from_secs_f64),
+                hang_up,
+                seed,
+            };
+            cmd_emulate(&experiment, opts)
+        }
         Some(Command::Check { experiment }) => cmd_check(&experiment),
         Some(Command::Tui {
             experiment,

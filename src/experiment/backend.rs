@@ -2,8 +2,10 @@
 //! for one run. The same planners and controllers drive both kinds (DESIGN.md).
 
 use super::execute::{ExecWorld, ExecutionParams, sim_backend};
+use super::spec::Experiment;
 use crate::grid::Cell;
 use crate::link::{MicrobitBackend, MicrobitOptions, PortChoice};
+use crate::robot::sim::SimBackend;
 use crate::robot::{Backend, BackendError};
 use std::path::PathBuf;
 
@@ -81,4 +83,27 @@ impl RobotSpec {
             BackendKind::Microbit => Ok(Box::new(MicrobitBackend::open(self.microbit_options())?)),
         }
     }
+}
+
+/// The world an emulated relay serves for `amrlab emulate`: the experiment's map and
+/// robots, the AMR on the start cell facing along the A* route, the patrols at their
+/// lines' starts. The host places the robots for each run.
+pub fn emulated_world(exp: &Experiment) -> SimBackend {
+    let patrols = exp.patrol_lines();
+    let world = ExecWorld {
+        grid: &exp.world.grid,
+        cell_size_m: exp.cell_size_m,
+        patrols: &patrols,
+    };
+    let route = crate::plan::astar::AStar::new(exp.world.grid.len())
+        .search(
+            &exp.world.transitions,
+            &exp.world.grid,
+            exp.world.start,
+            exp.world.goal,
+        )
+        .map(|(_, p)| p)
+        .unwrap_or_else(|| vec![exp.world.start]);
+    let params = exp.execution.clone().unwrap_or_default();
+    sim_backend(&route, &world, &params, exp.seed)
 }

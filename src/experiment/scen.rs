@@ -17,6 +17,7 @@
 use crate::Rng;
 use crate::grid::{Cell, Grid, Move, Problem, ScenError, Scenario, read_scen};
 use crate::plan::astar::AStar;
+use crate::plan::dmmtql::{Dmmtql, DmmtqlParams};
 use crate::plan::ql::{Ql, QlParams};
 use crate::plan::{GridWorld, Planner};
 use rand::SeedableRng;
@@ -39,6 +40,8 @@ pub enum ScenPlanner {
     Astar,
     /// Plain Q-learning with the ALGORITHMS.md defaults.
     Ql,
+    /// DMMTQL with the ALGORITHMS.md defaults.
+    Dmmtql,
 }
 
 impl ScenPlanner {
@@ -46,6 +49,7 @@ impl ScenPlanner {
         match self {
             ScenPlanner::Astar => "astar",
             ScenPlanner::Ql => "ql",
+            ScenPlanner::Dmmtql => "dmmtql",
         }
     }
 }
@@ -159,7 +163,14 @@ pub fn run_problems(
                     .map(|(_, path)| path),
                 // QL would spend its stability episodes walking away from a start that is
                 // already the goal; the empty path is the answer.
-                ScenPlanner::Ql if p.start == p.goal => Some(vec![p.start]),
+                ScenPlanner::Ql | ScenPlanner::Dmmtql if p.start == p.goal => Some(vec![p.start]),
+                ScenPlanner::Dmmtql => {
+                    let mut rng = Rng::seed_from_u64(seed);
+                    rng.set_stream(index as u64);
+                    let plan =
+                        Dmmtql::new(DmmtqlParams::default()).learn(&world, &mut rng, &mut |_| {});
+                    plan.success.then_some(plan.path)
+                }
                 ScenPlanner::Ql => {
                     let mut rng = Rng::seed_from_u64(seed);
                     rng.set_stream(index as u64);
@@ -217,6 +228,14 @@ impl ScenReport {
             ("planner", self.planner.to_string()),
             ("problems", self.problems.to_string()),
             ("solved", self.solved.to_string()),
+            (
+                "success rate",
+                if self.problems == 0 {
+                    "-".into()
+                } else {
+                    format!("{:.4}", self.solved as f64 / self.problems as f64)
+                },
+            ),
             ("mismatches (tol 1e-4)", self.mismatches.to_string()),
             ("mean length ratio", ratio),
             (

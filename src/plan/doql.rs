@@ -563,20 +563,4 @@ mod tests {
         // Another seed moves the patrols' start phases.
         assert_ne!(once(11, true).1[0].obstacles, once(12, true).1[0].obstacles);
     }
-
-    /// The report's numbers: `cargo test -- --ignored dynamic_report --nocapture`.
-    #[test]
-    #[ignore]
-    fn dynamic_report() {
-        let rows = compare(30);
-        for (name, r) in KINDS.iter().zip(rows) {
-            println!(
-                "{name}: success {:.2}, collisions {}, mean length (successful) {:.2}, mean planning time {:.5} s",
-                f64::from(r.success) / f64::from(r.runs),
-                r.collisions,
-                r.length / f64::from(r.success.max(1)),
-                r.time_s / f64::from(r.runs)
-            );
-        }
-    }
 }

@@ -630,7 +630,9 @@ mod tests {
     }
 
     fn arena(step: usize) -> (usize, usize, f64, f64) {
-        let scen = read_scen(&data("arena.map.scen")).unwrap();
+        let scen =
+            read_scen(&Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/movingai/arena.map.scen"))
+                .unwrap();
         let grid = scen.load_map().unwrap();
         let (mut solved, mut n, mut ratio, mut worst) = (0, 0, 0.0, 0.0f64);
         for p in scen.problems.iter().step_by(step) {

@@ -198,6 +198,22 @@ fn tui_failure(e: amrlab::tui::TuiError) -> Failure {
     }
 }
 
+/// A progress bar on stderr counting `unit`, or none when stderr is not a terminal (a
+/// script's log should not fill with redraws).
+fn progress_bar(len: u64, unit: &str, message: String) -> Option<indicatif::ProgressBar> {
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(len);
+        let template = format!(
+            "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ~{{eta}} left"
+        );
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.set_message(message);
+        b
+    })
+}
+
 /// A progress bar on stderr, only when stderr is a terminal; collects the ticks for
 /// `--trace`.
 struct Progress {
@@ -290,16 +306,7 @@ fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         opts.tick_events = true;
     }
     let total = exp.runs as u64 * exp.planners.len() as u64;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, ~{eta} left",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b.set_message(exp.name.clone());
-        b
-    });
+    let bar = progress_bar(total, "runs", exp.name.clone());
     let progress = Progress {
         bar,
         ticks: trace.as_ref().map(|_| std::sync::Mutex::new(Vec::new())),
@@ -359,16 +366,7 @@ fn cmd_scen(
     seed: u64,
     format: ScenFormat,
 ) -> Result<(), Failure> {
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(0);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:40}] {pos}/{len} problems, ~{eta} left",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b.set_message(path.display().to_string());
-        b
-    });
+    let bar = progress_bar(0, "problems", path.display().to_string());
     let report = run_scenario(path, planner, limit, seed, &mut |done, total| {
         if let Some(b) = &bar {
             b.set_length(total as u64);

@@ -1,19 +1,8 @@
 //! Every malformed experiment or map file gives exit code 2 and a message naming the file,
 //! the line and the field, never a panic.
 
-use std::process::Command;
-
-fn amrlab(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_amrlab"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::amrlab;
 
 /// (file in tests/data/bad, line:column it must point at, the field it must name)
 const EXPERIMENTS: &[(&str, &str, &str)] = &[

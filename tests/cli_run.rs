@@ -1,19 +1,8 @@
 //! `amrlab run` end to end: the JSON contract, the files of `--out`, and determinism.
 
 use serde_json::Value;
-use std::process::Command;
-
-fn amrlab(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_amrlab"))
-        .args(args)
-        .output()
-        .expect("the binary runs");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+mod common;
+use common::amrlab;
 
 /// Drop every key whose name contains `time`: the only values allowed to differ.
 fn strip_time(v: &mut Value) {

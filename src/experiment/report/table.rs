@@ -14,6 +14,16 @@ fn num(v: f64, decimals: usize) -> String {
     }
 }
 
+/// Width of the algorithm column: the longest planner name, at least the header's.
+fn name_width(res: &Results) -> usize {
+    res.planners
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max("Algorithm".len())
+}
+
 struct Column<'a> {
     title: &'a str,
     unit: &'a str,
@@ -27,13 +37,7 @@ fn stat_table(
     col: &Column,
     stat: impl Fn(usize) -> (Stat, Option<f64>),
 ) {
-    let name_w = res
-        .planners
-        .iter()
-        .map(|p| p.name.chars().count())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let name_w = name_width(res);
     let _ = writeln!(out, "{} ({}){}", col.title, col.unit, col.seed_table);
     let _ = writeln!(
         out,
@@ -110,13 +114,7 @@ pub fn to_string(res: &Results) -> String {
             )
         },
     );
-    let name_w = res
-        .planners
-        .iter()
-        .map(|p| p.name.chars().count())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let name_w = name_width(res);
     let (table, extra) = if res.dynamic {
         ("18", "  Collision rate")
     } else {
@@ -271,13 +269,7 @@ fn execution_tables(out: &mut String, res: &Results) {
             )
         },
     );
-    let name_w = res
-        .planners
-        .iter()
-        .map(|p| p.name.chars().count())
-        .max()
-        .unwrap_or(9)
-        .max(9);
+    let name_w = name_width(res);
     let _ = writeln!(
         out,
         "Success rate (target reached, no collision)  [cf. seed Table {s}]"

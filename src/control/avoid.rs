@@ -13,13 +13,45 @@
 //! by `d_gamma = (-dv_a sin phi - v_a d_alpha cos phi) / |dv|`, phi as in Eq. 20
 //! (`v_b sin(alpha - beta) = |dv| sin phi`, `v_a - v_b cos(alpha - beta) = -|dv| cos phi`).
 //!
-//! CHOICE, response (ALGORITHMS.md): for the most urgent threat (least time to reach rho),
-//! the heading change that Eq. 21 needs (speed kept, dv_a = 0) to bring gamma to
-//! `mu + gamma_margin_rad` on the nearer side; if that turn exceeds `max_turn_rad` (or
-//! Eq. 21 is singular), the speed change that Eq. 21 needs at constant heading, when it is
-//! a slow-down (down to a stop); otherwise the turn, clamped to the limit. A turn whose
-//! heading runs into a static obstacle (the caller's `heading_free`) is never taken: then
-//! the slow-down, or a stop. Threats farther than `horizon_s` from contact are ignored.
+//! CHOICE, response (ALGORITHMS.md: "when gamma < mu the AMR turns by the heading change
+//! that Eq. 21 needs for gamma = mu + margin (speed kept), or slows down when that turn
+//! exceeds its limit"), made robust against re-entering the cone:
+//! - The test is made on the velocity the path follower *wants* (its heading toward the
+//!   line, at the nominal speed), not on the current one: the AMR goes back to following
+//!   only when following would keep every obstacle outside its cone (gamma >= mu, and for
+//!   the obstacle avoided last tick gamma >= mu + `resume_margin_rad`), or beyond
+//!   `horizon_s` from contact. So it keeps avoiding until the obstacle is clear or behind,
+//!   instead of steering straight back into it.
+//! - Turn: for the most urgent threat (least time to reach rho), the heading change that
+//!   Eq. 21 needs (speed kept, dv_a = 0) to bring gamma to `mu + gamma_margin_rad`, on
+//!   either side, refined by `newton_steps` more applications of Eq. 21 at the new
+//!   heading (Eq. 21 is a linearisation). Each side's heading is then checked exactly
+//!   (Eq. 15-16 for every obstacle at the new velocity) and against the static obstacles
+//!   (the caller's `heading_free`). Side (CHOICE): the side kept from the previous tick
+//!   for the same obstacle; else, when the obstacle moves across the AMR's heading (its
+//!   lateral speed at least `crossing_ratio` of its speed), the side that passes *behind*
+//!   it (turning toward where it comes from), since passing in front means racing it
+//!   along its motion (unless the AMR is already in the band the obstacle sweeps ahead of
+//!   it, within rho of its line of motion); else the smaller turn. A turn larger than
+//!   `max_turn_rad` is not taken.
+//! - Slow: else the speed change Eq. 21 needs at constant heading (d_alpha = 0), when it
+//!   is a slow-down, and then `slow_steps` evenly spaced lower speeds down to a stop, the
+//!   fastest that is exactly safe (a speed below `min_speed_mps` counts as a stop: the
+//!   motors' dead band). Slowing or stopping is only taken when it is safe: stopping in
+//!   the swept band of a patrol is a collision waiting to happen.
+//! - Escape: else (no safe turn within the limit and no safe speed) the heading among
+//!   `escape_headings` evenly spaced around the robot, at the nominal speed, or a stop,
+//!   that keeps the longest time before any obstacle reaches rho (safe = infinite), ties
+//!   broken by the smaller turn from the wanted heading; headings into static obstacles
+//!   are never taken. With all else failing, the AMR stops.
+//!
+//! - Path look-ahead (CHOICE, "stop and wait when a patrol is about to cross ahead"):
+//!   the cone looks at straight-line motion only, but the path bends. When the cone is
+//!   clear, [`path_speed`] predicts the AMR along the planned path (kept at its present
+//!   offset from it) and each obstacle at its present velocity over `path_horizon_s`; if
+//!   they would come within rho, the AMR slows down to the fastest lower speed that keeps
+//!   them apart, which may be a stop: a slow-down, as the seed's answer when turning is
+//!   not the way.
 //!
 //! Angles follow the world frame (from +x toward +y, clockwise on the screen): the
 //! equations hold in any consistently oriented frame, so a positive heading change is a
@@ -50,6 +82,31 @@ pub struct AvoidParams {
     /// A turn is refused when the straight run of this length along the new heading
     /// leaves the free cells, m (default 0.1).
     pub turn_check_m: f64,
+    /// ... or passes closer than this to a blocked cell or the map edge, m (default 0.02:
+    /// the robot arcs while it turns, off the straight run).
+    pub turn_clearance_m: f64,
+    /// Following resumes only when the wanted velocity keeps the obstacle avoided last
+    /// tick at gamma >= mu + this, rad (default 0.05; hysteresis against chattering on the
+    /// cone's edge).
+    pub resume_margin_rad: f64,
+    /// Extra Eq. 21 refinements of the turn at the new heading (default 2).
+    pub newton_steps: u32,
+    /// An obstacle whose speed across the AMR's heading is at least this fraction of its
+    /// speed is "crossing": the AMR passes behind it (default 0.5, i.e. 30 degrees or more
+    /// off the AMR's line).
+    pub crossing_ratio: f64,
+    /// Lower speeds tried after Eq. 21's slow-down, evenly spaced down to 0 (default 4).
+    pub slow_steps: u32,
+    /// Headings tried by the escape, evenly spaced around the robot (default 24, the
+    /// ring's 15 degrees).
+    pub escape_headings: u32,
+    /// Path look-ahead: when the cone is clear, the AMR's motion along the planned path
+    /// and the obstacles' at their current velocities are predicted this far, s; if they
+    /// would come within rho, the AMR slows to the fastest of `slow_steps` lower speeds
+    /// (down to a stop) that keeps them apart (default 1.5; 0 = off).
+    pub path_horizon_s: f64,
+    /// Time step of that prediction, s (default 0.1).
+    pub path_step_s: f64,
 }
 
 impl Default for AvoidParams {
@@ -62,6 +119,14 @@ impl Default for AvoidParams {
             horizon_s: 2.0,
             min_speed_mps: 0.1,
             turn_check_m: 0.1,
+            turn_clearance_m: 0.02,
+            resume_margin_rad: 0.05,
+            newton_steps: 2,
+            crossing_ratio: 0.5,
+            slow_steps: 4,
+            escape_headings: 24,
+            path_horizon_s: 1.5,
+            path_step_s: 0.1,
         }
     }
 }
@@ -164,98 +229,186 @@ pub struct Motion {
     pub v: Vector2<f64>,
 }
 
-/// Decide the response to `obstacles` (with their radii) for the AMR `amr` of radius
-/// `amr_radius_m`, heading `alpha` and commanded speed `v_a` (m/s). `heading_free(h)`
-/// says whether heading `h` (rad) keeps clear of the static obstacles (CHOICE: a turn
-/// toward a wall is not taken; the AMR slows instead, or stops). `active` is the obstacle
-/// avoided in the previous tick and the sign of the turn made for it (0 for a slow-down),
-/// if any: the AMR keeps turning to the same side for the same obstacle (CHOICE).
+/// Decide the response to `obstacles` (with their radii) for the AMR at `amr.p` of radius
+/// `amr_radius_m`, heading `alpha`, nominal speed `v_a` (m/s), whose path follower wants
+/// heading `wanted` (rad). `heading_free(h)` says whether heading `h` (rad) keeps clear of
+/// the static obstacles. `active` is the obstacle avoided in the previous tick and the
+/// sign of the turn made for it (0 for a slow-down), if any. See the module docs.
 #[allow(clippy::too_many_arguments)]
 pub fn decide(
     params: &AvoidParams,
     amr: Motion,
     alpha: f64,
     v_a: f64,
+    wanted: f64,
     amr_radius_m: f64,
     obstacles: &[(Motion, f64)],
     heading_free: &dyn Fn(f64) -> bool,
     active: Option<(usize, f64)>,
 ) -> Avoidance {
-    if !params.enabled {
+    if !params.enabled || obstacles.is_empty() {
         return Avoidance::Clear;
     }
-    let mut worst: Option<(usize, Cone)> = None;
-    for (i, (o, r)) in obstacles.iter().enumerate() {
-        let cone = Cone::new(
-            amr.p,
-            amr.v,
-            o.p,
-            o.v,
-            r + amr_radius_m + params.safety_margin_m,
-        );
-        // Hysteresis (CHOICE): the obstacle avoided last tick stays a threat until gamma
-        // passes mu + gamma_margin, so the AMR does not chatter on the cone's edge.
-        let widened = active.is_some_and(|(a, _)| a == i)
-            && cone.closing_mps > 0.0
-            && cone.gamma_rad < cone.mu_rad + params.gamma_margin_rad;
-        if (cone.threat() || widened)
-            && cone.time_to_rho_s <= params.horizon_s
-            && worst.is_none_or(|(_, w)| cone.time_to_rho_s < w.time_to_rho_s)
-        {
-            worst = Some((i, cone));
+    let v_a = v_a.max(params.min_speed_mps);
+    let rho = |r: f64| r + amr_radius_m + params.safety_margin_m;
+    let active_obstacle = active.map(|(a, _)| a);
+    let velocity = |h: f64, v: f64| Vector2::new(v * h.cos(), v * h.sin());
+    // The most urgent threat for the AMR moving at `vel` (None = safe).
+    let threat_for = |vel: Vector2<f64>, widen: f64| -> Option<(usize, Cone)> {
+        let mut worst: Option<(usize, Cone)> = None;
+        for (i, (o, r)) in obstacles.iter().enumerate() {
+            let cone = Cone::new(amr.p, vel, o.p, o.v, rho(*r));
+            let extra = if active_obstacle == Some(i) {
+                widen
+            } else {
+                0.0
+            };
+            let inside = cone.closing_mps > 0.0 && cone.gamma_rad < cone.mu_rad + extra;
+            if inside
+                && cone.time_to_rho_s <= params.horizon_s
+                && worst.is_none_or(|(_, w)| cone.time_to_rho_s < w.time_to_rho_s)
+            {
+                worst = Some((i, cone));
+            }
         }
-    }
-    let Some((i, cone)) = worst else {
+        worst
+    };
+    // Following: safe when the wanted velocity is (Eq. 15-16 for every obstacle).
+    let Some((i, _)) = threat_for(velocity(wanted, v_a), params.resume_margin_rad) else {
         return Avoidance::Clear;
     };
     let o = obstacles[i].0;
-    let v_a = v_a.max(params.min_speed_mps);
+    let goal = |cone: &Cone| cone.mu_rad + params.gamma_margin_rad;
+    // Eq. 20-21 at heading h: the heading change that moves the signed angle of dv by
+    // `need` (None when Eq. 21 is singular).
     let (v_b, beta) = (o.v.norm(), o.v.y.atan2(o.v.x));
-    let phi = eq20_phi(v_a, alpha, v_b, beta);
-    // |dv| for the commanded speed (Eq. 20, third line).
-    let dv = (v_a * v_a + v_b * v_b - 2.0 * v_a * v_b * (alpha - beta).cos())
-        .max(0.0)
-        .sqrt();
-    let goal = cone.mu_rad + params.gamma_margin_rad;
-    // Needed change of the signed angle: to +goal or to -goal.
-    let needs = [goal - cone.delta_rad, -goal - cone.delta_rad];
-    // Eq. 21 at dv_a = 0: d_alpha = -d_gamma |dv| / (v_a cos phi).
-    let cos_phi = phi.cos();
-    let turn = needs
-        .iter()
-        .filter(|_| cos_phi.abs() > 1e-6)
-        .map(|&g| -g * dv / (v_a * cos_phi))
-        .filter(|&t| heading_free(alpha + t.clamp(-params.max_turn_rad, params.max_turn_rad)))
-        .filter(|&t| match active {
-            Some((a, side)) if a == i && side != 0.0 => t * side >= 0.0,
-            _ => true,
-        })
-        .min_by(|a, b| a.abs().total_cmp(&b.abs()));
-    if let Some(t) = turn
-        && t.abs() <= params.max_turn_rad
-    {
-        return Avoidance::Turn {
-            d_alpha_rad: t,
-            obstacle: i,
+    let eq21_turn = |h: f64, need: f64| -> Option<f64> {
+        let phi = eq20_phi(v_a, h, v_b, beta);
+        let dv = (velocity(h, v_a) - o.v).norm();
+        (phi.cos().abs() > 1e-6 && dv > 1e-9).then(|| -need * dv / (v_a * phi.cos()))
+    };
+    let cone_at = |h: f64, v: f64| Cone::new(amr.p, velocity(h, v), o.p, o.v, rho(obstacles[i].1));
+    let now = cone_at(alpha, v_a);
+    // One turn per side of the cone (+goal, -goal), refined by Newton steps of Eq. 21.
+    let mut turns: Vec<f64> = Vec::with_capacity(2);
+    for side in [1.0, -1.0] {
+        let target = |c: &Cone| side * goal(c);
+        let Some(mut t) = eq21_turn(alpha, target(&now) - now.delta_rad) else {
+            continue;
         };
+        for _ in 0..params.newton_steps {
+            let c = cone_at(alpha + t, v_a);
+            match eq21_turn(alpha + t, wrap_angle(target(&c) - c.delta_rad)) {
+                Some(dt) if dt.is_finite() => t += dt,
+                _ => break,
+            }
+        }
+        let t = wrap_angle(t);
+        if t.is_finite() {
+            turns.push(t);
+        }
     }
-    // Eq. 21 at d_alpha = 0: dv_a = -d_gamma |dv| / sin phi; only slow-downs count.
-    let sin_phi = phi.sin();
-    let slow = needs
-        .iter()
-        .filter(|_| sin_phi.abs() > 1e-6)
-        .map(|&g| -g * dv / sin_phi)
-        .filter(|&dva| dva < 0.0)
-        .min_by(|a, b| a.abs().total_cmp(&b.abs()));
-    if let Some(dva) = slow {
-        return Avoidance::Slow {
-            speed_mps: (v_a + dva).max(0.0),
-            obstacle: i,
-        };
+    let safe_turn = |t: f64| {
+        t.abs() <= params.max_turn_rad
+            && heading_free(alpha + t)
+            && threat_for(velocity(alpha + t, v_a), 0.0).is_none()
+    };
+    // Side preference: the side kept for this obstacle, else behind a crossing obstacle,
+    // else the smaller turn.
+    let (s, c) = alpha.sin_cos();
+    let lateral = c * (-o.v.y) - s * (-o.v.x); // cross(heading, -v_O): > 0 = turn right
+    let kept = active.and_then(|(a, side)| (a == i && side != 0.0).then_some(side));
+    // Already in the band the obstacle sweeps ahead of it: no side is "behind" (turning
+    // toward where it comes from would meet it); the exact checks pick the way out.
+    let rel = amr.p - o.p;
+    let in_band = v_b > 1e-9 && rel.dot(&o.v) > 0.0 && {
+        let u = o.v / v_b;
+        (u.x * rel.y - u.y * rel.x).abs() < rho(obstacles[i].1)
+    };
+    let preferred = kept.or_else(|| {
+        (!in_band && v_b > 1e-9 && lateral.abs() >= params.crossing_ratio * v_b)
+            .then(|| lateral.signum())
+    });
+    let mut ordered = turns.clone();
+    ordered.sort_by(|a, b| a.abs().total_cmp(&b.abs()));
+    if let Some(side) = preferred {
+        ordered.sort_by_key(|t| t * side < 0.0);
     }
-    match turn {
+    let mut order = ordered.iter().copied();
+    if let Some(first) = order.next() {
+        if safe_turn(first) {
+            return Avoidance::Turn {
+                d_alpha_rad: first,
+                obstacle: i,
+            };
+        }
+    }
+    // Slow down (Eq. 21 at d_alpha = 0 on the wanted heading), then lower speeds to a stop.
+    let phi = eq20_phi(v_a, wanted, v_b, beta);
+    let dv = (velocity(wanted, v_a) - o.v).norm();
+    let at_wanted = cone_at(wanted, v_a);
+    let mut speeds: Vec<f64> = Vec::new();
+    if phi.sin().abs() > 1e-6 {
+        for side in [1.0, -1.0] {
+            let dva = -(side * goal(&at_wanted) - at_wanted.delta_rad) * dv / phi.sin();
+            if dva < 0.0 {
+                speeds.push(v_a + dva);
+            }
+        }
+    }
+    let n = params.slow_steps.max(1);
+    speeds.extend((0..=n).map(|k| v_a * f64::from(n - k) / f64::from(n + 1)));
+    speeds.retain(|v| v.is_finite() && *v < v_a);
+    speeds.sort_by(|a, b| b.total_cmp(a));
+    for v in speeds {
+        let v = if v < params.min_speed_mps { 0.0 } else { v };
+        if threat_for(velocity(wanted, v), 0.0).is_none() {
+            return Avoidance::Slow {
+                speed_mps: v,
+                obstacle: i,
+            };
+        }
+    }
+    // The other side's turn, when slowing cannot help (passing in front).
+    for t in order {
+        if safe_turn(t) {
+            return Avoidance::Turn {
+                d_alpha_rad: t,
+                obstacle: i,
+            };
+        }
+    }
+    // Escape: the heading (or a stop) that keeps the longest time before contact.
+    let time_left = |vel: Vector2<f64>| -> f64 {
+        obstacles
+            .iter()
+            .map(|(ob, r)| {
+                let cone = Cone::new(amr.p, vel, ob.p, ob.v, rho(*r));
+                if cone.threat() {
+                    cone.time_to_rho_s
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut best = (time_left(Vector2::zeros()), 0.0, None::<f64>);
+    let m = params.escape_headings.max(1);
+    for k in 0..m {
+        let t = wrap_angle(std::f64::consts::TAU * f64::from(k) / f64::from(m));
+        let h = alpha + t;
+        if !heading_free(h) {
+            continue;
+        }
+        let score = time_left(velocity(h, v_a));
+        let off = wrap_angle(h - wanted).abs();
+        if score > best.0 || (score == best.0 && best.2.is_some_and(|_| off < best.1)) {
+            best = (score, off, Some(t));
+        }
+    }
+    match best.2 {
         Some(t) => Avoidance::Turn {
-            d_alpha_rad: t.clamp(-params.max_turn_rad, params.max_turn_rad),
+            d_alpha_rad: t,
             obstacle: i,
         },
         None => Avoidance::Slow {
@@ -263,6 +416,50 @@ pub fn decide(
             obstacle: i,
         },
     }
+}
+
+/// Path look-ahead (see the module docs): the fastest speed among `v_nom` and
+/// `slow_steps` evenly spaced lower ones down to 0 at which the AMR, moving along the path
+/// (`shift(d)` = its displacement after `d` metres along the path), keeps every obstacle
+/// (constant velocity) at least rho away for `path_horizon_s`, with the obstacle that
+/// limits the full speed; `None` when the full speed is fine, or off. A speed below
+/// `min_speed_mps` counts as a stop. `Some((None, i))`: no speed keeps clear.
+pub fn path_speed(
+    params: &AvoidParams,
+    amr_p: Vector2<f64>,
+    v_nom: f64,
+    amr_radius_m: f64,
+    shift: &dyn Fn(f64) -> Vector2<f64>,
+    obstacles: &[(Motion, f64)],
+) -> Option<(Option<f64>, usize)> {
+    if !params.enabled || params.path_horizon_s <= 0.0 || obstacles.is_empty() {
+        return None;
+    }
+    let step = params.path_step_s.max(1e-3);
+    let n = (params.path_horizon_s / step).ceil() as u32;
+    let conflict = |v: f64| -> Option<usize> {
+        for k in 1..=n {
+            let t = f64::from(k) * step;
+            let p = amr_p + shift(v * t);
+            for (i, (o, r)) in obstacles.iter().enumerate() {
+                let q = o.p + o.v * t;
+                if (q - p).norm() < r + amr_radius_m + params.safety_margin_m {
+                    return Some(i);
+                }
+            }
+        }
+        None
+    };
+    let i = conflict(v_nom)?;
+    let m = params.slow_steps.max(1);
+    for k in 1..=m + 1 {
+        let v = v_nom * f64::from(m + 1 - k) / f64::from(m + 1);
+        let v = if v < params.min_speed_mps { 0.0 } else { v };
+        if conflict(v).is_none() {
+            return Some((Some(v), i));
+        }
+    }
+    Some((None, i))
 }
 
 #[cfg(test)]
@@ -352,7 +549,7 @@ mod tests {
         let amr = m(0.0, 0.0, 0.4, 0.0);
         let obs = [(m(1.0, 0.02, -0.3, 0.0), 0.05)];
         let Avoidance::Turn { d_alpha_rad, .. } =
-            decide(&p, amr, 0.0, 0.4, 0.05, &obs, &|_| true, None)
+            decide(&p, amr, 0.0, 0.4, 0.0, 0.05, &obs, &|_| true, None)
         else {
             panic!("expected a turn");
         };
@@ -371,7 +568,7 @@ mod tests {
         // Far away it is ignored (beyond the horizon).
         let far = [(m(3.0, 0.0, -0.3, 0.0), 0.05)];
         assert_eq!(
-            decide(&p, amr, 0.0, 0.4, 0.05, &far, &|_| true, None),
+            decide(&p, amr, 0.0, 0.4, 0.0, 0.05, &far, &|_| true, None),
             Avoidance::Clear
         );
     }
@@ -383,9 +580,87 @@ mod tests {
         let p = AvoidParams::default();
         let amr = m(0.0, 0.0, 0.4, 0.0);
         let obs = [(m(0.15, 0.15, 0.0, -0.3), 0.05)];
-        match decide(&p, amr, 0.0, 0.4, 0.05, &obs, &|_| true, None) {
+        match decide(&p, amr, 0.0, 0.4, 0.0, 0.05, &obs, &|_| true, None) {
             Avoidance::Slow { speed_mps, .. } => assert!(speed_mps < 0.4),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn keeps_avoiding_while_the_wanted_heading_is_in_the_cone() {
+        // Already turned 40 degrees left (alpha -0.7) for an obstacle coming head-on: the
+        // current velocity is clear of the cone, but the path (wanted heading 0) is not,
+        // so the AMR does not go back to following yet.
+        let p = AvoidParams::default();
+        let amr = m(0.0, 0.0, 0.4 * 0.7f64.cos(), -0.4 * 0.7f64.sin());
+        let obs = [(m(0.6, 0.0, -0.3, 0.0), 0.05)];
+        let now = Cone::new(amr.p, amr.v, obs[0].0.p, obs[0].0.v, 0.13);
+        assert!(!now.threat(), "{now:?}");
+        let d = decide(
+            &p,
+            amr,
+            -0.7,
+            0.4,
+            0.0,
+            0.05,
+            &obs,
+            &|_| true,
+            Some((0, -1.0)),
+        );
+        assert_ne!(d, Avoidance::Clear);
+        // Once the obstacle is behind, following resumes.
+        let behind = [(m(-0.3, 0.0, -0.3, 0.0), 0.05)];
+        assert_eq!(
+            decide(
+                &p,
+                amr,
+                -0.7,
+                0.4,
+                0.0,
+                0.05,
+                &behind,
+                &|_| true,
+                Some((0, -1.0))
+            ),
+            Avoidance::Clear
+        );
+    }
+
+    #[test]
+    fn crossing_obstacle_is_passed_behind_and_never_waited_for_in_its_band() {
+        let p = AvoidParams::default();
+        // Crossing from the north (-y) toward the south ahead: passing behind it means
+        // turning left (negative), toward where it comes from.
+        let amr = m(0.0, 0.0, 0.4, 0.0);
+        let obs = [(m(0.4, -0.2, 0.0, 0.276), 0.05)];
+        match decide(&p, amr, 0.0, 0.4, 0.0, 0.05, &obs, &|_| true, None) {
+            Avoidance::Turn { d_alpha_rad, .. } => assert!(d_alpha_rad < 0.0),
+            other => panic!("{other:?}"),
+        }
+        // Standing in its band (it comes straight at the AMR from the south): stopping
+        // is not an answer.
+        let obs = [(m(0.0, 0.3, 0.0, -0.276), 0.05)];
+        let d = decide(&p, amr, 0.0, 0.4, 0.0, 0.05, &obs, &|_| true, None);
+        assert!(
+            !matches!(d, Avoidance::Slow { speed_mps, .. } if speed_mps < 0.1),
+            "{d:?}"
+        );
+    }
+
+    #[test]
+    fn path_look_ahead_waits_for_a_crossing_patrol() {
+        let p = AvoidParams::default();
+        // The path runs east; a patrol 0.3 m ahead crosses it from the north, 0.25 m up.
+        let shift = |d: f64| Vector2::new(d, 0.0);
+        let obs = [(m(0.3, -0.25, 0.0, 0.276), 0.05)];
+        let (v, i) = path_speed(&p, Vector2::zeros(), 0.44, 0.05, &shift, &obs).unwrap();
+        assert_eq!(i, 0);
+        assert!(v.unwrap() < 0.44, "{v:?}");
+        // Far to the side of the path: full speed.
+        let far = [(m(0.3, -1.5, 0.0, 0.1), 0.05)];
+        assert_eq!(
+            path_speed(&p, Vector2::zeros(), 0.44, 0.05, &shift, &far),
+            None
+        );
     }
 }

@@ -89,6 +89,11 @@ impl Follower {
         }
     }
 
+    /// Replace the error kept for a lost line (the executor's rejoin aims it).
+    pub fn set_last_error(&mut self, error: f64) {
+        self.last_error = error;
+    }
+
     /// A mode switch: restart the PID memory at `error` so D does not kick.
     pub fn reset_to(&mut self, error: f64) {
         self.pid.reset_to(error);

@@ -12,13 +12,13 @@
 //! mean and max; clearance = the gap between the AMR's disc and an obstacle's disc.
 //! Success = target area reached, no collision of the AMR, within the time limit.
 
-use crate::control::avoid::{AvoidParams, Avoidance, Motion, decide};
+use crate::control::avoid::{AvoidParams, Avoidance, Motion, decide, path_speed};
 use crate::control::follow::{Follower, target_reached};
 use crate::control::patrol::{LineGeometry, Patroller};
 use crate::control::pid::PidGains;
 use crate::control::sensors::{RING_STEP_RAD, Raster};
 use crate::grid::{Cell, Grid};
-use crate::robot::kinematics::DriveParams;
+use crate::robot::kinematics::{DriveParams, wrap_angle};
 use crate::robot::sim::{SimBackend, SimParams, SimRobot};
 use crate::robot::{Backend, Collision, Contact, MotorCommand, Pose};
 use nalgebra::Vector2;
@@ -52,6 +52,15 @@ pub struct ExecutionParams {
     /// The AMR's line continues this far past the target, px; negative = the ring radius
     /// (CHOICE -1, so the ring radius).
     pub end_extension_px: f64,
+    /// When no ring sensor sees the line (the AMR is off the path by more than the ring
+    /// radius, e.g. after avoiding), it heads for the planned path's point this far ahead
+    /// of its nearest point, m; 0 = keep the last error, a search turn (CHOICE 0.1).
+    pub rejoin_lookahead_m: f64,
+    /// With the rejoin on, the ring's direction (Eq. 9) is also replaced by the rejoin's
+    /// when they differ by more than this, rad: the ring alone would follow a path that
+    /// doubles back (a dodge walked on the grid) back toward the start (CHOICE 1.571, 90
+    /// degrees).
+    pub ring_override_rad: f64,
     /// Target area radius around the goal cell's centre, m (CHOICE 0.05).
     pub target_radius_m: f64,
     /// Disc radius of the AMR for robot-robot contacts and the cone, m (CHOICE 0.05).
@@ -103,6 +112,8 @@ impl Default for ExecutionParams {
             line_width_px: 4.0,
             ring_radius_px: 10.0,
             end_extension_px: -1.0,
+            rejoin_lookahead_m: 0.1,
+            ring_override_rad: std::f64::consts::FRAC_PI_2,
             target_radius_m: 0.05,
             amr_radius_m: 0.05,
             obstacle_radius_m: 0.05,
@@ -185,6 +196,8 @@ impl ExecutionParams {
             ("heading_noise_rad", self.heading_noise_rad),
             ("static_radius_m", self.static_radius_m),
             ("pacing", self.pacing),
+            ("rejoin_lookahead_m", self.rejoin_lookahead_m),
+            ("ring_override_rad", self.ring_override_rad),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -449,6 +462,67 @@ pub fn start_pose(cells: &[Cell], cell_size_m: f64) -> Pose {
     }
 }
 
+/// The pose of a patrol at `phase` (a fraction 0..1 of its back-and-forth cycle; wrapped)
+/// on its polyline `cells`: phase 0 starts the outbound leg, 0.5 the return leg, facing
+/// along the direction of travel. The obstacle turns around when its sensor row, which
+/// is `front_m` ahead of its centre, meets an end marker, so its centre travels between
+/// `front_m` from either end: the cycle is laid over that stretch (CHOICE). A line shorter
+/// than `2 front_m`, or a single cell, gives its first cell facing along it.
+pub fn patrol_pose_at_phase(cells: &[Cell], cell_size_m: f64, front_m: f64, phase: f64) -> Pose {
+    let pts: Vec<Vector2<f64>> = cells
+        .iter()
+        .map(|&c| {
+            let (x, y) = cell_centre_m(c, cell_size_m);
+            Vector2::new(x, y)
+        })
+        .collect();
+    let total: f64 = pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let span = total - 2.0 * front_m;
+    if !(span > 0.0 && phase.is_finite()) {
+        return start_pose(cells, cell_size_m);
+    }
+    let f = phase.rem_euclid(1.0);
+    let (s, forward) = if f < 0.5 {
+        (front_m + 2.0 * f * span, true)
+    } else {
+        (front_m + 2.0 * (1.0 - f) * span, false)
+    };
+    // Walk the polyline to arc length s.
+    let mut left = s;
+    for w in pts.windows(2) {
+        let seg = w[1] - w[0];
+        let l = seg.norm();
+        if l <= 1e-12 {
+            continue;
+        }
+        if left <= l {
+            let p = w[0] + seg * (left / l);
+            let dir = if forward { seg } else { -seg };
+            return Pose {
+                x_m: p.x,
+                y_m: p.y,
+                heading_rad: dir.y.atan2(dir.x),
+            };
+        }
+        left -= l;
+    }
+    start_pose(cells, cell_size_m)
+}
+
+/// Start phases (fractions 0..1 of the cycle, see [`patrol_pose_at_phase`]) for `count`
+/// patrols, drawn uniformly and in order from a generator seeded with `world_seed` (the
+/// runner's `world_seed(exp.seed, run)`, so that every planner of run k meets the same
+/// patrols).
+pub fn draw_patrol_phases(world_seed: u64, count: usize) -> Vec<f64> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = crate::Rng::seed_from_u64(world_seed ^ PHASE_SALT);
+    (0..count).map(|_| rng.random::<f64>()).collect()
+}
+
+/// Mixed into the world seed for the execution phases, so that they are not the grid
+/// level's draws (CHOICE).
+const PHASE_SALT: u64 = 0x0E7E_C0DE_9A5E_0001;
+
 /// A simulated world for an experiment: the AMR at the start cell's centre facing along
 /// the first path segment, each obstacle at the start of its patrol line facing along it.
 pub fn sim_backend(
@@ -457,15 +531,30 @@ pub fn sim_backend(
     params: &ExecutionParams,
     seed: u64,
 ) -> SimBackend {
+    sim_backend_with_phases(path, world, params, seed, &[])
+}
+
+/// [`sim_backend`] with patrol `k` starting at `phases[k]` of its cycle
+/// ([`patrol_pose_at_phase`]); a patrol without a phase starts at its first cell, as in
+/// [`sim_backend`].
+pub fn sim_backend_with_phases(
+    path: &[Cell],
+    world: &ExecWorld,
+    params: &ExecutionParams,
+    seed: u64,
+    phases: &[f64],
+) -> SimBackend {
     let mut robots = vec![SimRobot::new(
         start_pose(path, world.cell_size_m),
         params.amr_radius_m,
     )];
-    for p in world.patrols {
-        robots.push(SimRobot::new(
-            start_pose(&p.cells, world.cell_size_m),
-            params.obstacle_radius_m,
-        ));
+    let front_m = params.obstacle_sensor_front_px * world.cell_size_m / params.px_per_cell;
+    for (k, p) in world.patrols.iter().enumerate() {
+        let pose = match phases.get(k) {
+            Some(&f) => patrol_pose_at_phase(&p.cells, world.cell_size_m, front_m, f),
+            None => start_pose(&p.cells, world.cell_size_m),
+        };
+        robots.push(SimRobot::new(pose, params.obstacle_radius_m));
     }
     SimBackend::new(
         world.grid.clone(),
@@ -497,18 +586,108 @@ fn distance_to_polyline(p: (f64, f64), pts: &[(f64, f64)]) -> f64 {
     best
 }
 
-/// Whether the straight run of `check_m` from the AMR along heading `h` stays in free
-/// cells (sampled every quarter cell).
-fn heading_free(world: &ExecWorld, amr: Pose, h: f64, check_m: f64) -> bool {
+/// The AMR's progress along the planned polyline (for the rejoin when the line is lost):
+/// the arc length of its nearest point, searched in a window ahead so that a path passing
+/// near itself does not make it jump back (CHOICE: 0.05 m back, 0.3 m ahead).
+struct Progress {
+    pts: Vec<(f64, f64)>,
+    /// Arc length at each point.
+    arc: Vec<f64>,
+    s: f64,
+}
+
+impl Progress {
+    fn new(pts: &[(f64, f64)]) -> Self {
+        let mut arc = vec![0.0; pts.len()];
+        for k in 1..pts.len() {
+            arc[k] = arc[k - 1] + (pts[k].0 - pts[k - 1].0).hypot(pts[k].1 - pts[k - 1].1);
+        }
+        Progress {
+            pts: pts.to_vec(),
+            arc,
+            s: 0.0,
+        }
+    }
+
+    /// Update with the AMR's position; returns the nearest arc length.
+    fn update(&mut self, p: (f64, f64)) -> f64 {
+        let (lo, hi) = (self.s - 0.05, self.s + 0.3);
+        let mut best = (f64::INFINITY, self.s);
+        for k in 1..self.pts.len() {
+            if self.arc[k] < lo || self.arc[k - 1] > hi {
+                continue;
+            }
+            let (a, b) = (self.pts[k - 1], self.pts[k]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let len2 = dx * dx + dy * dy;
+            let t = if len2 > 0.0 {
+                (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let d = (a.0 + t * dx - p.0).hypot(a.1 + t * dy - p.1);
+            let s = self.arc[k - 1] + t * (self.arc[k] - self.arc[k - 1]);
+            if d < best.0 && (lo..=hi).contains(&s) {
+                best = (d, s);
+            }
+        }
+        self.s = self.s.max(best.1);
+        self.s
+    }
+
+    /// The point at arc length `s` (clamped to the path).
+    fn point_at(&self, s: f64) -> (f64, f64) {
+        let n = self.pts.len();
+        if n == 1 || s <= 0.0 {
+            return self.pts[0];
+        }
+        for k in 1..n {
+            if self.arc[k] >= s {
+                let l = self.arc[k] - self.arc[k - 1];
+                let t = if l > 0.0 {
+                    (s - self.arc[k - 1]) / l
+                } else {
+                    0.0
+                };
+                let (a, b) = (self.pts[k - 1], self.pts[k]);
+                return (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+            }
+        }
+        self.pts[n - 1]
+    }
+}
+
+/// Whether the straight run of `check_m` from the AMR along heading `h` keeps at least
+/// `clearance_m` from blocked cells and the map edge (sampled every quarter cell; the
+/// first sample a quarter cell out, so a robot already near a wall may still turn away).
+fn heading_free(world: &ExecWorld, amr: Pose, h: f64, check_m: f64, clearance_m: f64) -> bool {
     let cs = world.cell_size_m;
     let steps = (check_m / (0.25 * cs)).ceil().max(1.0) as usize;
     let (s, c) = h.sin_cos();
+    let (w, hgt) = (
+        world.grid.width() as f64 * cs,
+        world.grid.height() as f64 * cs,
+    );
+    let r = clearance_m.max(0.0);
     (1..=steps).all(|k| {
         let d = check_m * k as f64 / steps as f64;
         let (x, y) = (amr.x_m + d * c, amr.y_m + d * s);
-        world
-            .grid
-            .is_free(Cell::new((x / cs).floor() as i32, (y / cs).floor() as i32))
+        if x - r < 0.0 || y - r < 0.0 || x + r >= w || y + r >= hgt {
+            return false;
+        }
+        let (x0, x1) = (((x - r) / cs).floor() as i32, ((x + r) / cs).floor() as i32);
+        let (y0, y1) = (((y - r) / cs).floor() as i32, ((y + r) / cs).floor() as i32);
+        (y0..=y1).all(|cy| {
+            (x0..=x1).all(|cx| {
+                let cell = Cell::new(cx, cy);
+                if world.grid.is_free(cell) {
+                    return true;
+                }
+                let nx = x.clamp(f64::from(cx) * cs, f64::from(cx + 1) * cs);
+                let ny = y.clamp(f64::from(cy) * cs, f64::from(cy + 1) * cs);
+                (nx - x).hypot(ny - y) >= r && r > 0.0
+            })
+        })
     })
 }
 
@@ -628,6 +807,7 @@ pub fn execute(
     let mut t0: Option<f64> = None;
     let mut prev: Option<(f64, Vec<Pose>)> = None;
     let mut deviation_sum = 0.0;
+    let mut progress = Progress::new(&planned);
     let mut commands: Vec<MotorCommand> = Vec::with_capacity(1 + patrols.len());
     let mut errors: Vec<Option<f64>> = Vec::with_capacity(1 + patrols.len());
 
@@ -725,8 +905,35 @@ pub fn execute(
             errors.push(s.measured);
         }
 
-        // AMR: collision cone (Eq. 15-21), else follow the path (Eq. 8-12, Table 3).
-        let v_amr = velocity(0);
+        // AMR: the follower's wanted heading (Eq. 8-9 over the ring; when the ring sees no
+        // line, toward the path `rejoin_lookahead_m` ahead), then the collision cone
+        // (Eq. 15-21) on that wanted velocity; follow (Eq. 10-12, Table 3) unless it
+        // threatens.
+        let along = progress.update((amr.x_m, amr.y_m));
+        let (measured, mut follow_error) = follower.error(&raster, amr);
+        if params.rejoin_lookahead_m > 0.0 {
+            let aim = progress.point_at(along + params.rejoin_lookahead_m);
+            let bearing = (aim.1 - amr.y_m).atan2(aim.0 - amr.x_m);
+            let aim_error = wrap_angle(bearing - amr.heading_rad) / RING_STEP_RAD;
+            // The ring cannot tell the way along the line: where the path doubles back
+            // (a dodge walked on the grid) it may lead the AMR back toward the start.
+            let backward = measured.is_some_and(|e| {
+                wrap_angle((e - aim_error) * RING_STEP_RAD).abs() > params.ring_override_rad
+            });
+            if measured.is_none() || backward {
+                follow_error = aim_error.clamp(-11.0, 12.0);
+                follower.set_last_error(follow_error);
+            }
+        }
+        // The wanted heading for the cone: toward the path `rejoin_lookahead_m` ahead of
+        // the nearest point (smoother than the ring's sensor direction on a zigzag path;
+        // the ring's direction when that is off).
+        let wanted = if params.rejoin_lookahead_m > 0.0 {
+            let aim = progress.point_at(along + params.rejoin_lookahead_m);
+            (aim.1 - amr.y_m).atan2(aim.0 - amr.x_m)
+        } else {
+            amr.heading_rad + follow_error * RING_STEP_RAD
+        };
         let obstacles: Vec<(Motion, f64)> = (1..=patrols.len())
             .map(|i| {
                 let p = obs.poses[i];
@@ -739,21 +946,54 @@ pub fn execute(
                 )
             })
             .collect();
-        let (sh, ch) = amr.heading_rad.sin_cos();
-        let speed = v_amr.dot(&Vector2::new(ch, sh)).max(0.0);
         let avoidance = decide(
             &params.avoid,
             Motion {
                 p: Vector2::new(amr.x_m, amr.y_m),
-                v: v_amr,
+                v: velocity(0),
             },
             amr.heading_rad,
-            speed.max(nominal_speed * 0.5).min(nominal_speed),
+            nominal_speed,
+            wanted,
             params.amr_radius_m,
             &obstacles,
-            &|h| heading_free(world, amr, h, params.avoid.turn_check_m),
+            &|h| {
+                heading_free(
+                    world,
+                    amr,
+                    h,
+                    params.avoid.turn_check_m,
+                    params.avoid.turn_clearance_m,
+                )
+            },
             active,
         );
+        // Path look-ahead when the cone is clear: slow (or wait) for a patrol about to
+        // cross the path ahead.
+        let avoidance = match avoidance {
+            Avoidance::Clear => {
+                let here = progress.point_at(along);
+                let shift = |d: f64| {
+                    let q = progress.point_at(along + d);
+                    Vector2::new(q.0 - here.0, q.1 - here.1)
+                };
+                match path_speed(
+                    &params.avoid,
+                    Vector2::new(amr.x_m, amr.y_m),
+                    nominal_speed,
+                    params.amr_radius_m,
+                    &shift,
+                    &obstacles,
+                ) {
+                    Some((Some(v), obstacle)) => Avoidance::Slow {
+                        speed_mps: v,
+                        obstacle,
+                    },
+                    _ => Avoidance::Clear,
+                }
+            }
+            other => other,
+        };
         active = match avoidance {
             Avoidance::Clear => None,
             Avoidance::Turn {
@@ -763,15 +1003,14 @@ pub fn execute(
             Avoidance::Slow { obstacle, .. } => Some((obstacle, 0.0)),
         };
         let base = params.amr_motor_initial;
-        let (mode, error, measured, base, scale) = match avoidance {
-            Avoidance::Clear => {
-                let (m, e) = follower.error(&raster, amr);
-                (Mode::Follow, e, m, base, 1.0)
-            }
-            Avoidance::Turn { d_alpha_rad, .. } => {
-                let e = (d_alpha_rad / RING_STEP_RAD).clamp(-11.0, 12.0);
-                (Mode::AvoidTurn, e, follower.sense(&raster, amr), base, 1.0)
-            }
+        let (mode, error, base, scale) = match avoidance {
+            Avoidance::Clear => (Mode::Follow, follow_error, base, 1.0),
+            Avoidance::Turn { d_alpha_rad, .. } => (
+                Mode::AvoidTurn,
+                (d_alpha_rad / RING_STEP_RAD).clamp(-11.0, 12.0),
+                base,
+                1.0,
+            ),
             Avoidance::Slow { speed_mps, .. } => {
                 let b = params.drive.command_for_speed(speed_mps).min(base);
                 let b = if b <= f64::from(params.drive.dead_band) {
@@ -779,8 +1018,7 @@ pub fn execute(
                 } else {
                     b
                 };
-                let (m, e) = follower.error(&raster, amr);
-                (Mode::AvoidSlow, e, m, b, b / base.max(1e-9))
+                (Mode::AvoidSlow, follow_error, b, b / base.max(1e-9))
             }
         };
         if mode != last_mode {
@@ -959,6 +1197,142 @@ mod tests {
                 .any(|t| (t.poses[i].heading_rad - ticks[0].poses[i].heading_rad).abs() > 2.5)
         };
         assert!(turned(1) && turned(2));
+    }
+
+    /// The case the first collision cone failed on: on [`map`], patrol 1 starting at the
+    /// west end of its row (x = 11) heading east and patrol 2 at the north end of its
+    /// column (y = 16) heading south. The AMR used to turn away, find the cone clear, and
+    /// let the path follower steer it straight back into the obstacle.
+    #[test]
+    fn regression_patrols_starting_east_and_south() {
+        let g = map();
+        let path = astar(&g, Cell::new(3, 3), Cell::new(33, 24));
+        let patrols = [
+            PatrolLine {
+                cells: (11..=19).rev().map(|x| Cell::new(x, 17)).collect(),
+                speed_mps: None,
+            },
+            PatrolLine {
+                cells: (16..=27).rev().map(|y| Cell::new(30, y)).collect(),
+                speed_mps: None,
+            },
+        ];
+        let world = ExecWorld {
+            grid: &g,
+            cell_size_m: 0.05,
+            patrols: &patrols,
+        };
+        let params = ExecutionParams::default();
+        let (x11, y17) = cell_centre_m(Cell::new(11, 17), 0.05);
+        let (x30, y16) = cell_centre_m(Cell::new(30, 16), 0.05);
+        let pose = |x_m, y_m, heading_rad| Pose {
+            x_m,
+            y_m,
+            heading_rad,
+        };
+        let robots = vec![
+            SimRobot::new(start_pose(&path, 0.05), params.amr_radius_m),
+            SimRobot::new(pose(x11, y17, 0.0), params.obstacle_radius_m),
+            SimRobot::new(
+                pose(x30, y16, std::f64::consts::FRAC_PI_2),
+                params.obstacle_radius_m,
+            ),
+        ];
+        let mut sim = SimBackend::new(
+            g.clone(),
+            0.05,
+            params.drive.clone(),
+            params.sim_params(),
+            robots,
+            1,
+        );
+        let out = execute(&path, &world, &mut sim, &params, None);
+        assert!(out.success, "{:?}", out.failure);
+        assert!(out.collisions.is_empty() && out.avoid_ticks > 0, "{out:?}");
+        assert!(out.min_clearance_m.unwrap() > 0.0);
+        // The same start through the phases: 0.5 is the start of the return leg.
+        let mut sim = sim_backend_with_phases(&path, &world, &params, 1, &[0.5, 0.5]);
+        let poses = sim.observe().unwrap().poses;
+        assert!((poses[1].x_m - (x11 + 0.04)).abs() < 1e-9 && poses[1].heading_rad.abs() < 1e-9);
+        assert!((poses[2].y_m - (y16 + 0.04)).abs() < 1e-9);
+        assert!((poses[2].heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+        let out = execute(&path, &world, &mut sim, &params, None);
+        assert!(out.success, "{:?}", out.failure);
+    }
+
+    #[test]
+    fn patrol_phases() {
+        let line = [Cell::new(14, 4), Cell::new(14, 24)];
+        let (x, y4) = cell_centre_m(line[0], 0.05);
+        let at = |f| patrol_pose_at_phase(&line, 0.05, 0.04, f);
+        // Phase 0 starts the outbound leg a sensor row from the end, facing along it;
+        // 0.25 is the middle going out, 0.75 the middle coming back.
+        let p = at(0.0);
+        assert!((p.x_m - x).abs() < 1e-12 && (p.y_m - (y4 + 0.04)).abs() < 1e-12);
+        assert!((p.heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let mid = y4 + 0.5;
+        assert!((at(0.25).y_m - mid).abs() < 1e-12);
+        assert!((at(0.75).y_m - mid).abs() < 1e-12);
+        assert!((at(0.75).heading_rad + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(at(1.25), at(0.25));
+        let a = draw_patrol_phases(7, 2);
+        assert_eq!(a, draw_patrol_phases(7, 2));
+        assert_ne!(a, draw_patrol_phases(8, 2));
+        assert!(a.iter().all(|f| (0.0..1.0).contains(f)));
+    }
+
+    /// Paper-dynamic-like scenarios (the 37x29 map, patrols at x = 14 and x = 24 between
+    /// y = 4 and 24, AMR from (2, 14) to (34, 14)) at seeded patrol phases, on the straight
+    /// A* path and on a DOQL-like path that dodges and doubles back: no collision.
+    #[test]
+    fn paper_dynamic_like_scenarios_without_collision() {
+        let g = crate::grid::parse_map(include_str!("../../maps/dynamic-37x29.map")).unwrap();
+        let straight = astar(&g, Cell::new(2, 14), Cell::new(34, 14));
+        // A dodge before each patrol line, and a step back near the goal.
+        let mut dodging: Vec<Cell> = Vec::new();
+        for x in 2..=34 {
+            let y = match x {
+                12 | 22 => 15,
+                13 | 23 => 16,
+                _ => 14,
+            };
+            dodging.push(Cell::new(x, y));
+            if x == 31 {
+                dodging.push(Cell::new(32, 15));
+                dodging.push(Cell::new(31, 14));
+            }
+        }
+        let patrols = [
+            PatrolLine {
+                cells: vec![Cell::new(14, 4), Cell::new(14, 24)],
+                speed_mps: None,
+            },
+            PatrolLine {
+                cells: vec![Cell::new(24, 4), Cell::new(24, 24)],
+                speed_mps: None,
+            },
+        ];
+        let world = ExecWorld {
+            grid: &g,
+            cell_size_m: 0.05,
+            patrols: &patrols,
+        };
+        let params = ExecutionParams::default();
+        let mut close = 0;
+        for (k, path) in [&straight, &dodging].into_iter().enumerate() {
+            for run in 0..6u64 {
+                let phases = draw_patrol_phases(run, 2);
+                let mut sim = sim_backend_with_phases(path, &world, &params, run, &phases);
+                let out = execute(path, &world, &mut sim, &params, None);
+                assert!(
+                    out.success,
+                    "path {k} run {run} phases {phases:?}: {:?}",
+                    out.failure
+                );
+                close += usize::from(out.avoid_ticks > 0);
+            }
+        }
+        assert!(close >= 4, "the patrols met the AMR in {close} of 12 runs");
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! Which robots an experiment executes on: the `[robot]` table, and opening that backend
 //! for one run. The same planners and controllers drive both kinds (DESIGN.md).
 
-use super::execute::{ExecWorld, ExecutionParams, sim_backend};
+use super::execute::{ExecWorld, ExecutionParams, sim_backend, sim_backend_with_phases};
 use super::spec::Experiment;
 use crate::grid::Cell;
 use crate::link::{MicrobitBackend, MicrobitOptions, PortChoice};
@@ -69,17 +69,21 @@ impl RobotSpec {
         o
     }
 
-    /// A backend for one run of `path`. The simulator is built fresh with the run's seed;
-    /// the micro:bit link is opened anew (and stopped when dropped).
+    /// A backend for one run of `path`, patrol k starting at `phases[k]` of its cycle. The
+    /// simulator is built fresh with the run's seed; the micro:bit link is opened anew
+    /// (and stopped when dropped).
     pub fn open(
         &self,
         path: &[Cell],
         world: &ExecWorld,
         params: &ExecutionParams,
         seed: u64,
+        phases: &[f64],
     ) -> Result<Box<dyn Backend>, BackendError> {
         match self.backend {
-            BackendKind::Sim => Ok(Box::new(sim_backend(path, world, params, seed))),
+            BackendKind::Sim => Ok(Box::new(sim_backend_with_phases(
+                path, world, params, seed, phases,
+            ))),
             BackendKind::Microbit => Ok(Box::new(MicrobitBackend::open(self.microbit_options())?)),
         }
     }

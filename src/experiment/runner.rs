@@ -231,6 +231,11 @@ fn run_one(
         collisions,
         failure,
     };
+    // The robots drive the planned route. On a dynamic map the cells walked on the grid
+    // dodged the grid's patrols at grid times, which are not the moving robots' times: the
+    // live patrols are the collision cone's business (seed sec. 4.5), as in the seed's lab.
+    let mut route = plan.path.clone();
+    route.dedup();
     obs.on_event(RunEvent::PlanReady {
         planner,
         run,
@@ -239,7 +244,7 @@ fn run_one(
     });
     let execution = match &exp.execution {
         Some(params) if success => Some(execute_run(
-            exp, params, planner, run, seed, &moved, opts, obs,
+            exp, params, planner, run, seed, &route, opts, obs,
         )),
         _ => None,
     };
@@ -277,7 +282,9 @@ fn execute_run(
     };
     // A stream of its own, so the execution's noise does not shift with the planner's draws.
     let exec_seed = seed ^ 0x5EED;
-    let mut backend = match exp.robot.open(path, &world, params, exec_seed) {
+    // Every planner of run k meets the patrols at the same start phases.
+    let phases = super::execute::draw_patrol_phases(world_seed(exp.seed, run), patrols.len());
+    let mut backend = match exp.robot.open(path, &world, params, exec_seed, &phases) {
         Ok(b) => b,
         Err(e) => {
             return ExecutionRecord {

@@ -190,7 +190,8 @@ pub fn render(view: &MetricsView, area: Rect, buf: &mut Buffer) {
         Constraint::Length(5),
         Constraint::Length(4),
         Constraint::Length(11),
-        Constraint::Length(8),
+        // Episodes above, the execution's distance (m, mean±std) below.
+        Constraint::Length(11),
         Constraint::Length(8),
         Constraint::Length(11),
         Constraint::Length(6),

@@ -134,3 +134,30 @@ fn csv_on_stdout_matches_the_file_form() {
     assert!(stdout.starts_with("experiment,planner,kind,run,seed,success"));
     assert_eq!(stdout.lines().count(), 3);
 }
+
+#[test]
+fn dynamic_map_with_execution_is_deterministic() {
+    let run = |threads: &str| {
+        let (code, stdout, stderr) = amrlab(&[
+            "run",
+            "experiments/paper-dynamic.toml",
+            "--runs",
+            "3",
+            "--format",
+            "json",
+            "--threads",
+            threads,
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        let mut v: Value = serde_json::from_str(&stdout).unwrap();
+        strip_time(&mut v);
+        v
+    };
+    let a = run("1");
+    assert_eq!(a, run("2"));
+    assert_eq!(a["dynamic"], true);
+    let doql = &a["planners"][1];
+    assert_eq!(doql["name"], "DOQL");
+    assert!(doql["execution"]["distance_m"]["mean"].is_number(), "{doql}");
+    assert!(doql["execution"]["min_clearance_m"]["min"].is_number(), "{doql}");
+}

@@ -40,7 +40,7 @@ fn speed_planner_zoom_help_and_quit() {
     let text = play(&mut app, "+\n+\n-\n-\n-\ntab\nz\nx\nx\n");
     let v = app.run().expect("run view");
     assert_eq!(v.speed, 5);
-    assert!(text.contains("speed 50 ep/s"), "{text}");
+    assert!(text.contains("speed 50 steps/s"), "{text}");
     assert_eq!(v.selected, 1);
     assert_eq!(
         v.zoom,

@@ -390,7 +390,7 @@ impl RunView {
 
 pub fn speed_label(i: usize) -> String {
     match SPEEDS.get(i).copied().flatten() {
-        Some(r) => format!("{r} ep/s"),
+        Some(r) => format!("{r} steps/s"),
         None => "full".into(),
     }
 }

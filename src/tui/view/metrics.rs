@@ -186,7 +186,7 @@ pub fn render(view: &MetricsView, area: Rect, buf: &mut Buffer) {
         );
     }
     let widths = [
-        Constraint::Min(6),
+        Constraint::Min(10),
         Constraint::Length(5),
         Constraint::Length(4),
         Constraint::Length(11),

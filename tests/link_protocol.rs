@@ -22,6 +22,18 @@ fn message() -> impl Strategy<Value = Message> {
             .prop_map(|(robot, r, g, b)| Message::Led { robot, r, g, b }),
         Just(Message::Ping),
         any::<u32>().prop_map(|dt_us| Message::Tick { dt_us }),
+        (
+            any::<u8>(),
+            -i32::MAX..=i32::MAX,
+            -i32::MAX..=i32::MAX,
+            -HEADING_MAX_URAD..=HEADING_MAX_URAD
+        )
+            .prop_map(|(robot, x_um, y_um, heading_urad)| Message::Place {
+                robot,
+                x_um,
+                y_um,
+                heading_urad
+            }),
         Just(Message::Ack),
         (any::<u32>(), any::<u8>()).prop_map(|(uptime_ms, radio_group)| Message::Pong {
             uptime_ms,
@@ -135,6 +147,15 @@ fn single_byte_corruption_exhaustive() {
         ),
         Frame::new(3, Message::Ping),
         Frame::new(42, Message::Tick { dt_us: 50_000 }),
+        Frame::new(
+            7,
+            Message::Place {
+                robot: 0,
+                x_um: 125_000,
+                y_um: -725_000,
+                heading_urad: -3_141_593,
+            },
+        ),
         Frame::new(42, Message::Ack),
         Frame::new(
             3,

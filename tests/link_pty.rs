@@ -426,3 +426,27 @@ fn open_checks_the_relays_radio_group() {
     drop(b);
     emu.finish();
 }
+
+#[test]
+fn place_is_refused_by_a_world_that_cannot_place() {
+    // PointWorld keeps Backend::place's default (like real cars): the emulator answers
+    // `E,5`, as a real relay does, and the host reports a refusal, not a lost link.
+    let emu = emulate("noplace", 1, true, Faults::default());
+    let mut b = MicrobitBackend::open(host(&emu.link, true)).unwrap();
+    let err = b
+        .place(&[amrlab::robot::Pose {
+            x_m: 0.5,
+            y_m: 0.5,
+            heading_rad: 0.0,
+        }])
+        .unwrap_err();
+    assert!(matches!(err, BackendError::Other(_)), "{err}");
+    assert!(
+        err.to_string().contains("refused 'W'") && err.to_string().contains("unsupported"),
+        "{err}"
+    );
+    assert!(b.status().connected, "a refusal is not a lost link");
+    drop(b);
+    let r = emu.finish();
+    assert_eq!(r.placements, 0);
+}

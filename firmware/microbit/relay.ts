@@ -219,8 +219,10 @@ function handleLine(line: string): void {
         } else {
             reply(seq, "R," + input.runningTime() + "," + RADIO_GROUP)
         }
-    } else if (t == "T" || t == "A" || t == "R" || t == "D" || t == "E") {
-        reply(seq, "E," + E_UNSUPPORTED) // T is the emulator's lockstep tick
+    } else if (t == "T" || t == "W" || t == "A" || t == "R" || t == "D" || t == "E") {
+        // T (lockstep tick) and W (place a robot) are the emulator's; real cars are put
+        // at their start by hand.
+        reply(seq, "E," + E_UNSUPPORTED)
     } else {
         reply(seq, "E," + E_UNKNOWN_TYPE)
     }

@@ -14,9 +14,11 @@
 //!   deterministic as the world and as fast as the link, which is what tests want.
 //!
 //! Like the robots' firmware, each robot stops when no valid motor frame for it came for
-//! [`WATCHDOG`] (wall clock, in both modes). Faults ([`Faults`]) are drawn from a seeded
-//! generator: dropped and corrupted frames in both directions, reply delay, and a
-//! disconnect after N frames or seconds.
+//! [`WATCHDOG`] (wall clock, in both modes, also after a hang-up). In both modes `W`
+//! frames put a robot at a pose ([`Backend::place`]), so one emulated world serves every
+//! run of an experiment. Faults ([`Faults`]) are drawn from a seeded generator: dropped
+//! and corrupted frames in both directions, reply delay, and a disconnect after N frames
+//! or seconds.
 
 use std::collections::VecDeque;
 use std::ffi::CStr;
@@ -155,6 +157,8 @@ pub struct EmulatorReport {
     pub overflow_bytes: u64,
     pub ticks: u64,
     pub motor_frames: u64,
+    /// `W` frames carried out (robots put at a run's start).
+    pub placements: u64,
     pub watchdog_stops: Vec<WatchdogStop>,
     /// Marker LED colour of each robot, as last set.
     pub leds: Vec<(u8, u8, u8)>,
@@ -293,6 +297,8 @@ impl Emulator {
             self.release_delayed(now);
             self.flush()?;
             let Some(master) = self.master.as_ref().map(|m| m.as_raw_fd()) else {
+                // Hung up: the cars keep their own watchdogs.
+                self.watchdog(now)?;
                 std::thread::sleep(Duration::from_millis(5));
                 continue;
             };
@@ -476,6 +482,40 @@ impl Emulator {
                     self.report.ticks += 1;
                 }
                 self.send_telemetry(seq)?;
+                self.send(Frame::new(seq, Message::Ack));
+            }
+            Message::Place {
+                robot,
+                x_um,
+                y_um,
+                heading_urad,
+            } => {
+                let k = robot as usize;
+                if k >= self.robots {
+                    self.send(Frame::new(
+                        seq,
+                        Message::Error {
+                            code: ErrorCode::UNKNOWN_ROBOT,
+                        },
+                    ));
+                    return Ok(());
+                }
+                // The others stay where they are: place them at their current poses.
+                let mut poses = self.world.observe()?.poses;
+                poses.truncate(self.robots);
+                poses[k] = super::protocol::pose_of(x_um, y_um, heading_urad);
+                if self.world.place(&poses).is_err() {
+                    self.send(Frame::new(
+                        seq,
+                        Message::Error {
+                            code: ErrorCode::UNSUPPORTED,
+                        },
+                    ));
+                    return Ok(());
+                }
+                // Placed robots stand still; the world stopped every wheel.
+                self.stop_robots()?;
+                self.report.placements += 1;
                 self.send(Frame::new(seq, Message::Ack));
             }
             Message::Ack | Message::Pong { .. } | Message::Telemetry(_) | Message::Error { .. } => {

@@ -28,7 +28,7 @@ use std::time::{Duration, Instant};
 use serialport::SerialPort;
 
 use super::protocol::{self, ErrorCode, Frame, LineReader, MOTOR_MAX, Message, Telemetry};
-use crate::robot::{Backend, BackendError, LinkStatus, MotorCommand, Observation};
+use crate::robot::{Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose};
 
 /// USB vendor id of the micro:bit's interface chip (ARM mbed / DAPLink).
 pub const MICROBIT_VID: u16 = 0x0D28;
@@ -699,6 +699,30 @@ impl Backend for MicrobitBackend {
                 let _ = p.write_all(&STOP_FRAME);
             }
         }
+    }
+
+    /// One `W` frame per robot (emulator only: a real relay refuses with `E,5`, which
+    /// comes back as [`BackendError::Other`]). Afterwards the robots stand still and the
+    /// telemetry from before is forgotten, so the next observation shows the new poses.
+    fn place(&mut self, poses: &[Pose]) -> Result<(), BackendError> {
+        if poses.len() > 255 {
+            return Err(BackendError::Other(format!(
+                "cannot place {} robots: the protocol numbers at most 255",
+                poses.len()
+            )));
+        }
+        for (k, p) in poses.iter().enumerate() {
+            let (x_um, y_um, heading_urad) = protocol::quantise_pose(p);
+            self.request(Message::Place {
+                robot: k as u8,
+                x_um,
+                y_um,
+                heading_urad,
+            })?;
+        }
+        self.held.clear();
+        *self.table.lock().unwrap_or_else(|p| p.into_inner()) = TelemetryTable::default();
+        Ok(())
     }
 
     fn status(&self) -> LinkStatus {

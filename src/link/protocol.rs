@@ -60,7 +60,8 @@ impl ErrorCode {
     pub const BAD_ARGUMENT: ErrorCode = ErrorCode(3);
     /// A robot number the relay does not serve.
     pub const UNKNOWN_ROBOT: ErrorCode = ErrorCode(4);
-    /// A command this end does not implement (`T` outside lockstep emulation).
+    /// A command this end does not implement (`T` outside lockstep emulation, `T` and `W`
+    /// on a real relay).
     pub const UNSUPPORTED: ErrorCode = ErrorCode(5);
 
     pub fn describe(self) -> &'static str {
@@ -100,27 +101,19 @@ pub struct Telemetry {
 impl Telemetry {
     /// Quantise a pose (metres, radians) for the wire. Positions saturate at +-2147 m.
     pub fn from_pose(robot: u8, robots: u8, pose: &crate::robot::Pose, time_s: f64) -> Self {
-        let wrapped = (pose.heading_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
-        let h = (wrapped * 1e6)
-            .round()
-            .clamp(-(HEADING_MAX_URAD as f64), HEADING_MAX_URAD as f64);
+        let (x_um, y_um, heading_urad) = quantise_pose(pose);
         Telemetry {
             robot,
             robots,
-            x_um: (pose.x_m * 1e6).round() as i32,
-            y_um: (pose.y_m * 1e6).round() as i32,
-            heading_urad: h as i32,
+            x_um,
+            y_um,
+            heading_urad,
             time_us: (time_s.max(0.0) * 1e6).round() as u64,
         }
     }
 
     pub fn pose(&self) -> crate::robot::Pose {
-        crate::robot::Pose {
-            x_m: self.x_um as f64 * 1e-6,
-            y_m: self.y_um as f64 * 1e-6,
-            heading_rad: self.heading_urad as f64 * 1e-6,
-        }
+        pose_of(self.x_um, self.y_um, self.heading_urad)
     }
 
     pub fn time_s(&self) -> f64 {
@@ -128,7 +121,31 @@ impl Telemetry {
     }
 }
 
-/// What a frame says. Host to relay: `M S L P T`; relay to host: `A R D E`.
+/// Quantise a pose for the wire: micrometres and micro-radians (heading wrapped to
+/// -pi..=pi). Positions saturate at +-2147 m.
+pub fn quantise_pose(pose: &crate::robot::Pose) -> (i32, i32, i32) {
+    let wrapped = (pose.heading_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI;
+    let h = (wrapped * 1e6)
+        .round()
+        .clamp(-(HEADING_MAX_URAD as f64), HEADING_MAX_URAD as f64);
+    (
+        (pose.x_m * 1e6).round() as i32,
+        (pose.y_m * 1e6).round() as i32,
+        h as i32,
+    )
+}
+
+/// A pose from its wire form (see [`quantise_pose`]).
+pub fn pose_of(x_um: i32, y_um: i32, heading_urad: i32) -> crate::robot::Pose {
+    crate::robot::Pose {
+        x_m: x_um as f64 * 1e-6,
+        y_m: y_um as f64 * 1e-6,
+        heading_rad: heading_urad as f64 * 1e-6,
+    }
+}
+
+/// What a frame says. Host to relay: `M S L P T W`; relay to host: `A R D E`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Message {
     /// `M,robot,left,right`: wheel commands in -255..=255, held until replaced (the robot
@@ -143,6 +160,15 @@ pub enum Message {
     /// `T,dt_us`: emulator lockstep only: advance the world by `dt_us` and reply with the
     /// telemetry of every robot, then `A`. A repeated seq is answered again without advancing.
     Tick { dt_us: u32 },
+    /// `W,robot,x_um,y_um,heading_urad`: emulator only: put robot `robot` at this pose,
+    /// stopped (the start of a run). A real relay answers `E,5`: real robots are put at
+    /// their start by hand.
+    Place {
+        robot: u8,
+        x_um: i32,
+        y_um: i32,
+        heading_urad: i32,
+    },
     /// `A`: the frame with this seq was taken.
     Ack,
     /// `R,uptime_ms,radio_group`: answer to `P`, with the relay's running time and the
@@ -163,6 +189,7 @@ impl Message {
             Message::Led { .. } => b'L',
             Message::Ping => b'P',
             Message::Tick { .. } => b'T',
+            Message::Place { .. } => b'W',
             Message::Ack => b'A',
             Message::Pong { .. } => b'R',
             Message::Telemetry(_) => b'D',
@@ -245,6 +272,12 @@ impl Frame {
             Message::Motors { robot, left, right } => write!(c, ",{robot},{left},{right}"),
             Message::Led { robot, r, g, b } => write!(c, ",{robot},{r},{g},{b}"),
             Message::Tick { dt_us } => write!(c, ",{dt_us}"),
+            Message::Place {
+                robot,
+                x_um,
+                y_um,
+                heading_urad,
+            } => write!(c, ",{robot},{x_um},{y_um},{heading_urad}"),
             Message::Pong {
                 uptime_ms,
                 radio_group,
@@ -413,6 +446,15 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
                 dt_us: u(0, u32::MAX as u64)? as u32,
             }
         }
+        b'W' => {
+            want(4)?;
+            Message::Place {
+                robot: u(0, 255)? as u8,
+                x_um: i(1, i32::MAX as i64)? as i32,
+                y_um: i(2, i32::MAX as i64)? as i32,
+                heading_urad: i(3, HEADING_MAX_URAD as i64)? as i32,
+            }
+        }
         b'A' => {
             want(0)?;
             Message::Ack
@@ -570,6 +612,16 @@ mod tests {
         assert_eq!(led.encode().as_bytes(), b"$5,L,1,255,0,0*8508\n");
         let tick = Frame::new(42, Message::Tick { dt_us: 50_000 });
         assert_eq!(tick.encode().as_bytes(), b"$42,T,50000*59A4\n");
+        let place = Frame::new(
+            7,
+            Message::Place {
+                robot: 0,
+                x_um: 125_000,
+                y_um: 725_000,
+                heading_urad: 0,
+            },
+        );
+        assert_eq!(place.encode().as_bytes(), b"$7,W,0,125000,725000,0*3C8A\n");
         let t = Telemetry {
             robot: 0,
             robots: 3,
@@ -623,6 +675,10 @@ mod tests {
             "1,M,0,256,1",
             "1,M,0,1",
             "1,PP",
+            "1,W,0,1,2",
+            "1,W,0,1,2,3141594",
+            "1,W,0,-0,2,3",
+            "1,W,0,2147483648,2,3",
         ] {
             let line = format!("${body}*{:04X}", crc16(body.as_bytes()));
             assert!(decode(line.as_bytes()).is_err(), "{line}");

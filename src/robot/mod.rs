@@ -83,6 +83,15 @@ pub trait Backend: Send {
     /// Stop every motor now. Must be safe to call more than once, and after a failure.
     fn stop_all(&mut self);
     fn status(&self) -> LinkStatus;
+    /// Put robots `0..poses.len()` at `poses`, stopped (the start of a run); robots beyond
+    /// stay where they are. The simulator and the emulator can; real robots are put at
+    /// their start by hand, so the default refuses.
+    fn place(&mut self, poses: &[Pose]) -> Result<(), BackendError> {
+        let _ = poses;
+        Err(BackendError::Other(
+            "this backend cannot place robots; put them at their start by hand".into(),
+        ))
+    }
     /// Every collision the backend itself detected so far, or `None` when it cannot detect
     /// collisions (a real link): the executor then checks the observed poses instead.
     fn collisions(&self) -> Option<&[Collision]> {

@@ -331,6 +331,39 @@ impl Backend for SimBackend {
     fn collisions(&self) -> Option<&[Collision]> {
         Some(&self.collisions)
     }
+
+    /// Teleport, stop every wheel and start the collision bookkeeping afresh (contacts at
+    /// the new poses are reported as beginning now, as [`SimBackend::new`] does). The clock
+    /// runs on: executions measure time from their first observation.
+    fn place(&mut self, poses: &[Pose]) -> Result<(), BackendError> {
+        if poses.len() > self.robots.len() {
+            return Err(BackendError::Other(format!(
+                "cannot place {} robots: the world has {}",
+                poses.len(),
+                self.robots.len()
+            )));
+        }
+        if let Some(p) = poses
+            .iter()
+            .find(|p| !(p.x_m.is_finite() && p.y_m.is_finite() && p.heading_rad.is_finite()))
+        {
+            return Err(BackendError::Other(format!(
+                "cannot place a robot at {p:?}"
+            )));
+        }
+        for (r, p) in self.robots.iter_mut().zip(poses) {
+            r.pose = *p;
+        }
+        for r in &mut self.robots {
+            r.left = 0;
+            r.right = 0;
+        }
+        self.collisions.clear();
+        self.static_contact.fill(false);
+        self.pair_contact.fill(false);
+        self.check_contacts();
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -431,6 +464,40 @@ mod tests {
         .unwrap();
         sim.advance(0.1).unwrap();
         assert_eq!(sim.collisions().unwrap()[0].with, Contact::Boundary);
+    }
+
+    #[test]
+    fn place_teleports_stops_and_forgets_collisions() {
+        let mut sim = world(vec![
+            SimRobot::new(pose(0.125, 0.125, 0.0), 0.02),
+            SimRobot::new(pose(0.4, 0.025, 0.0), 0.02),
+        ]);
+        sim.command(&[MotorCommand {
+            robot: 0,
+            left: 100,
+            right: 100,
+        }])
+        .unwrap();
+        for _ in 0..7 {
+            sim.advance(0.05).unwrap();
+        }
+        assert_eq!(sim.collisions().unwrap().len(), 1, "ran into (5, 2)");
+        let t = sim.time_s();
+        sim.place(&[pose(0.075, 0.175, 1.0)]).unwrap();
+        assert!(sim.collisions().unwrap().is_empty());
+        assert_eq!(sim.robots()[0].pose, pose(0.075, 0.175, 1.0));
+        assert_eq!(sim.robots()[1].pose, pose(0.4, 0.025, 0.0), "robot 1 stays");
+        assert_eq!(sim.robots()[0].command(), (0, 0));
+        assert_eq!(sim.time_s(), t);
+        sim.advance(0.5).unwrap();
+        assert_eq!(sim.observe().unwrap().poses[0], pose(0.075, 0.175, 1.0));
+        // Placed on the blocked cell: a contact that begins now; placed off it: none.
+        sim.place(&[pose(0.275, 0.125, 0.0)]).unwrap();
+        assert_eq!(sim.collisions().unwrap().len(), 1);
+        sim.place(&[pose(0.025, 0.025, 0.0)]).unwrap();
+        assert!(sim.collisions().unwrap().is_empty());
+        assert!(sim.place(&[pose(0.0, 0.0, 0.0); 3]).is_err());
+        assert!(sim.place(&[pose(f64::NAN, 0.0, 0.0)]).is_err());
     }
 
     #[test]

@@ -65,17 +65,19 @@ test('corrupted and malformed frames are refused and send nothing', () => {
     frame(9, 'M,0,010,0'), // not canonical
     frame(9, 'Z'), // unknown type
     frame(9, 'T,1000'), // emulator-only
+    frame(10, 'W,0,125000,725000,0'), // emulator-only
     '$' + '1'.repeat(200) + '\n', // oversized
   ];
   for (const b of bad) relay.hostWrite(b);
   ether.run(40);
   const lines = relay.hostRead();
   assert.equal(relay.sent.length, 0, 'no radio packet');
-  assert.ok(lines.length >= 7, lines.join(' | '));
+  assert.ok(lines.length >= 8, lines.join(' | '));
   for (const l of lines) assert.match(l, /^\$\d+,E,\d\*[0-9A-F]{4}$/);
   assert.ok(lines.includes(frame(9, 'E,3').trim()), 'bad argument keeps the seq');
   assert.ok(lines.includes(frame(9, 'E,2').trim()), 'unknown type');
   assert.ok(lines.includes(frame(9, 'E,5').trim()), 'T is unsupported on hardware');
+  assert.ok(lines.includes(frame(10, 'E,5').trim()), 'W is unsupported on hardware');
   assert.ok(lines.includes(frame(0, 'E,1').trim()), 'bad frame with seq 0');
 });
 

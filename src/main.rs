@@ -121,6 +121,9 @@ enum Command {
         /// Write the final screen as text here (stdout when only --script is given).
         #[arg(long)]
         screen_dump: Option<PathBuf>,
+        /// Serial port of the micro:bit relay that `b` switches to (else the first found).
+        #[arg(long)]
+        port: Option<PathBuf>,
     },
     /// Grid map tools.
     Map {
@@ -339,8 +342,10 @@ fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         .iter()
         .filter_map(|r| {
             let why = r.execution.as_ref()?.failure.as_ref()?;
-            (why.starts_with("backend:") || why.starts_with("cannot open"))
-                .then(|| format!("{} run {}: {why}", results.planners[r.planner].name, r.run))
+            (why.starts_with("backend:")
+                || why.starts_with("cannot open")
+                || why.starts_with("skipped:"))
+            .then(|| format!("{} run {}: {why}", results.planners[r.planner].name, r.run))
         })
         .collect();
     if let Some(first) = link_failures.first() {
@@ -579,8 +584,14 @@ fn main() -> ExitCode {
             experiment,
             script,
             screen_dump,
-        }) => amrlab::tui::tui_command(&experiment, script.as_deref(), screen_dump.as_deref())
-            .map_err(tui_failure),
+            port,
+        }) => amrlab::tui::tui_command(
+            &experiment,
+            script.as_deref(),
+            screen_dump.as_deref(),
+            port.as_deref(),
+        )
+        .map_err(tui_failure),
         Some(Command::Map {
             command: MapCommand::Show { map, start, goal },
         }) => cmd_map_show(&map, start, goal),

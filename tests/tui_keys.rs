@@ -61,15 +61,32 @@ fn speed_planner_zoom_help_and_quit() {
 fn backend_without_a_port_stays_on_sim() {
     let mut app = fig1_app(scripted_options());
     let text = play(&mut app, "b\n");
-    assert!(text.contains("no micro:bit found (USB 0D28:0204); staying on sim"));
+    assert!(
+        text.contains("no micro:bit found (USB 0D28:0204) and no --port given; staying on sim"),
+        "{text}"
+    );
     assert_eq!(app.run().expect("run").backend, BackendChoice::Sim);
     let mut opts = scripted_options();
     opts.find_ports = || vec!["/dev/ttyACM7".into()];
     let mut app = fig1_app(opts);
     let text = play(&mut app, "b\n");
-    assert!(text.contains("micro:bit /dev/ttyACM7"), "{text}");
+    assert!(text.contains("micro:bit on /dev/ttyACM7"), "{text}");
+    let v = app.run().expect("run");
+    assert_eq!(
+        v.exp.robot.backend,
+        amrlab::experiment::backend::BackendKind::Microbit
+    );
+    assert_eq!(
+        v.exp.robot.port.as_deref(),
+        Some(std::path::Path::new("/dev/ttyACM7"))
+    );
     play(&mut app, "b\n");
-    assert_eq!(app.run().expect("run").backend, BackendChoice::Sim);
+    let v = app.run().expect("run");
+    assert_eq!(v.backend, BackendChoice::Sim);
+    assert_eq!(
+        v.exp.robot.backend,
+        amrlab::experiment::backend::BackendKind::Sim
+    );
 }
 
 #[test]

@@ -1,13 +1,17 @@
 //! Which robots an experiment executes on: the `[robot]` table, and opening that backend
 //! for one run. The same planners and controllers drive both kinds (DESIGN.md).
 
-use super::execute::{ExecWorld, ExecutionParams, sim_backend};
+use super::execute::{ExecWorld, ExecutionParams, sim_backend, start_poses};
 use super::spec::Experiment;
 use crate::grid::Cell;
 use crate::link::{MicrobitBackend, MicrobitOptions, PortChoice};
 use crate::robot::sim::SimBackend;
 use crate::robot::{Backend, BackendError};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether the "cannot place robots" warning was printed (once per process).
+static PLACE_WARNED: AtomicBool = AtomicBool::new(false);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -69,8 +73,11 @@ impl RobotSpec {
         o
     }
 
-    /// A backend for one run of `path`. The simulator is built fresh with the run's seed;
-    /// the micro:bit link is opened anew (and stopped when dropped).
+    /// A backend for one run of `path`, its robots at the run's [`start_poses`]. The
+    /// simulator is built fresh with the run's seed; the micro:bit link is opened anew (and
+    /// stopped when dropped) and its robots placed (`W` frames, which only the emulator
+    /// carries out: on real hardware the refusal is a warning on stderr, printed once, and
+    /// the cars start wherever they were put by hand). A link lost while placing fails.
     pub fn open(
         &self,
         path: &[Cell],
@@ -80,7 +87,22 @@ impl RobotSpec {
     ) -> Result<Box<dyn Backend>, BackendError> {
         match self.backend {
             BackendKind::Sim => Ok(Box::new(sim_backend(path, world, params, seed))),
-            BackendKind::Microbit => Ok(Box::new(MicrobitBackend::open(self.microbit_options())?)),
+            BackendKind::Microbit => {
+                let mut b = MicrobitBackend::open(self.microbit_options())?;
+                match b.place(&start_poses(path, world)) {
+                    Ok(()) => {}
+                    Err(e @ BackendError::LinkLost(_)) => return Err(e),
+                    Err(e) => {
+                        if !PLACE_WARNED.swap(true, Ordering::Relaxed) {
+                            eprintln!(
+                                "warning: {e}; put the robots at each run's start by hand \
+                                 (this warning is shown once)"
+                            );
+                        }
+                    }
+                }
+                Ok(Box::new(b))
+            }
         }
     }
 }

@@ -240,8 +240,29 @@ pub enum FailureReason {
     TimeLimit,
     /// Nothing to follow.
     EmptyPath,
-    /// The backend reported an error.
-    Backend { message: String },
+    /// The backend reported an error; `link_lost` when it was
+    /// [`BackendError::LinkLost`](crate::robot::BackendError::LinkLost).
+    Backend { message: String, link_lost: bool },
+}
+
+impl FailureReason {
+    fn backend(e: &crate::robot::BackendError) -> Self {
+        FailureReason::Backend {
+            message: e.to_string(),
+            link_lost: matches!(e, crate::robot::BackendError::LinkLost(_)),
+        }
+    }
+
+    /// Whether the robot link was lost (later executions on it are not attempted).
+    pub fn is_link_lost(&self) -> bool {
+        matches!(
+            self,
+            FailureReason::Backend {
+                link_lost: true,
+                ..
+            }
+        )
+    }
 }
 
 impl std::fmt::Display for FailureReason {
@@ -265,7 +286,7 @@ impl std::fmt::Display for FailureReason {
             },
             FailureReason::TimeLimit => write!(f, "target not reached within the time limit"),
             FailureReason::EmptyPath => write!(f, "empty path"),
-            FailureReason::Backend { message } => write!(f, "backend: {message}"),
+            FailureReason::Backend { message, .. } => write!(f, "backend: {message}"),
         }
     }
 }
@@ -449,24 +470,38 @@ pub fn start_pose(cells: &[Cell], cell_size_m: f64) -> Pose {
     }
 }
 
-/// A simulated world for an experiment: the AMR at the start cell's centre facing along
-/// the first path segment, each obstacle at the start of its patrol line facing along it.
+/// Where a run starts: the AMR (robot 0) at the start cell's centre facing along the first
+/// path segment, each obstacle (robots 1..) at the start of its patrol line facing along it.
+pub fn start_poses(path: &[Cell], world: &ExecWorld) -> Vec<Pose> {
+    std::iter::once(start_pose(path, world.cell_size_m))
+        .chain(
+            world
+                .patrols
+                .iter()
+                .map(|p| start_pose(&p.cells, world.cell_size_m)),
+        )
+        .collect()
+}
+
+/// A simulated world for an experiment, the robots at [`start_poses`].
 pub fn sim_backend(
     path: &[Cell],
     world: &ExecWorld,
     params: &ExecutionParams,
     seed: u64,
 ) -> SimBackend {
-    let mut robots = vec![SimRobot::new(
-        start_pose(path, world.cell_size_m),
-        params.amr_radius_m,
-    )];
-    for p in world.patrols {
-        robots.push(SimRobot::new(
-            start_pose(&p.cells, world.cell_size_m),
-            params.obstacle_radius_m,
-        ));
-    }
+    let robots = start_poses(path, world)
+        .into_iter()
+        .enumerate()
+        .map(|(k, pose)| {
+            let r = if k == 0 {
+                params.amr_radius_m
+            } else {
+                params.obstacle_radius_m
+            };
+            SimRobot::new(pose, r)
+        })
+        .collect();
     SimBackend::new(
         world.grid.clone(),
         world.cell_size_m,
@@ -634,11 +669,7 @@ pub fn execute(
     let failure = loop {
         let obs = match backend.observe() {
             Ok(o) => o,
-            Err(e) => {
-                break Some(FailureReason::Backend {
-                    message: e.to_string(),
-                });
-            }
+            Err(e) => break Some(FailureReason::backend(&e)),
         };
         if obs.poses.len() < 1 + patrols.len() {
             break Some(FailureReason::Backend {
@@ -647,6 +678,7 @@ pub fn execute(
                     obs.poses.len(),
                     1 + patrols.len()
                 ),
+                link_lost: false,
             });
         }
         let start = *t0.get_or_insert(obs.time_s);
@@ -801,9 +833,7 @@ pub fn execute(
         errors[0] = err;
 
         if let Err(e) = backend.command(&commands) {
-            break Some(FailureReason::Backend {
-                message: e.to_string(),
-            });
+            break Some(FailureReason::backend(&e));
         }
         if let Some(f) = trace.as_mut() {
             f(&TickRecord {
@@ -817,9 +847,7 @@ pub fn execute(
             });
         }
         if let Err(e) = backend.advance(dt) {
-            break Some(FailureReason::Backend {
-                message: e.to_string(),
-            });
+            break Some(FailureReason::backend(&e));
         }
         prev = Some((obs.time_s, obs.poses));
     };

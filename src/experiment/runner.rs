@@ -12,9 +12,11 @@ use crate::Rng;
 use crate::grid::{Cell, path_length, path_turns};
 use crate::plan::dynamic;
 use crate::plan::{Episode, Plan, TraceStep};
+use crate::robot::{Backend, BackendError, Collision, LinkStatus, MotorCommand, Observation, Pose};
 use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
+use std::sync::Mutex;
 
 /// What the runner tells its observers, in order per (planner, run).
 #[derive(Debug, Clone)]
@@ -42,11 +44,18 @@ pub enum RunEvent {
         run: u32,
         tick: TickRecord,
     },
+    /// The state of the robot link of the execution in progress: sent after the backend
+    /// opened (or failed to), every [`LINK_EVENT_TICKS`] control ticks, and at the end of
+    /// the execution. The console's status bar shows it.
+    Link(LinkStatus),
     RunFinished {
         record: RunRecord,
     },
     Finished,
 }
+
+/// Control ticks between two [`RunEvent::Link`] events (1 s at the default 20 Hz).
+pub const LINK_EVENT_TICKS: u64 = 20;
 
 /// Receives events, possibly from several worker threads at once.
 pub trait Observer: Sync {
@@ -169,12 +178,16 @@ pub fn world_seed(seed: u64, run: u32) -> u64 {
     run_seed(seed, usize::MAX, run)
 }
 
+/// Set once an execution lost the robot link: "<planner> run <k>" (k from 1).
+type LinkLoss = Mutex<Option<String>>;
+
 fn run_one(
     exp: &Experiment,
     planner: usize,
     run: u32,
     opts: &RunOptions,
     obs: &dyn Observer,
+    lost: &LinkLoss,
 ) -> RunRecord {
     let seed = run_seed(exp.seed, planner, run);
     let mut rng = Rng::seed_from_u64(seed);
@@ -239,7 +252,7 @@ fn run_one(
     });
     let execution = match &exp.execution {
         Some(params) if success => Some(execute_run(
-            exp, params, planner, run, seed, &moved, opts, obs,
+            exp, params, planner, run, seed, &moved, opts, obs, lost,
         )),
         _ => None,
     };
@@ -257,7 +270,61 @@ fn run_one(
     record
 }
 
+/// A backend that reports its link status every [`LINK_EVENT_TICKS`] advances.
+struct LinkEvents<'a> {
+    inner: &'a mut dyn Backend,
+    obs: &'a dyn Observer,
+    advances: u64,
+}
+
+impl Backend for LinkEvents<'_> {
+    fn observe(&mut self) -> Result<Observation, BackendError> {
+        self.inner.observe()
+    }
+    fn command(&mut self, cmds: &[MotorCommand]) -> Result<(), BackendError> {
+        self.inner.command(cmds)
+    }
+    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
+        let r = self.inner.advance(dt_s);
+        self.advances += 1;
+        if self.advances % LINK_EVENT_TICKS == 0 {
+            self.obs.on_event(RunEvent::Link(self.inner.status()));
+        }
+        r
+    }
+    fn stop_all(&mut self) {
+        self.inner.stop_all()
+    }
+    fn status(&self) -> LinkStatus {
+        self.inner.status()
+    }
+    fn collisions(&self) -> Option<&[Collision]> {
+        self.inner.collisions()
+    }
+    fn place(&mut self, poses: &[Pose]) -> Result<(), BackendError> {
+        self.inner.place(poses)
+    }
+}
+
+/// An execution that did not drive: failed with `why`.
+fn not_executed(why: String) -> ExecutionRecord {
+    ExecutionRecord {
+        success: false,
+        time_taken_s: 0.0,
+        distance_m: 0.0,
+        distance_px: 0.0,
+        mean_deviation_m: 0.0,
+        max_deviation_m: 0.0,
+        min_clearance_m: None,
+        collisions: 0,
+        wall_time_s: 0.0,
+        failure: Some(why),
+    }
+}
+
 /// The execution level of one run: the planned cells driven on the experiment's backend.
+/// Once an execution lost the robot link (or could not open it), later ones are not
+/// attempted: they are recorded as failed with a `skipped:` reason.
 #[allow(clippy::too_many_arguments)]
 fn execute_run(
     exp: &Experiment,
@@ -268,7 +335,12 @@ fn execute_run(
     path: &[Cell],
     opts: &RunOptions,
     obs: &dyn Observer,
+    lost: &LinkLoss,
 ) -> ExecutionRecord {
+    if let Some(at) = lost.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
+        return not_executed(format!("skipped: the robot link was lost in {at}"));
+    }
+    let here = || format!("{} run {}", exp.planners[planner].name, run + 1);
     let patrols = exp.patrol_lines();
     let world = ExecWorld {
         grid: &exp.world.grid,
@@ -280,23 +352,25 @@ fn execute_run(
     let mut backend = match exp.robot.open(path, &world, params, exec_seed) {
         Ok(b) => b,
         Err(e) => {
-            return ExecutionRecord {
-                success: false,
-                time_taken_s: 0.0,
-                distance_m: 0.0,
-                distance_px: 0.0,
-                mean_deviation_m: 0.0,
-                max_deviation_m: 0.0,
-                min_clearance_m: None,
-                collisions: 0,
-                wall_time_s: 0.0,
-                failure: Some(format!(
-                    "cannot open the {} backend: {e}",
-                    exp.robot.backend.as_str()
-                )),
-            };
+            *lost.lock().unwrap_or_else(|p| p.into_inner()) = Some(here());
+            obs.on_event(RunEvent::Link(LinkStatus {
+                name: match (&exp.robot.backend, &exp.robot.port) {
+                    (super::backend::BackendKind::Microbit, Some(p)) => {
+                        format!("microbit {}", p.display())
+                    }
+                    (kind, _) => kind.as_str().to_string(),
+                },
+                connected: false,
+                round_trip_ms: None,
+                frames_dropped: 0,
+            }));
+            return not_executed(format!(
+                "cannot open the {} backend: {e}",
+                exp.robot.backend.as_str()
+            ));
         }
     };
+    obs.on_event(RunEvent::Link(backend.status()));
     let mut on_tick = |tick: &TickRecord| {
         obs.on_event(RunEvent::Tick {
             planner,
@@ -309,8 +383,22 @@ fn execute_run(
     } else {
         None
     };
-    let out = execute(path, &world, backend.as_mut(), params, trace);
+    let out = execute(
+        path,
+        &world,
+        &mut LinkEvents {
+            inner: backend.as_mut(),
+            obs,
+            advances: 0,
+        },
+        params,
+        trace,
+    );
     backend.stop_all();
+    obs.on_event(RunEvent::Link(backend.status()));
+    if out.failure.as_ref().is_some_and(|f| f.is_link_lost()) {
+        *lost.lock().unwrap_or_else(|p| p.into_inner()) = Some(here());
+    }
     ExecutionRecord {
         success: out.success,
         time_taken_s: out.time_taken_s,
@@ -334,9 +422,11 @@ pub fn run(exp: &Experiment, opts: &RunOptions, obs: &dyn Observer) -> Results {
     let jobs: Vec<(usize, u32)> = (0..exp.planners.len())
         .flat_map(|p| (0..exp.runs).map(move |r| (p, r)))
         .collect();
+    let lost = LinkLoss::default();
+    let lost = &lost;
     let records: Vec<RunRecord> = if opts.threads <= 1 {
         jobs.iter()
-            .map(|&(p, r)| run_one(exp, p, r, opts, obs))
+            .map(|&(p, r)| run_one(exp, p, r, opts, obs, lost))
             .collect()
     } else {
         match rayon::ThreadPoolBuilder::new()
@@ -345,12 +435,12 @@ pub fn run(exp: &Experiment, opts: &RunOptions, obs: &dyn Observer) -> Results {
         {
             Ok(pool) => pool.install(|| {
                 jobs.par_iter()
-                    .map(|&(p, r)| run_one(exp, p, r, opts, obs))
+                    .map(|&(p, r)| run_one(exp, p, r, opts, obs, lost))
                     .collect()
             }),
             Err(_) => jobs
                 .iter()
-                .map(|&(p, r)| run_one(exp, p, r, opts, obs))
+                .map(|&(p, r)| run_one(exp, p, r, opts, obs, lost))
                 .collect(),
         }
     };
@@ -435,6 +525,35 @@ mod tests {
         assert_eq!(mix(0), 0xE220_A839_7B1D_CDAF);
         // Pinned: a change here changes every published result.
         assert_eq!(run_seed(1, 0, 0), 12_793_040_940_332_582_595);
+    }
+
+    #[test]
+    fn executions_after_a_lost_link_are_skipped_and_planning_is_kept() {
+        let mut exp =
+            super::super::spec::load(std::path::Path::new("experiments/paper-static.toml"))
+                .expect("paper-static");
+        exp.runs = 2;
+        exp.robot.backend = super::super::backend::BackendKind::Microbit;
+        exp.robot.port = Some("/nonexistent/amrlab-no-relay".into());
+        let opts = RunOptions {
+            threads: 1,
+            ..RunOptions::default()
+        };
+        let res = run(&exp, &opts, &Quiet);
+        let why: Vec<&str> = res
+            .records
+            .iter()
+            .map(|r| r.execution.as_ref().unwrap().failure.as_deref().unwrap())
+            .collect();
+        assert!(
+            why[0].starts_with("cannot open the microbit backend: "),
+            "{}",
+            why[0]
+        );
+        for w in &why[1..] {
+            assert_eq!(*w, "skipped: the robot link was lost in QL run 1");
+        }
+        assert!(res.records.iter().all(|r| r.planning.success));
     }
 
     #[test]

@@ -5,10 +5,10 @@ use super::catalog::Catalog;
 use super::driver::{Control, Runner};
 use super::input::{Action, Key, action_of};
 use super::model::RunModel;
+use crate::experiment::backend::BackendKind;
 use crate::experiment::report::{self, write_atomic};
 use crate::experiment::runner;
 use crate::experiment::spec::Experiment;
-use crate::robot::Backend;
 use std::cell::Cell as StdCell;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -44,8 +44,10 @@ pub struct Options {
     pub frozen_clock: bool,
     /// Where `s` writes (`<save_root>/<name>-<seed>/`).
     pub save_root: PathBuf,
-    /// micro:bit serial ports.
+    /// micro:bit serial ports (paths), most likely first.
     pub find_ports: fn() -> Vec<String>,
+    /// The serial port `b` switches to (`amrlab tui --port PATH`); else the first found.
+    pub port: Option<PathBuf>,
 }
 
 impl Default for Options {
@@ -55,21 +57,17 @@ impl Default for Options {
             frozen_clock: false,
             save_root: PathBuf::from("results"),
             find_ports: microbit_ports,
+            port: None,
         }
     }
 }
 
-/// micro:bit serial ports: USB VID 0x0D28, PID 0x0204 (the DAPLink interface).
-/// `link::list_ports` replaces this when the link branch lands.
+/// The micro:bits among [`crate::link::list_ports`] (USB 0D28:0204).
 pub fn microbit_ports() -> Vec<String> {
-    serialport::available_ports()
-        .unwrap_or_default()
+    crate::link::list_ports()
         .into_iter()
-        .filter(|p| {
-            matches!(&p.port_type, serialport::SerialPortType::UsbPort(u)
-                if u.vid == 0x0D28 && u.pid == 0x0204)
-        })
-        .map(|p| p.port_name)
+        .filter(|p| p.is_microbit)
+        .map(|p| p.path)
         .collect()
 }
 
@@ -101,9 +99,8 @@ pub struct RunView {
     pub zoom: Zoom,
     /// Top-left map cell of the grid viewport.
     pub scroll: (i32, i32),
+    /// The runner opens this backend for each execution (`exp.robot` follows it).
     pub backend: BackendChoice,
-    /// The active execution backend (none until execution lands); stopped on quit.
-    pub robots: Option<Box<dyn Backend>>,
     /// The last message for the user (also in the log).
     pub message: Option<String>,
     pub saved_to: Option<PathBuf>,
@@ -116,6 +113,16 @@ pub struct RunView {
 
 impl RunView {
     fn new(exp: Experiment, opts: &Options) -> RunView {
+        let backend = match exp.robot.backend {
+            BackendKind::Sim => BackendChoice::Sim,
+            BackendKind::Microbit => BackendChoice::Microbit {
+                port: exp
+                    .robot
+                    .port
+                    .as_ref()
+                    .map_or("auto".into(), |p| p.display().to_string()),
+            },
+        };
         let mut v = RunView {
             model: RunModel::new(&exp),
             exp,
@@ -125,8 +132,7 @@ impl RunView {
             selected: 0,
             zoom: Zoom::Fit,
             scroll: (0, 0),
-            backend: BackendChoice::Sim,
-            robots: None,
+            backend,
             message: None,
             saved_to: None,
             started_at: Instant::now(),
@@ -278,33 +284,53 @@ impl RunView {
         self.say("restarted from run 1".into());
     }
 
+    /// `b`: execute on the micro:bit link (the `--port` given, else the first micro:bit
+    /// found) or back on the simulator. The run starts again, so that the runner opens the
+    /// new backend for every execution.
     pub fn switch_backend(&mut self, opts: &Options) {
         match &self.backend {
             BackendChoice::Sim => {
-                let ports = (opts.find_ports)();
-                match ports.first() {
-                    None => self.say("no micro:bit found (USB 0D28:0204); staying on sim".into()),
+                let port = opts
+                    .port
+                    .clone()
+                    .or_else(|| (opts.find_ports)().first().map(PathBuf::from));
+                match port {
+                    None => self.say(
+                        "no micro:bit found (USB 0D28:0204) and no --port given; staying on sim"
+                            .into(),
+                    ),
                     Some(port) => {
-                        let port = port.clone();
+                        self.exp.robot.backend = BackendKind::Microbit;
+                        self.exp.robot.port = Some(port.clone());
+                        self.backend = BackendChoice::Microbit {
+                            port: port.display().to_string(),
+                        };
+                        self.runner = None;
+                        self.start(opts);
                         self.say(format!(
-                            "backend micro:bit on {port} (execution is not wired yet: planning only)"
+                            "backend micro:bit on {}: restarted from run 1",
+                            port.display()
                         ));
-                        self.backend = BackendChoice::Microbit { port };
                     }
                 }
             }
             BackendChoice::Microbit { .. } => {
                 self.stop_robots();
+                self.exp.robot.backend = BackendKind::Sim;
                 self.backend = BackendChoice::Sim;
-                self.say("backend sim".into());
+                self.runner = None;
+                self.start(opts);
+                self.say("backend sim: restarted from run 1".into());
             }
         }
     }
 
-    /// Stop every robot of the active backend (safe to call more than once).
+    /// Stop every robot on a micro:bit link now (safe to call more than once). The runner
+    /// owns the backend and stops it when the execution ends or is cancelled; this covers
+    /// a quit that does not wait for the runner thread.
     pub fn stop_robots(&mut self) {
-        if let Some(b) = &mut self.robots {
-            b.stop_all();
+        if self.exp.robot.backend == BackendKind::Microbit {
+            crate::link::emergency_stop();
         }
     }
 

@@ -193,14 +193,20 @@ pub fn browse(dir: &Path) -> Result<(), TuiError> {
     run_terminal(App::browser(Catalog::scan(dir), Options::default()))
 }
 
-/// `amrlab tui EXP.toml [--script FILE] [--screen-dump OUT.txt]`.
+/// `amrlab tui EXP.toml [--script FILE] [--screen-dump OUT.txt] [--port PATH]`; `port` is
+/// the serial port the `b` key switches to.
 pub fn tui_command(
     experiment: &Path,
     script: Option<&Path>,
     screen_dump: Option<&Path>,
+    port: Option<&Path>,
 ) -> Result<(), TuiError> {
     if script.is_none() && screen_dump.is_none() {
-        return run_terminal(App::run_view(load(experiment)?, Options::default()));
+        let opts = Options {
+            port: port.map(Path::to_path_buf),
+            ..Options::default()
+        };
+        return run_terminal(App::run_view(load(experiment)?, opts));
     }
     let script = match script {
         Some(p) => {
@@ -210,7 +216,11 @@ pub fn tui_command(
         }
         None => script::Script::default(),
     };
-    let screen = play(load(experiment)?, &script)?;
+    let opts = Options {
+        port: port.map(Path::to_path_buf),
+        ..scripted_options()
+    };
+    let screen = play_with(load(experiment)?, &script, opts)?;
     match screen_dump {
         Some(out) => crate::experiment::report::write_atomic(out, screen.as_bytes())
             .map_err(|e| TuiError::Failed(format!("cannot write {}: {e}", out.display()))),
@@ -222,14 +232,23 @@ pub fn tui_command(
 }
 
 /// Play a script against an off-screen backend and return the final screen as text.
-pub fn play(mut exp: Experiment, script: &script::Script) -> Result<String, TuiError> {
+pub fn play(exp: Experiment, script: &script::Script) -> Result<String, TuiError> {
+    play_with(exp, script, scripted_options())
+}
+
+/// [`play`] with other options (a `--port`).
+pub fn play_with(
+    mut exp: Experiment,
+    script: &script::Script,
+    opts: Options,
+) -> Result<String, TuiError> {
     if let Some(r) = script.runs {
         exp.runs = r;
     }
     if let Some(s) = script.seed {
         exp.seed = s;
     }
-    let mut app = App::run_view(exp, scripted_options());
+    let mut app = App::run_view(exp, opts);
     let screen = play_app(&mut app, script);
     app.quit();
     screen

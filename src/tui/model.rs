@@ -7,6 +7,7 @@ use super::overlay::{GridOverlay, ObstacleView, RobotView};
 use crate::experiment::runner::{self, Results, RunEvent, RunRecord};
 use crate::experiment::spec::Experiment;
 use crate::plan::{Episode, Mode, Plan, TraceStep};
+use crate::robot::LinkStatus;
 use std::collections::VecDeque;
 
 /// One planner's live state.
@@ -60,6 +61,8 @@ pub struct RunModel {
     pub overlay: GridOverlay,
     /// Execution ticks seen (all planners and runs).
     pub ticks_seen: u64,
+    /// The robot link's latest state (`RunEvent::Link`), for the status bar.
+    pub link: Option<LinkStatus>,
     pub log: Log,
 }
 
@@ -88,6 +91,7 @@ impl RunModel {
             finished: false,
             overlay: GridOverlay::default(),
             ticks_seen: 0,
+            link: None,
             log: Log::default(),
         }
     }
@@ -251,6 +255,22 @@ impl RunModel {
                 self.overlay.mode = Some(format!("{} t={:.2}s", tick.mode.as_str(), tick.time_s));
                 self.ticks_seen += 1;
                 let _ = run;
+            }
+            RunEvent::Link(status) => {
+                // The simulator is always there; a real link's ups and downs are news.
+                let was = self.link.as_ref().map(|l| (l.name.as_str(), l.connected));
+                if status.name != "sim" && was != Some((status.name.as_str(), status.connected)) {
+                    self.log.push(format!(
+                        "link {}: {}",
+                        status.name,
+                        if status.connected {
+                            "connected"
+                        } else {
+                            "lost"
+                        }
+                    ));
+                }
+                self.link = Some(status);
             }
             RunEvent::RunFinished { record } => {
                 if let Some(e) = &record.execution {

@@ -1,11 +1,29 @@
 //! The status bar: runner state, run k/N, speed, backend and link state, seed, elapsed.
 
+use crate::robot::LinkStatus;
 use crate::tui::app::{BackendChoice, RunView, speed_label};
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Style, Stylize};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::Widget;
+
+/// `microbit /dev/ttyACM0 connected, rtt 1.2 ms, dropped 3`.
+pub fn link_text(l: &LinkStatus) -> String {
+    let rtt = l
+        .round_trip_ms
+        .map_or("rtt -".to_string(), |ms| format!("rtt {ms:.1} ms"));
+    format!(
+        "{} {}, {rtt}, dropped {}",
+        l.name,
+        if l.connected {
+            "connected"
+        } else {
+            "disconnected"
+        },
+        l.frames_dropped
+    )
+}
 
 pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
     let m = &v.model;
@@ -31,9 +49,10 @@ pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
         ),
         _ => String::new(),
     };
-    let backend = match &v.backend {
-        BackendChoice::Sim => "sim: ready".to_string(),
-        BackendChoice::Microbit { port } => format!("micro:bit {port}: detected, not connected"),
+    let backend = match (&v.backend, &m.link) {
+        (BackendChoice::Sim, _) => "sim: ready".to_string(),
+        (BackendChoice::Microbit { .. }, Some(l)) if l.name != "sim" => link_text(l),
+        (BackendChoice::Microbit { port }, _) => format!("microbit {port}: not opened yet"),
     };
     let elapsed = if frozen_clock {
         "elapsed (frozen)".to_string()

@@ -158,6 +158,12 @@ fn dynamic_map_with_execution_is_deterministic() {
     assert_eq!(a["dynamic"], true);
     let doql = &a["planners"][1];
     assert_eq!(doql["name"], "DOQL");
-    assert!(doql["execution"]["distance_m"]["mean"].is_number(), "{doql}");
-    assert!(doql["execution"]["min_clearance_m"]["min"].is_number(), "{doql}");
+    assert!(
+        doql["execution"]["distance_m"]["mean"].is_number(),
+        "{doql}"
+    );
+    assert!(
+        doql["execution"]["min_clearance_m"]["min"].is_number(),
+        "{doql}"
+    );
 }

@@ -253,8 +253,29 @@ pub enum FailureReason {
     TimeLimit,
     /// Nothing to follow.
     EmptyPath,
-    /// The backend reported an error.
-    Backend { message: String },
+    /// The backend reported an error; `link_lost` when it was
+    /// [`BackendError::LinkLost`](crate::robot::BackendError::LinkLost).
+    Backend { message: String, link_lost: bool },
+}
+
+impl FailureReason {
+    fn backend(e: &crate::robot::BackendError) -> Self {
+        FailureReason::Backend {
+            message: e.to_string(),
+            link_lost: matches!(e, crate::robot::BackendError::LinkLost(_)),
+        }
+    }
+
+    /// Whether the robot link was lost (later executions on it are not attempted).
+    pub fn is_link_lost(&self) -> bool {
+        matches!(
+            self,
+            FailureReason::Backend {
+                link_lost: true,
+                ..
+            }
+        )
+    }
 }
 
 impl std::fmt::Display for FailureReason {
@@ -278,7 +299,7 @@ impl std::fmt::Display for FailureReason {
             },
             FailureReason::TimeLimit => write!(f, "target not reached within the time limit"),
             FailureReason::EmptyPath => write!(f, "empty path"),
-            FailureReason::Backend { message } => write!(f, "backend: {message}"),
+            FailureReason::Backend { message, .. } => write!(f, "backend: {message}"),
         }
     }
 }
@@ -523,8 +544,31 @@ pub fn draw_patrol_phases(world_seed: u64, count: usize) -> Vec<f64> {
 /// level's draws (CHOICE).
 const PHASE_SALT: u64 = 0x0E7E_C0DE_9A5E_0001;
 
-/// A simulated world for an experiment: the AMR at the start cell's centre facing along
-/// the first path segment, each obstacle at the start of its patrol line facing along it.
+/// Where a run starts: the AMR (robot 0) at the start cell's centre facing along the first
+/// path segment; patrol k (robot k + 1) at `phases[k]` of its cycle
+/// ([`patrol_pose_at_phase`]), or without a phase at the start of its line facing along it.
+pub fn start_poses(
+    path: &[Cell],
+    world: &ExecWorld,
+    params: &ExecutionParams,
+    phases: &[f64],
+) -> Vec<Pose> {
+    let front_m = params.obstacle_sensor_front_px * world.cell_size_m / params.px_per_cell;
+    std::iter::once(start_pose(path, world.cell_size_m))
+        .chain(
+            world
+                .patrols
+                .iter()
+                .enumerate()
+                .map(|(k, p)| match phases.get(k) {
+                    Some(&f) => patrol_pose_at_phase(&p.cells, world.cell_size_m, front_m, f),
+                    None => start_pose(&p.cells, world.cell_size_m),
+                }),
+        )
+        .collect()
+}
+
+/// A simulated world for an experiment, the robots at [`start_poses`] without phases.
 pub fn sim_backend(
     path: &[Cell],
     world: &ExecWorld,
@@ -534,9 +578,8 @@ pub fn sim_backend(
     sim_backend_with_phases(path, world, params, seed, &[])
 }
 
-/// [`sim_backend`] with patrol `k` starting at `phases[k]` of its cycle
-/// ([`patrol_pose_at_phase`]); a patrol without a phase starts at its first cell, as in
-/// [`sim_backend`].
+/// [`sim_backend`] with patrol `k` starting at `phases[k]` of its cycle (see
+/// [`start_poses`]).
 pub fn sim_backend_with_phases(
     path: &[Cell],
     world: &ExecWorld,
@@ -544,18 +587,18 @@ pub fn sim_backend_with_phases(
     seed: u64,
     phases: &[f64],
 ) -> SimBackend {
-    let mut robots = vec![SimRobot::new(
-        start_pose(path, world.cell_size_m),
-        params.amr_radius_m,
-    )];
-    let front_m = params.obstacle_sensor_front_px * world.cell_size_m / params.px_per_cell;
-    for (k, p) in world.patrols.iter().enumerate() {
-        let pose = match phases.get(k) {
-            Some(&f) => patrol_pose_at_phase(&p.cells, world.cell_size_m, front_m, f),
-            None => start_pose(&p.cells, world.cell_size_m),
-        };
-        robots.push(SimRobot::new(pose, params.obstacle_radius_m));
-    }
+    let robots = start_poses(path, world, params, phases)
+        .into_iter()
+        .enumerate()
+        .map(|(k, pose)| {
+            let r = if k == 0 {
+                params.amr_radius_m
+            } else {
+                params.obstacle_radius_m
+            };
+            SimRobot::new(pose, r)
+        })
+        .collect();
     SimBackend::new(
         world.grid.clone(),
         world.cell_size_m,
@@ -814,11 +857,7 @@ pub fn execute(
     let failure = loop {
         let obs = match backend.observe() {
             Ok(o) => o,
-            Err(e) => {
-                break Some(FailureReason::Backend {
-                    message: e.to_string(),
-                });
-            }
+            Err(e) => break Some(FailureReason::backend(&e)),
         };
         if obs.poses.len() < 1 + patrols.len() {
             break Some(FailureReason::Backend {
@@ -827,6 +866,7 @@ pub fn execute(
                     obs.poses.len(),
                     1 + patrols.len()
                 ),
+                link_lost: false,
             });
         }
         let start = *t0.get_or_insert(obs.time_s);
@@ -1039,9 +1079,7 @@ pub fn execute(
         errors[0] = err;
 
         if let Err(e) = backend.command(&commands) {
-            break Some(FailureReason::Backend {
-                message: e.to_string(),
-            });
+            break Some(FailureReason::backend(&e));
         }
         if let Some(f) = trace.as_mut() {
             f(&TickRecord {
@@ -1055,9 +1093,7 @@ pub fn execute(
             });
         }
         if let Err(e) = backend.advance(dt) {
-            break Some(FailureReason::Backend {
-                message: e.to_string(),
-            });
+            break Some(FailureReason::backend(&e));
         }
         prev = Some((obs.time_s, obs.poses));
     };

@@ -1,0 +1,51 @@
+//! The subcommands' work, one file each; `main.rs` only parses and dispatches.
+
+pub mod link;
+pub mod map;
+pub mod run;
+pub mod scen;
+
+use std::io::IsTerminal;
+
+/// A user-facing failure and its exit code.
+pub struct Failure {
+    pub code: u8,
+    pub message: String,
+}
+
+pub fn bad_input(message: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: 2,
+        message: message.to_string(),
+    }
+}
+
+pub fn failed(message: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: 1,
+        message: message.to_string(),
+    }
+}
+
+pub fn tui_failure(e: amrlab::tui::TuiError) -> Failure {
+    Failure {
+        code: e.exit_code(),
+        message: e.to_string(),
+    }
+}
+
+/// A progress bar on stderr counting `unit`, or none when stderr is not a terminal (a
+/// script's log should not fill with redraws).
+pub fn progress_bar(len: u64, unit: &str, message: String) -> Option<indicatif::ProgressBar> {
+    std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(len);
+        let template = format!(
+            "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ~{{eta}} left"
+        );
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.set_message(message);
+        b
+    })
+}

@@ -1,0 +1,184 @@
+//! `amrlab run` and `amrlab check`.
+
+use super::{Failure, bad_input, failed, progress_bar};
+use amrlab::experiment::backend::BackendKind;
+use amrlab::experiment::execute::TickRecord;
+use amrlab::experiment::report::{self, write_atomic};
+use amrlab::experiment::runner::{self, Observer, RunEvent, RunOptions};
+use amrlab::experiment::spec;
+use clap::ValueEnum;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Format {
+    Table,
+    Csv,
+    Json,
+}
+
+/// A progress bar on stderr, only when stderr is a terminal; collects the ticks for
+/// `--trace`.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    ticks: Option<std::sync::Mutex<Vec<(usize, u32, TickRecord)>>>,
+}
+
+/// The `--trace` CSV: planner and run, then the tick's own columns.
+fn trace_csv(exp: &spec::Experiment, ticks: &[(usize, u32, TickRecord)]) -> csv::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let robots = 1 + exp.obstacles.len();
+    let mut header = vec!["planner".to_string(), "run".to_string()];
+    header.extend(TickRecord::csv_header(robots));
+    w.write_record(&header)?;
+    for (p, r, t) in ticks {
+        let mut row = vec![exp.planners[*p].name.clone(), r.to_string()];
+        row.extend(t.csv_row());
+        w.write_record(&row)?;
+    }
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
+}
+
+impl Observer for Progress {
+    fn on_event(&self, event: RunEvent) {
+        if let (Some(ticks), RunEvent::Tick { planner, run, tick }) = (&self.ticks, &event) {
+            if let Ok(mut v) = ticks.lock() {
+                v.push((*planner, *run, tick.clone()));
+            }
+            return;
+        }
+        if let (Some(bar), RunEvent::RunFinished { .. }) = (&self.bar, event) {
+            bar.inc(1);
+        }
+    }
+}
+
+pub struct RunArgs {
+    pub path: PathBuf,
+    pub runs: Option<u32>,
+    pub seed: Option<u64>,
+    pub format: Format,
+    pub out: Option<PathBuf>,
+    pub threads: Option<usize>,
+    pub trace: Option<PathBuf>,
+    pub port: Option<PathBuf>,
+}
+
+pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
+    let RunArgs {
+        path,
+        runs,
+        seed,
+        format,
+        out,
+        threads,
+        trace,
+        port,
+    } = args;
+    let (runs, seed, format, threads) = (*runs, *seed, *format, *threads);
+    let mut exp = spec::load(path).map_err(bad_input)?;
+    if let Some(r) = runs {
+        if r == 0 {
+            return Err(bad_input("--runs must be at least 1"));
+        }
+        exp.runs = r;
+    }
+    if let Some(s) = seed {
+        exp.seed = s;
+    }
+    if let Some(p) = port {
+        exp.robot.backend = BackendKind::Microbit;
+        exp.robot.port = Some(p.clone());
+    }
+    let mut opts = RunOptions::default();
+    if let Some(t) = threads {
+        opts.threads = t.max(1);
+    }
+    if exp.robot.backend == BackendKind::Microbit {
+        // One serial link, one robot world: executions must take turns.
+        opts.threads = 1;
+        amrlab::link::install_signal_stop();
+    }
+    if trace.is_some() {
+        if exp.execution.is_none() {
+            return Err(bad_input(format!(
+                "--trace records execution ticks, but {} has no [execution] table",
+                path.display()
+            )));
+        }
+        opts.tick_events = true;
+    }
+    let total = exp.runs as u64 * exp.planners.len() as u64;
+    let bar = progress_bar(total, "runs", exp.name.clone());
+    let progress = Progress {
+        bar,
+        ticks: trace.as_ref().map(|_| std::sync::Mutex::new(Vec::new())),
+    };
+    let results = runner::run(&exp, &opts, &progress);
+    if let Some(b) = &progress.bar {
+        b.finish_and_clear();
+    }
+    if let (Some(file), Some(ticks)) = (trace, progress.ticks) {
+        let mut ticks = ticks.into_inner().unwrap_or_else(|e| e.into_inner());
+        // Runs finish in any order on many threads; the file is in (planner, run, tick) order.
+        ticks.sort_by_key(|(p, r, t)| (*p, *r, t.tick));
+        let bytes =
+            trace_csv(&exp, &ticks).map_err(|e| failed(format!("cannot write the trace: {e}")))?;
+        write_atomic(file, &bytes)
+            .map_err(|e| failed(format!("cannot write {}: {e}", file.display())))?;
+        eprintln!("wrote {} ({} ticks)", file.display(), ticks.len());
+    }
+    if let Some(dir) = out {
+        let csv_path = dir.join("results.csv");
+        let json_path = dir.join("results.json");
+        write_atomic(&csv_path, report::csv::to_string(&results).as_bytes())
+            .map_err(|e| failed(format!("cannot write {}: {e}", csv_path.display())))?;
+        write_atomic(&json_path, report::json::to_string(&results).as_bytes())
+            .map_err(|e| failed(format!("cannot write {}: {e}", json_path.display())))?;
+        eprintln!("wrote {} and {}", csv_path.display(), json_path.display());
+    }
+    let text = match format {
+        Format::Table => report::table::to_string(&results),
+        Format::Csv => report::csv::to_string(&results),
+        Format::Json => report::json::to_string(&results),
+    };
+    print!("{text}");
+    // A robot link that failed is not a result but a run that could not be carried out.
+    let link_failures: Vec<String> = results
+        .records
+        .iter()
+        .filter_map(|r| {
+            let why = r.execution.as_ref()?.failure.as_ref()?;
+            (why.starts_with("backend:")
+                || why.starts_with("cannot open")
+                || why.starts_with("skipped:"))
+            .then(|| format!("{} run {}: {why}", results.planners[r.planner].name, r.run))
+        })
+        .collect();
+    if let Some(first) = link_failures.first() {
+        return Err(failed(format!(
+            "{} execution(s) failed on the robot link (results above are kept); first: {first}",
+            link_failures.len()
+        )));
+    }
+    Ok(())
+}
+
+pub fn cmd_check(path: &Path) -> Result<(), Failure> {
+    let exp = spec::load(path).map_err(bad_input)?;
+    let names: Vec<&str> = exp.planners.iter().map(|p| p.name.as_str()).collect();
+    println!(
+        "{}: ok. {}x{} map {}, start {}, goal {}, A* optimum {:.4} cells; planners {} (reference {}); {} runs, seed {}",
+        path.display(),
+        exp.world.grid.width(),
+        exp.world.grid.height(),
+        exp.map_path.display(),
+        exp.world.start,
+        exp.world.goal,
+        exp.optimal_length,
+        names.join(", "),
+        exp.planners[exp.reference].name,
+        exp.runs,
+        exp.seed
+    );
+    Ok(())
+}

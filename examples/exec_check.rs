@@ -4,8 +4,8 @@
 //! run whose planning succeeded on the simulator, the way the runner does with
 //! `[execution]`:
 //!
-//! - path = the record's cells with consecutive duplicates removed (waits on a dynamic
-//!   map repeat a cell);
+//! - path = the planned route (`Plan::path`, captured from the runner's `PlanReady` event)
+//!   with consecutive duplicates removed, as `runner::run_one` executes it;
 //! - patrols = `exp.obstacles` as `PatrolLine { cells: o.path, speed_mps: None }`, starting
 //!   at `draw_patrol_phases(world_seed(exp.seed, run), n)` (the same for every planner of
 //!   run k);
@@ -29,10 +29,29 @@ use amrlab::experiment::execute::{
     ExecWorld, ExecutionOutcome, ExecutionParams, PatrolLine, TickRecord, draw_patrol_phases,
     execute, sim_backend_with_phases, write_trace_csv,
 };
-use amrlab::experiment::runner::{Quiet, RunOptions, run, run_seed, world_seed};
+use amrlab::experiment::runner::{Observer, RunEvent, RunOptions, run, run_seed, world_seed};
 use amrlab::experiment::spec;
 use std::path::PathBuf;
+use std::sync::Mutex;
 use std::time::Instant;
+
+/// Keeps every run's planned route (`Plan::path`), which the runner executes.
+#[derive(Default)]
+struct Routes(Mutex<std::collections::HashMap<(usize, u32), Vec<amrlab::grid::Cell>>>);
+
+impl Observer for Routes {
+    fn on_event(&self, event: RunEvent) {
+        if let RunEvent::PlanReady {
+            planner, run, plan, ..
+        } = event
+        {
+            self.0
+                .lock()
+                .expect("routes")
+                .insert((planner, run), plan.path);
+        }
+    }
+}
 
 /// The experiment's `[execution]` table, if it has one (the runner's schema may not know
 /// it yet, so it is read from the file here).
@@ -93,23 +112,18 @@ fn main() {
             std::process::exit(2);
         }
         let t0 = Instant::now();
+        let routes = Routes::default();
         let results = run(
             &exp,
             &RunOptions {
                 threads,
                 ..RunOptions::default()
             },
-            &Quiet,
+            &routes,
         );
+        let routes = routes.0.into_inner().expect("routes");
         let planning_wall = t0.elapsed().as_secs_f64();
-        let patrols: Vec<PatrolLine> = exp
-            .obstacles
-            .iter()
-            .map(|o| PatrolLine {
-                cells: o.path.clone(),
-                speed_mps: None,
-            })
-            .collect();
+        let patrols: Vec<PatrolLine> = exp.patrol_lines();
         let world = ExecWorld {
             grid: &exp.world.grid,
             cell_size_m: exp.cell_size_m,
@@ -145,7 +159,7 @@ fn main() {
                     continue;
                 }
                 planned_ok += 1;
-                let mut path = rec.path.clone();
+                let mut path = routes[&(pi, rec.run)].clone();
                 path.dedup();
                 let phases = draw_patrol_phases(world_seed(exp.seed, rec.run), patrols.len());
                 let seed = run_seed(exp.seed, pi, rec.run) ^ 0x5EED;

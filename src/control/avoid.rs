@@ -107,6 +107,19 @@ pub struct AvoidParams {
     pub path_horizon_s: f64,
     /// Time step of that prediction, s (default 0.1).
     pub path_step_s: f64,
+    /// Corridor yield (our CHOICE; the patrols' lines are known, as in the seed's camera
+    /// setup): the AMR never enters a patrol's swept corridor (points within rho of Eq. 15
+    /// plus this, of the patrol line) unless its whole crossing is predicted clear; it
+    /// waits outside instead, m (default 0.01; negative = off).
+    pub yield_margin_m: f64,
+    /// The AMR waits once the planned path enters a conflicting corridor within this
+    /// distance ahead, m (default 0.03: three ticks at the nominal speed).
+    pub yield_stop_m: f64,
+    /// How far along the path the corridor's exit is sought, m (default 0.6).
+    pub yield_lookahead_m: f64,
+    /// Added to the AMR's crossing time (entry to exit at the nominal speed) for the
+    /// crossing check, s (default 0.5: the restart from a wait and the follower's lag).
+    pub yield_time_margin_s: f64,
 }
 
 impl Default for AvoidParams {
@@ -127,6 +140,10 @@ impl Default for AvoidParams {
             escape_headings: 24,
             path_horizon_s: 1.5,
             path_step_s: 0.1,
+            yield_margin_m: 0.01,
+            yield_stop_m: 0.03,
+            yield_lookahead_m: 0.6,
+            yield_time_margin_s: 0.5,
         }
     }
 }
@@ -462,6 +479,135 @@ pub fn path_speed(
     Some((None, i))
 }
 
+/// A patrol on its known line, for [`corridor_yield`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatrolTrack {
+    /// The patrol line (cell centres), m.
+    pub line: Vec<Vector2<f64>>,
+    /// The patrol's observed position and velocity.
+    pub motion: Motion,
+    /// The patrol speed assumed for the prediction (at least the observed one), m/s.
+    pub speed_mps: f64,
+    /// The patrol's radius r_O, m.
+    pub radius_m: f64,
+}
+
+/// Nearest point of a polyline to `q`: (distance, arc length of that point).
+fn polyline_nearest(line: &[Vector2<f64>], q: Vector2<f64>) -> (f64, f64) {
+    if line.len() == 1 {
+        return ((q - line[0]).norm(), 0.0);
+    }
+    let mut best = (f64::INFINITY, 0.0);
+    let mut s0 = 0.0;
+    for w in line.windows(2) {
+        let seg = w[1] - w[0];
+        let len = seg.norm();
+        let u = if len > 1e-12 {
+            ((q - w[0]).dot(&seg) / (len * len)).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let d = (q - (w[0] + seg * u)).norm();
+        if d < best.0 {
+            best = (d, s0 + u * len);
+        }
+        s0 += len;
+    }
+    best
+}
+
+/// The point at arc length `s` of a polyline run back and forth (reflected at its ends).
+fn polyline_reflected(line: &[Vector2<f64>], s: f64) -> Vector2<f64> {
+    let total: f64 = line.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    if total <= 1e-12 {
+        return line[0];
+    }
+    let m = s.rem_euclid(2.0 * total);
+    let mut s = if m > total { 2.0 * total - m } else { m };
+    for w in line.windows(2) {
+        let len = (w[1] - w[0]).norm();
+        if s <= len || len <= 1e-12 {
+            return w[0] + (w[1] - w[0]) * (s / len.max(1e-12)).min(1.0);
+        }
+        s -= len;
+    }
+    line[line.len() - 1]
+}
+
+/// Corridor yield (our CHOICE, on Eq. 15's rho): the patrol the AMR must wait for outside
+/// its corridor, if any. A patrol's corridor is the band of half-width
+/// `rho + yield_margin_m` (rho = r_O + r_R + `safety_margin_m`) about its line. When the
+/// path ahead (`shift(d)`: the path point `d` m ahead, relative to the AMR's point on it)
+/// enters a corridor (or goes deeper into it) within `yield_stop_m` while the AMR is at
+/// least r_O + r_R + `yield_margin_m` from the line (else it is committed), the whole
+/// crossing (to the corridor's exit, at `v_nom`, plus `yield_time_margin_s`) is checked
+/// against the patrol moving along its line at `speed_mps` in its present direction
+/// (either direction when it is nearly stopped, i.e. turning at an end), reflected at the
+/// line's ends; if they would come within rho + `yield_margin_m`, the AMR waits.
+pub fn corridor_yield(
+    params: &AvoidParams,
+    amr_p: Vector2<f64>,
+    v_nom: f64,
+    amr_radius_m: f64,
+    shift: &dyn Fn(f64) -> Vector2<f64>,
+    patrols: &[PatrolTrack],
+) -> Option<usize> {
+    if !params.enabled || params.yield_margin_m < 0.0 || v_nom <= 0.0 {
+        return None;
+    }
+    let ds = 0.005;
+    for (i, pt) in patrols.iter().enumerate() {
+        if pt.line.is_empty() {
+            continue;
+        }
+        let rho = pt.radius_m + amr_radius_m + params.safety_margin_m;
+        let w = rho + params.yield_margin_m;
+        let d_now = polyline_nearest(&pt.line, amr_p).0;
+        if d_now < pt.radius_m + amr_radius_m + params.yield_margin_m {
+            continue; // too deep to wait there: committed, the cone's business
+        }
+        let n = (params.yield_lookahead_m / ds).ceil() as u32;
+        let n_stop = ((params.yield_stop_m / ds).ceil() as u32).min(n);
+        let dist = |k: u32| polyline_nearest(&pt.line, amr_p + shift(f64::from(k) * ds)).0;
+        let inside = |k: u32| dist(k) < w;
+        // Entering the corridor, or going deeper into its edge (a path hugging it).
+        let Some(k_in) = (1..=n_stop).find(|&k| {
+            let d = dist(k);
+            d < w && d < d_now - 1e-3
+        }) else {
+            continue;
+        };
+        let k_out = (k_in..=n).find(|&k| !inside(k)).unwrap_or(n);
+        let cross_s = f64::from(k_out) * ds / v_nom + params.yield_time_margin_s;
+        let (_, s_now) = polyline_nearest(&pt.line, pt.motion.p);
+        let ahead =
+            polyline_reflected(&pt.line, s_now + 1e-3) - polyline_reflected(&pt.line, s_now);
+        let along = pt.motion.v.dot(&ahead);
+        let v = pt.speed_mps.max(pt.motion.v.norm());
+        let dirs: &[f64] = if pt.motion.v.norm() < 0.3 * v {
+            &[1.0, -1.0]
+        } else if along >= 0.0 {
+            &[1.0]
+        } else {
+            &[-1.0]
+        };
+        let step = params.path_step_s.clamp(1e-3, 0.05);
+        let m = (cross_s / step).ceil() as u32;
+        let conflict = (0..=m).any(|k| {
+            let t = f64::from(k) * step;
+            let p = amr_p + shift((v_nom * t).min(f64::from(k_out) * ds));
+            dirs.iter().any(|dir| {
+                let q = polyline_reflected(&pt.line, s_now + dir * v * t);
+                (q - p).norm() < w
+            })
+        });
+        if conflict {
+            return Some(i);
+        }
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -660,6 +806,40 @@ mod tests {
         let far = [(m(0.3, -1.5, 0.0, 0.1), 0.05)];
         assert_eq!(
             path_speed(&p, Vector2::zeros(), 0.44, 0.05, &shift, &far),
+            None
+        );
+    }
+
+    /// Corridor yield: an AMR 0.2 m west of a north-south patrol line, its path due east
+    /// across it. It waits at the corridor's edge for a patrol coming toward the crossing,
+    /// not for one moving away or far off, and never inside the corridor.
+    #[test]
+    fn corridor_yield_waits_outside_for_a_crossing_patrol() {
+        let params = AvoidParams::default();
+        let line = vec![Vector2::new(0.0, -1.0), Vector2::new(0.0, 1.0)];
+        let track = |py: f64, vy: f64| PatrolTrack {
+            line: line.clone(),
+            motion: m(0.0, py, 0.0, vy),
+            speed_mps: 0.2,
+            radius_m: 0.05,
+        };
+        let east = |d: f64| Vector2::new(d, 0.0);
+        // The corridor's half-width is 0.05 + 0.05 + 0.03 + 0.01 = 0.14 m.
+        let edge = Vector2::new(-0.15, 0.0);
+        let yield_to =
+            |p: Vector2<f64>, t: PatrolTrack| corridor_yield(&params, p, 0.2, 0.05, &east, &[t]);
+        assert_eq!(yield_to(edge, track(-0.3, 0.2)), Some(0));
+        assert_eq!(yield_to(edge, track(0.3, 0.2)), None, "moving away");
+        assert_eq!(yield_to(edge, track(-0.95, -0.2)), None, "far, moving away");
+        // Turning at its end (nearly stopped): either way, so near the crossing it waits.
+        assert_eq!(yield_to(edge, track(0.2, 0.0)), Some(0));
+        // Too far from the corridor to stop yet, or already committed inside it.
+        assert_eq!(yield_to(Vector2::new(-0.3, 0.0), track(-0.3, 0.2)), None);
+        assert_eq!(yield_to(Vector2::new(-0.05, 0.0), track(-0.3, 0.2)), None);
+        let mut off = params.clone();
+        off.yield_margin_m = -1.0;
+        assert_eq!(
+            corridor_yield(&off, edge, 0.2, 0.05, &east, &[track(-0.3, 0.2)]),
             None
         );
     }

@@ -12,7 +12,9 @@
 //! mean and max; clearance = the gap between the AMR's disc and an obstacle's disc.
 //! Success = target area reached, no collision of the AMR, within the time limit.
 
-use crate::control::avoid::{AvoidParams, Avoidance, Motion, decide, path_speed};
+use crate::control::avoid::{
+    AvoidParams, Avoidance, Motion, PatrolTrack, corridor_yield, decide, path_speed,
+};
 use crate::control::follow::{Follower, target_reached};
 use crate::control::patrol::{LineGeometry, Patroller};
 use crate::control::pid::PidGains;
@@ -802,6 +804,31 @@ pub fn execute(
         .drive
         .wheel_speed_mps(params.amr_motor_initial.round() as i16);
     let mut seen_collisions = 0usize;
+    let patrol_lines: Vec<Vec<Vector2<f64>>> = world
+        .patrols
+        .iter()
+        .map(|p| {
+            p.cells
+                .iter()
+                .map(|&c| {
+                    let (x, y) = cell_centre_m(c, cs);
+                    Vector2::new(x, y)
+                })
+                .collect()
+        })
+        .collect();
+    // Each patrol's cruise speed (its base motor command), for the corridor yield.
+    let patrol_speed: Vec<f64> = world
+        .patrols
+        .iter()
+        .map(|p| {
+            p.speed_mps.unwrap_or_else(|| {
+                params
+                    .drive
+                    .wheel_speed_mps(params.obstacle_motor_initial.round() as i16)
+            })
+        })
+        .collect();
     let mut active: Option<(usize, f64)> = None;
     let mut last_mode = Mode::Follow;
     let mut t0: Option<f64> = None;
@@ -993,6 +1020,37 @@ pub fn execute(
                 }
             }
             other => other,
+        };
+        // Corridor yield: wait outside a patrol's corridor rather than cross in front of it
+        // (overrides the cone: a robot outside the corridor is safe from that patrol).
+        let tracks: Vec<PatrolTrack> = obstacles
+            .iter()
+            .enumerate()
+            .map(|(k, (m, r))| PatrolTrack {
+                line: patrol_lines[k].clone(),
+                motion: *m,
+                speed_mps: patrol_speed[k],
+                radius_m: *r,
+            })
+            .collect();
+        let here = progress.point_at(along);
+        let shift = |d: f64| {
+            let q = progress.point_at(along + d);
+            Vector2::new(q.0 - here.0, q.1 - here.1)
+        };
+        let avoidance = match corridor_yield(
+            &params.avoid,
+            Vector2::new(amr.x_m, amr.y_m),
+            nominal_speed,
+            params.amr_radius_m,
+            &shift,
+            &tracks,
+        ) {
+            Some(obstacle) => Avoidance::Slow {
+                speed_mps: 0.0,
+                obstacle,
+            },
+            None => avoidance,
         };
         active = match avoidance {
             Avoidance::Clear => None,
@@ -1353,6 +1411,87 @@ mod tests {
             }
         }
         assert!(close >= 4, "the patrols met the AMR in {close} of 12 runs");
+    }
+
+    /// Regression (paper-dynamic seed 4, DOQL run 19): the route hugs the patrol line
+    /// x = 14 (cells at x = 12) before crossing it, and the patrol came up alongside; the
+    /// AMR, already at the corridor's edge, took a cone turn running north with the patrol
+    /// and ended in a static block at (17, 25). The corridor yield keeps it waiting at the
+    /// edge until the patrol has passed.
+    #[test]
+    fn regression_route_hugging_a_patrol_line() {
+        use crate::experiment::runner::{run_seed, world_seed};
+        let g = crate::grid::parse_map(include_str!("../../maps/dynamic-37x29.map")).unwrap();
+        let path: Vec<Cell> = [
+            (2, 14),
+            (3, 15),
+            (4, 14),
+            (5, 14),
+            (6, 15),
+            (7, 15),
+            (8, 14),
+            (9, 14),
+            (10, 13),
+            (11, 13),
+            (12, 12),
+            (12, 13),
+            (12, 14),
+            (13, 13),
+            (14, 13),
+            (15, 14),
+            (16, 13),
+            (17, 12),
+            (18, 13),
+            (19, 12),
+            (20, 13),
+            (21, 14),
+            (22, 13),
+            (22, 14),
+            (23, 15),
+            (24, 14),
+            (25, 14),
+            (26, 15),
+            (27, 15),
+            (28, 15),
+            (29, 15),
+            (30, 15),
+            (31, 16),
+            (31, 15),
+            (32, 14),
+            (33, 15),
+            (34, 14),
+        ]
+        .into_iter()
+        .map(|(x, y)| Cell::new(x, y))
+        .collect();
+        let patrols = [
+            PatrolLine {
+                cells: vec![Cell::new(14, 4), Cell::new(14, 24)],
+                speed_mps: None,
+            },
+            PatrolLine {
+                cells: vec![Cell::new(24, 4), Cell::new(24, 24)],
+                speed_mps: None,
+            },
+        ];
+        let world = ExecWorld {
+            grid: &g,
+            cell_size_m: 0.05,
+            patrols: &patrols,
+        };
+        let phases = draw_patrol_phases(world_seed(4, 19), 2);
+        let run = |params: &ExecutionParams| {
+            let seed = run_seed(4, 1, 19) ^ 0x5EED;
+            let mut sim = sim_backend_with_phases(&path, &world, params, seed, &phases);
+            execute(&path, &world, &mut sim, params, None)
+        };
+        let out = run(&ExecutionParams::default());
+        assert!(out.success, "{:?}", out.failure);
+        assert!(out.max_deviation_m < 0.2, "{}", out.max_deviation_m);
+        // Without the yield (the cone alone) this run failed.
+        let mut params = ExecutionParams::default();
+        params.avoid.yield_margin_m = -1.0;
+        assert!(!run(&params).success);
     }
 
     #[test]

@@ -98,6 +98,11 @@ pub struct ExecutionParams {
     pub static_radius_m: f64,
     /// Simulator: real-time pacing factor for the console, 0 = off (CHOICE 0).
     pub pacing: f64,
+    /// Drop the zigzags of the route before driving it: a cell whose predecessor and
+    /// successor are 8-neighbours (a diagonal step only where both cells beside it are
+    /// free, as A* moves) is a detour the line follower overshoots, near a block's corner
+    /// into the block (CHOICE true). Start and goal are kept.
+    pub smooth_zigzags: bool,
     /// Drive train (Tiny:bit).
     pub drive: DriveParams,
     /// Collision cone.
@@ -136,6 +141,7 @@ impl Default for ExecutionParams {
             heading_noise_rad: sim.heading_noise_rad,
             static_radius_m: sim.static_radius_m,
             pacing: sim.pacing,
+            smooth_zigzags: true,
             drive: DriveParams::default(),
             avoid: AvoidParams::default(),
         }
@@ -693,6 +699,35 @@ fn heading_free(world: &ExecWorld, amr: Pose, h: f64, check_m: f64, clearance_m:
     })
 }
 
+/// The route without its zigzags (see [`ExecutionParams::smooth_zigzags`]).
+pub fn smooth_zigzags(grid: &Grid, path: &[Cell]) -> Vec<Cell> {
+    let step_ok = |a: Cell, b: Cell| {
+        let (dx, dy) = (b.x - a.x, b.y - a.y);
+        dx.abs() <= 1
+            && dy.abs() <= 1
+            && (dx == 0
+                || dy == 0
+                || (grid.is_free(Cell::new(a.x + dx, a.y))
+                    && grid.is_free(Cell::new(a.x, a.y + dy))))
+    };
+    let mut out: Vec<Cell> = Vec::with_capacity(path.len());
+    for &c in path {
+        // Drop the last kept cell while it is a detour between its predecessor and `c`.
+        while out.len() >= 2 {
+            let a = out[out.len() - 2];
+            if a != c && step_ok(a, c) {
+                out.pop();
+            } else {
+                break;
+            }
+        }
+        if out.last() != Some(&c) {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// Pose-based collision check for backends that detect none themselves.
 fn pose_collision(
     world: &ExecWorld,
@@ -755,6 +790,13 @@ pub fn execute(
         ticks: 0,
         avoid_ticks: 0,
         wall_time_s: 0.0,
+    };
+    let smoothed;
+    let path = if params.smooth_zigzags {
+        smoothed = smooth_zigzags(world.grid, path);
+        &smoothed[..]
+    } else {
+        path
     };
     let Some(&goal) = path.last() else {
         out.failure = Some(FailureReason::EmptyPath);
@@ -1485,13 +1527,118 @@ mod tests {
             let mut sim = sim_backend_with_phases(&path, &world, params, seed, &phases);
             execute(&path, &world, &mut sim, params, None)
         };
-        let out = run(&ExecutionParams::default());
+        // The route as it was then (with its zigzags), to isolate the yield.
+        let mut params = ExecutionParams {
+            smooth_zigzags: false,
+            ..ExecutionParams::default()
+        };
+        let out = run(&params);
         assert!(out.success, "{:?}", out.failure);
         assert!(out.max_deviation_m < 0.2, "{}", out.max_deviation_m);
+        assert!(run(&ExecutionParams::default()).success);
         // Without the yield (the cone alone) this run failed.
-        let mut params = ExecutionParams::default();
         params.avoid.yield_margin_m = -1.0;
         assert!(!run(&params).success);
+    }
+
+    /// Regression (paper-dynamic seed 1, QL run 5): the route zigzags (15, 17), (15, 16),
+    /// (16, 17), (16, 16) past the corner of the block at (17, 17); the follower overshot
+    /// into the block. Without the zigzags the route runs (14, 16), (15, 16), (16, 16).
+    #[test]
+    fn regression_zigzag_at_a_block_corner() {
+        use crate::experiment::runner::{run_seed, world_seed};
+        let g = crate::grid::parse_map(include_str!("../../maps/dynamic-37x29.map")).unwrap();
+        let path: Vec<Cell> = [
+            (2, 14),
+            (3, 13),
+            (4, 12),
+            (5, 12),
+            (6, 11),
+            (7, 12),
+            (8, 13),
+            (9, 13),
+            (10, 14),
+            (11, 13),
+            (11, 14),
+            (12, 14),
+            (13, 15),
+            (14, 15),
+            (14, 16),
+            (15, 17),
+            (15, 16),
+            (16, 17),
+            (16, 16),
+            (17, 15),
+            (18, 14),
+            (19, 14),
+            (20, 14),
+            (21, 14),
+            (22, 15),
+            (23, 14),
+            (24, 14),
+            (25, 13),
+            (26, 13),
+            (27, 14),
+            (28, 14),
+            (29, 14),
+            (30, 13),
+            (31, 14),
+            (32, 15),
+            (33, 16),
+            (34, 15),
+            (34, 14),
+        ]
+        .into_iter()
+        .map(|(x, y)| Cell::new(x, y))
+        .collect();
+        let smooth = smooth_zigzags(&g, &path);
+        // The detour through (16, 17), beside the block's corner, is gone.
+        assert!(!smooth.contains(&Cell::new(16, 17)), "{smooth:?}");
+        assert!(smooth.len() < path.len());
+        assert_eq!(
+            (smooth[0], *smooth.last().unwrap()),
+            (path[0], path[path.len() - 1])
+        );
+        // Every step of the smoothed route is still a grid move without corner cutting.
+        for w in smooth.windows(2) {
+            let (dx, dy) = (w[1].x - w[0].x, w[1].y - w[0].y);
+            assert!(dx.abs() <= 1 && dy.abs() <= 1 && (dx, dy) != (0, 0));
+            assert!(
+                g.is_free(Cell::new(w[0].x + dx, w[0].y))
+                    && g.is_free(Cell::new(w[0].x, w[0].y + dy))
+            );
+        }
+        let patrols = [
+            PatrolLine {
+                cells: vec![Cell::new(14, 4), Cell::new(14, 24)],
+                speed_mps: None,
+            },
+            PatrolLine {
+                cells: vec![Cell::new(24, 4), Cell::new(24, 24)],
+                speed_mps: None,
+            },
+        ];
+        let world = ExecWorld {
+            grid: &g,
+            cell_size_m: 0.05,
+            patrols: &patrols,
+        };
+        let phases = draw_patrol_phases(world_seed(1, 5), 2);
+        let run = |params: &ExecutionParams| {
+            let seed = run_seed(1, 0, 5) ^ 0x5EED;
+            let mut sim = sim_backend_with_phases(&path, &world, params, seed, &phases);
+            execute(&path, &world, &mut sim, params, None)
+        };
+        let out = run(&ExecutionParams::default());
+        assert!(out.success, "{:?}", out.failure);
+        let params = ExecutionParams {
+            smooth_zigzags: false,
+            ..ExecutionParams::default()
+        };
+        assert!(
+            !run(&params).success,
+            "the zigzag no longer fails: update this test"
+        );
     }
 
     #[test]

@@ -1230,6 +1230,14 @@ mod tests {
         g
     }
 
+    /// The two patrols of experiments/paper-dynamic.toml, across the start-goal row.
+    fn paper_dynamic_patrols() -> [PatrolLine; 2] {
+        [14, 24].map(|x| PatrolLine {
+            cells: vec![Cell::new(x, 4), Cell::new(x, 24)],
+            speed_mps: None,
+        })
+    }
+
     fn astar(g: &Grid, s: Cell, e: Cell) -> Vec<Cell> {
         AStar::new(g.len())
             .search(&g.transitions(), g, s, e)
@@ -1458,16 +1466,7 @@ mod tests {
                 dodging.push(Cell::new(31, 14));
             }
         }
-        let patrols = [
-            PatrolLine {
-                cells: vec![Cell::new(14, 4), Cell::new(14, 24)],
-                speed_mps: None,
-            },
-            PatrolLine {
-                cells: vec![Cell::new(24, 4), Cell::new(24, 24)],
-                speed_mps: None,
-            },
-        ];
+        let patrols = paper_dynamic_patrols();
         let world = ExecWorld {
             grid: &g,
             cell_size_m: 0.05,
@@ -1542,16 +1541,7 @@ mod tests {
         .into_iter()
         .map(|(x, y)| Cell::new(x, y))
         .collect();
-        let patrols = [
-            PatrolLine {
-                cells: vec![Cell::new(14, 4), Cell::new(14, 24)],
-                speed_mps: None,
-            },
-            PatrolLine {
-                cells: vec![Cell::new(24, 4), Cell::new(24, 24)],
-                speed_mps: None,
-            },
-        ];
+        let patrols = paper_dynamic_patrols();
         let world = ExecWorld {
             grid: &g,
             cell_size_m: 0.05,
@@ -1644,16 +1634,7 @@ mod tests {
                     && g.is_free(Cell::new(w[0].x, w[0].y + dy))
             );
         }
-        let patrols = [
-            PatrolLine {
-                cells: vec![Cell::new(14, 4), Cell::new(14, 24)],
-                speed_mps: None,
-            },
-            PatrolLine {
-                cells: vec![Cell::new(24, 4), Cell::new(24, 24)],
-                speed_mps: None,
-            },
-        ];
+        let patrols = paper_dynamic_patrols();
         let world = ExecWorld {
             grid: &g,
             cell_size_m: 0.05,

@@ -27,6 +27,23 @@ pub fn is_step(event: &RunEvent) -> bool {
     matches!(event, RunEvent::Episode { .. } | RunEvent::Tick { .. })
 }
 
+/// The runner thread's name: the console's panic hook tells it apart by this.
+pub const RUNNER_THREAD: &str = "amrlab-runner";
+
+static RUNNER_PANIC: Mutex<Option<String>> = Mutex::new(None);
+
+/// Keep the message of a panic on the runner thread, to show once the console is closed.
+pub fn note_runner_panic(message: String) {
+    if let Ok(mut slot) = RUNNER_PANIC.lock() {
+        slot.get_or_insert(message);
+    }
+}
+
+/// The runner thread's panic message, if it had one.
+pub fn take_runner_panic() -> Option<String> {
+    RUNNER_PANIC.lock().ok().and_then(|mut slot| slot.take())
+}
+
 /// From the console to the gate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {
@@ -155,7 +172,7 @@ impl Runner {
             }),
         };
         let handle = std::thread::Builder::new()
-            .name("amrlab-runner".into())
+            .name(RUNNER_THREAD.into())
             .spawn(move || {
                 let opts = RunOptions {
                     threads: 1,
@@ -169,7 +186,7 @@ impl Runner {
                 if let Err(payload) = outcome
                     && !payload.is::<Cancelled>()
                 {
-                    // A real panic: its message was already printed by the hook.
+                    // A real panic: the console's hook kept its message (or printed it, headless).
                     let _ = obs
                         .events
                         .lock()

@@ -171,7 +171,9 @@ fn load(path: &Path) -> Result<Experiment, TuiError> {
 }
 
 /// Run `app` in the real terminal; the terminal is restored on quit, on error and (by
-/// ratatui's hook) on panic. Ctrl-C arrives as a key in raw mode and quits.
+/// ratatui's hook) on a panic of the console. A panic on the runner thread leaves the
+/// console up (the run just ends) and is reported once the terminal is restored. Ctrl-C
+/// arrives as a key in raw mode and quits.
 pub fn run_terminal(mut app: App) -> Result<(), TuiError> {
     use std::io::IsTerminal;
     if !std::io::stdout().is_terminal() {
@@ -182,10 +184,24 @@ pub fn run_terminal(mut app: App) -> Result<(), TuiError> {
     }
     let mut terminal = ratatui::try_init()
         .map_err(|e| TuiError::Failed(format!("cannot set up the terminal: {e}")))?;
+    let restore_and_report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if std::thread::current().name() == Some(driver::RUNNER_THREAD) {
+            driver::note_runner_panic(info.to_string());
+        } else {
+            restore_and_report(info);
+        }
+    }));
     let result = run_loop(&mut terminal, &mut app, &mut TerminalInput::new());
     app.quit();
     ratatui::restore();
-    result
+    let _ = std::panic::take_hook();
+    match driver::take_runner_panic() {
+        Some(message) => Err(TuiError::Failed(format!(
+            "the runner stopped on an internal error: {message}"
+        ))),
+        None => result,
+    }
 }
 
 /// `amrlab` with no arguments: the browser over `dir/*.toml`.

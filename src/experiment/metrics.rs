@@ -170,6 +170,41 @@ pub struct ExecutionRecord {
     pub failure: Option<String>,
 }
 
+impl ExecutionRecord {
+    /// An execution that did not happen (the link was lost earlier, or could not open).
+    pub fn not_executed(why: String) -> Self {
+        ExecutionRecord {
+            success: false,
+            time_taken_s: 0.0,
+            distance_m: 0.0,
+            distance_px: 0.0,
+            mean_deviation_m: 0.0,
+            max_deviation_m: 0.0,
+            min_clearance_m: None,
+            collisions: 0,
+            wall_time_s: 0.0,
+            failure: Some(why),
+        }
+    }
+}
+
+impl From<super::execute::ExecutionOutcome> for ExecutionRecord {
+    fn from(out: super::execute::ExecutionOutcome) -> Self {
+        ExecutionRecord {
+            success: out.success,
+            time_taken_s: out.time_taken_s,
+            distance_m: out.distance_m,
+            distance_px: out.distance_px,
+            mean_deviation_m: out.mean_deviation_m,
+            max_deviation_m: out.max_deviation_m,
+            min_clearance_m: out.min_clearance_m,
+            collisions: out.collisions.len() as u32,
+            wall_time_s: out.wall_time_s,
+            failure: out.failure.map(|f| f.to_string()),
+        }
+    }
+}
+
 /// Aggregates of the execution level. Time taken and distance average the successful
 /// executions (a failed one stops early); deviation and clearance average every execution.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -311,22 +311,6 @@ impl Backend for LinkEvents<'_> {
     }
 }
 
-/// An execution that did not drive: failed with `why`.
-fn not_executed(why: String) -> ExecutionRecord {
-    ExecutionRecord {
-        success: false,
-        time_taken_s: 0.0,
-        distance_m: 0.0,
-        distance_px: 0.0,
-        mean_deviation_m: 0.0,
-        max_deviation_m: 0.0,
-        min_clearance_m: None,
-        collisions: 0,
-        wall_time_s: 0.0,
-        failure: Some(why),
-    }
-}
-
 /// The execution level of one run: the planned cells driven on the experiment's backend.
 /// Once an execution lost the robot link (or could not open it), later ones are not
 /// attempted: they are recorded as failed with a `skipped:` reason.
@@ -343,7 +327,7 @@ fn execute_run(
     lost: &LinkLoss,
 ) -> ExecutionRecord {
     if let Some(at) = lost.lock().unwrap_or_else(|p| p.into_inner()).as_ref() {
-        return not_executed(format!("skipped: the robot link was lost in {at}"));
+        return ExecutionRecord::not_executed(format!("skipped: the robot link was lost in {at}"));
     }
     let here = || format!("{} run {}", exp.planners[planner].name, run + 1);
     let patrols = exp.patrol_lines();
@@ -371,7 +355,7 @@ fn execute_run(
                 round_trip_ms: None,
                 frames_dropped: 0,
             }));
-            return not_executed(format!(
+            return ExecutionRecord::not_executed(format!(
                 "cannot open the {} backend: {e}",
                 exp.robot.backend.as_str()
             ));
@@ -406,18 +390,7 @@ fn execute_run(
     if out.failure.as_ref().is_some_and(|f| f.is_link_lost()) {
         *lost.lock().unwrap_or_else(|p| p.into_inner()) = Some(here());
     }
-    ExecutionRecord {
-        success: out.success,
-        time_taken_s: out.time_taken_s,
-        distance_m: out.distance_m,
-        distance_px: out.distance_px,
-        mean_deviation_m: out.mean_deviation_m,
-        max_deviation_m: out.max_deviation_m,
-        min_clearance_m: out.min_clearance_m,
-        collisions: out.collisions.len() as u32,
-        wall_time_s: out.wall_time_s,
-        failure: out.failure.map(|f| f.to_string()),
-    }
+    ExecutionRecord::from(out)
 }
 
 /// Run the experiment (its `runs`, or `runs_override`) and aggregate.

@@ -1230,6 +1230,21 @@ mod tests {
         g
     }
 
+    /// Two patrols across the A* route of [`map`]: row 17 and column 30, each listed from
+    /// its far end.
+    fn crossing_patrols() -> [PatrolLine; 2] {
+        [
+            PatrolLine {
+                cells: (11..=19).rev().map(|x| Cell::new(x, 17)).collect(),
+                speed_mps: None,
+            },
+            PatrolLine {
+                cells: (16..=27).rev().map(|y| Cell::new(30, y)).collect(),
+                speed_mps: None,
+            },
+        ]
+    }
+
     /// The two patrols of experiments/paper-dynamic.toml, across the start-goal row.
     fn paper_dynamic_patrols() -> [PatrolLine; 2] {
         [14, 24].map(|x| PatrolLine {
@@ -1292,16 +1307,7 @@ mod tests {
     ) -> (ExecutionOutcome, Vec<TickRecord>) {
         let g = map();
         let path = astar(&g, Cell::new(3, 3), Cell::new(33, 24));
-        let patrols = [
-            PatrolLine {
-                cells: (11..=19).rev().map(|x| Cell::new(x, 17)).collect(),
-                speed_mps: None,
-            },
-            PatrolLine {
-                cells: (16..=27).rev().map(|y| Cell::new(30, y)).collect(),
-                speed_mps: None,
-            },
-        ];
+        let patrols = crossing_patrols();
         let world = ExecWorld {
             grid: &g,
             cell_size_m: 0.05,
@@ -1371,16 +1377,7 @@ mod tests {
     fn regression_patrols_starting_east_and_south() {
         let g = map();
         let path = astar(&g, Cell::new(3, 3), Cell::new(33, 24));
-        let patrols = [
-            PatrolLine {
-                cells: (11..=19).rev().map(|x| Cell::new(x, 17)).collect(),
-                speed_mps: None,
-            },
-            PatrolLine {
-                cells: (16..=27).rev().map(|y| Cell::new(30, y)).collect(),
-                speed_mps: None,
-            },
-        ];
+        let patrols = crossing_patrols();
         let world = ExecWorld {
             grid: &g,
             cell_size_m: 0.05,

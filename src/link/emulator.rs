@@ -416,16 +416,9 @@ impl Emulator {
         let seq = frame.seq;
         match frame.msg {
             Message::Motors { robot, left, right } => {
-                let k = robot as usize;
-                if k >= self.robots {
-                    self.send(Frame::new(
-                        seq,
-                        Message::Error {
-                            code: ErrorCode::UNKNOWN_ROBOT,
-                        },
-                    ));
+                let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
-                }
+                };
                 self.report.motor_frames += 1;
                 self.last_cmd[k] = Some(now);
                 if (self.held[k].left, self.held[k].right) != (left, right) {
@@ -440,16 +433,9 @@ impl Emulator {
                 self.send(Frame::new(seq, Message::Ack));
             }
             Message::Led { robot, r, g, b } => {
-                let k = robot as usize;
-                if k >= self.robots {
-                    self.send(Frame::new(
-                        seq,
-                        Message::Error {
-                            code: ErrorCode::UNKNOWN_ROBOT,
-                        },
-                    ));
+                let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
-                }
+                };
                 self.report.leds[k] = (r, g, b);
                 self.send(Frame::new(seq, Message::Ack));
             }
@@ -490,16 +476,9 @@ impl Emulator {
                 y_um,
                 heading_urad,
             } => {
-                let k = robot as usize;
-                if k >= self.robots {
-                    self.send(Frame::new(
-                        seq,
-                        Message::Error {
-                            code: ErrorCode::UNKNOWN_ROBOT,
-                        },
-                    ));
+                let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
-                }
+                };
                 // The others stay where they are: place them at their current poses.
                 let mut poses = self.world.observe()?.poses;
                 poses.truncate(self.robots);
@@ -576,6 +555,22 @@ impl Emulator {
     }
 
     /// Queue a reply, through the outbound faults.
+    /// The index of `robot`, or `None` after answering the frame `seq` with
+    /// "unknown robot" (E,4).
+    fn known_robot(&mut self, seq: u16, robot: u8) -> Option<usize> {
+        let k = usize::from(robot);
+        if k < self.robots {
+            return Some(k);
+        }
+        self.send(Frame::new(
+            seq,
+            Message::Error {
+                code: ErrorCode::UNKNOWN_ROBOT,
+            },
+        ));
+        None
+    }
+
     fn send(&mut self, frame: Frame) {
         if self.silent {
             return;

@@ -8,7 +8,7 @@ use amrlab::grid::Cell;
 use clap::{Parser, Subcommand};
 use cli::link::{cmd_emulate, cmd_ports};
 use cli::map::cmd_map_show;
-use cli::run::{Format, RunArgs, cmd_check, cmd_run};
+use cli::run::{RunArgs, cmd_check, cmd_run};
 use cli::scen::{ScenFormat, cmd_scen};
 use cli::tui_failure;
 use std::path::{Path, PathBuf};
@@ -28,32 +28,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run an experiment headless and print the paper's tables.
-    Run {
-        /// The experiment definition (TOML).
-        experiment: PathBuf,
-        /// Runs per planner (overrides the file's `runs`).
-        #[arg(long)]
-        runs: Option<u32>,
-        /// Experiment seed (overrides the file's `seed`).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// What to print on stdout.
-        #[arg(long, value_enum, default_value_t = Format::Table)]
-        format: Format,
-        /// Also write results.csv and results.json into this folder.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Worker threads (default: all cores). Results do not depend on it.
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Write every execution tick (time, poses, motor commands, sensor errors, mode)
-        /// of every run to this CSV file.
-        #[arg(long)]
-        trace: Option<PathBuf>,
-        /// Execute on the micro:bit relay at this serial port (overrides `[robot]`).
-        #[arg(long)]
-        port: Option<PathBuf>,
-    },
+    Run(RunArgs),
     /// Run a planner on every problem of a Moving AI scenario (.scen) and compare with the
     /// stored optimal lengths.
     Scen {
@@ -166,25 +141,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         None => amrlab::tui::browse(Path::new("experiments")).map_err(tui_failure),
-        Some(Command::Run {
-            experiment,
-            runs,
-            seed,
-            format,
-            out,
-            threads,
-            trace,
-            port,
-        }) => cmd_run(&RunArgs {
-            path: experiment,
-            runs,
-            seed,
-            format,
-            out,
-            threads,
-            trace,
-            port,
-        }),
+        Some(Command::Run(args)) => cmd_run(&args),
         Some(Command::Scen {
             scen,
             planner,

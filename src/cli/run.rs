@@ -52,14 +52,32 @@ impl Observer for Progress {
     }
 }
 
+#[derive(clap::Args)]
 pub struct RunArgs {
+    /// The experiment definition (TOML).
+    #[arg(value_name = "EXPERIMENT")]
     pub path: PathBuf,
+    /// Runs per planner (overrides the file's `runs`).
+    #[arg(long)]
     pub runs: Option<u32>,
+    /// Experiment seed (overrides the file's `seed`).
+    #[arg(long)]
     pub seed: Option<u64>,
+    /// What to print on stdout.
+    #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Also write results.csv and results.json into this folder.
+    #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
     pub threads: Option<usize>,
+    /// Write every execution tick (time, poses, motor commands, sensor errors, mode)
+    /// of every run to this CSV file.
+    #[arg(long)]
     pub trace: Option<PathBuf>,
+    /// Execute on the micro:bit relay at this serial port (overrides `[robot]`).
+    #[arg(long)]
     pub port: Option<PathBuf>,
 }
 

@@ -165,11 +165,13 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         .records
         .iter()
         .filter_map(|r| {
-            let why = r.execution.as_ref()?.failure.as_ref()?;
-            (why.starts_with("backend:")
-                || why.starts_with("cannot open")
-                || why.starts_with("skipped:"))
-            .then(|| format!("{} run {}: {why}", results.planners[r.planner].name, r.run))
+            let e = r.execution.as_ref().filter(|e| e.link_failed)?;
+            let why = e.failure.as_deref().unwrap_or("link failure");
+            Some(format!(
+                "{} run {}: {why}",
+                results.planners[r.planner].name,
+                r.run + 1
+            ))
         })
         .collect();
     if let Some(first) = link_failures.first() {

@@ -168,10 +168,15 @@ pub struct ExecutionRecord {
     /// Wall-clock seconds the execution took.
     pub wall_time_s: f64,
     pub failure: Option<String>,
+    /// The failure was the robot link's (it broke, could not open, or was lost in an
+    /// earlier run): the run could not be carried out, as opposed to a result.
+    #[serde(skip)]
+    pub link_failed: bool,
 }
 
 impl ExecutionRecord {
-    /// An execution that did not happen (the link was lost earlier, or could not open).
+    /// An execution that did not happen because of the link (lost earlier, or could not
+    /// open).
     pub fn not_executed(why: String) -> Self {
         ExecutionRecord {
             success: false,
@@ -184,6 +189,7 @@ impl ExecutionRecord {
             collisions: 0,
             wall_time_s: 0.0,
             failure: Some(why),
+            link_failed: true,
         }
     }
 }
@@ -200,6 +206,10 @@ impl From<super::execute::ExecutionOutcome> for ExecutionRecord {
             min_clearance_m: out.min_clearance_m,
             collisions: out.collisions.len() as u32,
             wall_time_s: out.wall_time_s,
+            link_failed: matches!(
+                out.failure,
+                Some(super::execute::FailureReason::Backend { .. })
+            ),
             failure: out.failure.map(|f| f.to_string()),
         }
     }

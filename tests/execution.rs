@@ -85,6 +85,38 @@ fn swapping_planner_rows_changes_no_planners_results() {
     assert!(modes(&ra, "DOQL") > 0, "DOQL never distorted");
 }
 
+/// The execution record of every run of `name`, timings removed.
+fn executions(res: &Results, name: &str) -> Vec<Value> {
+    planner_json(res, name)["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| r["execution"].clone())
+        .collect()
+}
+
+#[test]
+fn doql_without_its_distortion_drives_differently() {
+    // The ablation of DOQL's distortion mode: kappa = 0 leaves the learned values as
+    // they are, so the same runs must drive other ways (or the mode did nothing).
+    let file = Path::new("experiments/paper-dynamic.toml");
+    let text = std::fs::read_to_string(file).expect("paper-dynamic");
+    let doql = "[[planner]]\nname = \"DOQL\"\nkind = \"doql\"\n";
+    assert!(text.contains(doql), "the DOQL row as expected");
+    let flat = text.replace(doql, &format!("{doql}kappa = 0.0\n"));
+    let mut a = spec::parse(file, &text).expect("parses");
+    let mut b = spec::parse(file, &flat).expect("parses without distortion");
+    a.runs = 4;
+    b.runs = 4;
+    let (ra, rb) = (run(&a, &opts(), &Quiet), run(&b, &opts(), &Quiet));
+    let (with, without) = (executions(&ra, "DOQL"), executions(&rb, "DOQL"));
+    assert_eq!(with.len(), 4);
+    let changed = with.iter().zip(&without).filter(|(x, y)| x != y).count();
+    assert!(changed > 0, "kappa = 0 changed no execution");
+    // QL's rows saw no change at all: nothing but DOQL's parameter moved.
+    assert_eq!(executions(&ra, "QL"), executions(&rb, "QL"));
+}
+
 #[test]
 fn every_run_is_executed_and_a_run_without_a_plan_fails_as_no_plan() {
     // QL with too few episodes fails to plan in some runs.

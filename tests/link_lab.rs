@@ -24,7 +24,11 @@ fn heartbeats_reach_the_host() {
     }
     let cars = b.cars();
     let stats = b.stats().clone();
+    // The status bar shows every car's heartbeat.
+    let shown = b.status().cars;
     drop(b);
+    assert_eq!(shown.len(), 2);
+    assert!(shown.iter().all(|c| c.heard_s_ago.is_some_and(|s| s < 0.5)));
     let r = emu.finish();
 
     assert_eq!(cars.iter().map(|c| c.robot).collect::<Vec<_>>(), vec![0, 1]);

@@ -259,6 +259,7 @@ impl ExecJob<'_> {
                     connected: false,
                     round_trip_ms: None,
                     frames_dropped: 0,
+                    cars: Vec::new(),
                 }));
                 return ExecutionOutcome::not_run(FailureReason::Skipped(format!(
                     "cannot open the {} backend: {e}",

@@ -40,6 +40,22 @@ pub struct LinkStatus {
     pub connected: bool,
     pub round_trip_ms: Option<f64>,
     pub frames_dropped: u64,
+    /// What each car last said of itself (real robots' heartbeats); empty for the sim.
+    pub cars: Vec<CarHealth>,
+}
+
+/// One car's heartbeat, for the status bar: a car that went quiet, lags behind its
+/// commands or runs flat shows here before it spoils a run.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CarHealth {
+    pub robot: u8,
+    /// Since its last heartbeat, s; `None` = never heard.
+    pub heard_s_ago: Option<f64>,
+    /// Host frames between the latest command for it and the one its heartbeat confirms
+    /// (0 = up to date); `None` = never heard.
+    pub lag: Option<u16>,
+    /// Battery, mV, where the car measures it.
+    pub battery_mv: Option<u16>,
 }
 
 #[derive(Debug, thiserror::Error)]

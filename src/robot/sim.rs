@@ -325,6 +325,7 @@ impl Backend for SimBackend {
             connected: true,
             round_trip_ms: None,
             frames_dropped: 0,
+            cars: Vec::new(),
         }
     }
 

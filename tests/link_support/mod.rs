@@ -97,6 +97,7 @@ impl Backend for PointWorld {
             connected: true,
             round_trip_ms: None,
             frames_dropped: 0,
+            cars: Vec::new(),
         }
     }
 }

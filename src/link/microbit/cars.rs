@@ -22,6 +22,25 @@ pub struct CarStatus {
     pub heartbeats: u64,
 }
 
+impl CarStatus {
+    /// What the status bar shows of it.
+    pub fn health(&self) -> crate::robot::CarHealth {
+        crate::robot::CarHealth {
+            robot: self.robot,
+            heard_s_ago: self.age.map(|a| a.as_secs_f64()),
+            // Seqs count every host frame; a car a few frames behind is the radio's
+            // latency, one far behind is missing commands. A stop-all applied after the
+            // last command is ahead of it: no lag.
+            lag: match (self.commanded_seq, self.applied_seq) {
+                (Some(c), Some(a)) => Some(c.wrapping_sub(a)).filter(|d| *d < u16::MAX / 2),
+                _ => None,
+            }
+            .or(self.applied_seq.map(|_| 0)),
+            battery_mv: self.battery_mv,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Heard {
     beat: Heartbeat,

@@ -427,6 +427,7 @@ impl Backend for MicrobitBackend {
             connected: self.port.is_some() && self.lost.is_none(),
             round_trip_ms: self.stats.rtt_smoothed_ms,
             frames_dropped: self.stats.retransmits + self.stats.bad_rx,
+            cars: self.cars().iter().map(CarStatus::health).collect(),
         }
     }
 }

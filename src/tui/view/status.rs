@@ -22,7 +22,24 @@ pub fn link_text(l: &LinkStatus) -> String {
             "disconnected"
         },
         l.frames_dropped
-    )
+    ) + &cars_text(&l.cars)
+}
+
+/// `, car 0 0.2 s lag 1, car 1 never heard`: each car's last heartbeat (how long ago, how
+/// far behind its commands, its battery where measured).
+fn cars_text(cars: &[crate::robot::CarHealth]) -> String {
+    cars.iter()
+        .map(|c| match c.heard_s_ago {
+            None => format!(", car {} never heard", c.robot),
+            Some(s) => {
+                let lag = c.lag.map_or(String::new(), |l| format!(" lag {l}"));
+                let mv = c.battery_mv.map_or(String::new(), |mv| {
+                    format!(" {:.2} V", f64::from(mv) / 1000.0)
+                });
+                format!(", car {} {s:.1} s{lag}{mv}", c.robot)
+            }
+        })
+        .collect()
 }
 
 pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
@@ -78,4 +95,43 @@ pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
     ])
     .style(Style::new().bg(Color::Reset))
     .render(area, buf);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::CarHealth;
+
+    #[test]
+    fn the_link_text_names_each_car_and_its_heartbeat() {
+        let l = LinkStatus {
+            name: "microbit /dev/ttyACM0".into(),
+            connected: true,
+            round_trip_ms: Some(4.25),
+            frames_dropped: 2,
+            cars: vec![
+                CarHealth {
+                    robot: 0,
+                    heard_s_ago: Some(0.18),
+                    lag: Some(1),
+                    battery_mv: None,
+                },
+                CarHealth {
+                    robot: 1,
+                    heard_s_ago: Some(2.0),
+                    lag: Some(0),
+                    battery_mv: Some(3710),
+                },
+                CarHealth {
+                    robot: 2,
+                    ..CarHealth::default()
+                },
+            ],
+        };
+        assert_eq!(
+            link_text(&l),
+            "microbit /dev/ttyACM0 connected, rtt 4.2 ms, dropped 2, car 0 0.2 s lag 1, \
+             car 1 2.0 s lag 0 3.71 V, car 2 never heard"
+        );
+    }
 }

@@ -85,6 +85,36 @@ fn same_seed_same_results_any_thread_count() {
 }
 
 #[test]
+fn out_takes_a_folder_relative_to_the_working_directory() {
+    // `--out results`, as a user types it.
+    let dir = tempfile::tempdir().unwrap();
+    let exp = std::fs::canonicalize("experiments/fig1.toml").unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
+        .current_dir(dir.path())
+        .args(["run", exp.to_str().unwrap(), "--runs", "2", "--out", "res"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let mut names: Vec<String> = std::fs::read_dir(dir.path().join("res"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        [
+            "curves.csv",
+            "map.map",
+            "paths.csv",
+            "results.csv",
+            "results.json",
+            "runs.jsonl"
+        ]
+    );
+}
+
+#[test]
 fn out_writes_csv_and_json() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("res");

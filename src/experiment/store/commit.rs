@@ -124,10 +124,12 @@ pub fn write_together(dir: &Path, files: &[(PathBuf, Vec<u8>)]) -> io::Result<()
         let folder = parent_of(&target).to_path_buf();
         std::fs::create_dir_all(&folder)?;
         let tmp = temp_with(&folder, bytes)?;
-        let tmp_rel = tmp
-            .strip_prefix(dir)
-            .map_err(io::Error::other)?
-            .to_path_buf();
+        // tempfile makes a relative folder absolute, so the temporary's path need not
+        // start with `dir`: it is named beside its target instead.
+        let tmp_rel = rel.with_file_name(
+            tmp.file_name()
+                .ok_or_else(|| io::Error::other(format!("{} has no file name", tmp.display())))?,
+        );
         renames.push((tmp_rel, rel.clone()));
         if !folders.contains(&folder) {
             folders.push(folder);
@@ -232,6 +234,22 @@ mod tests {
         assert_eq!(names(dir.path()), ["a.csv", "sub"]);
         assert_eq!(std::fs::read(dir.path().join("sub/b.json")).unwrap(), b"b");
         assert!(write_together(dir.path(), &[(PathBuf::from("../x"), vec![])]).is_err());
+    }
+
+    #[test]
+    fn a_set_is_written_into_a_relative_folder() {
+        // `--out results` is the usual case; tempfile returns absolute paths for it.
+        let dir = tempfile::tempdir_in(".").unwrap();
+        let rel_dir = Path::new(".").join(dir.path().file_name().unwrap());
+        let files = vec![
+            (PathBuf::from("a.csv"), b"a".to_vec()),
+            (PathBuf::from("seed-1/b.json"), b"b".to_vec()),
+        ];
+        write_together(&rel_dir, &files).unwrap();
+        assert_eq!(std::fs::read(rel_dir.join("a.csv")).unwrap(), b"a");
+        assert_eq!(std::fs::read(rel_dir.join("seed-1/b.json")).unwrap(), b"b");
+        assert_eq!(names(&rel_dir), ["a.csv", "seed-1"]);
+        assert_eq!(names(&rel_dir.join("seed-1")), ["b.json"]);
     }
 
     #[test]

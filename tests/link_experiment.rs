@@ -272,11 +272,11 @@ fn disconnect_mid_run_fails_that_execution_skips_the_rest_and_exits_1() {
     );
 }
 
-/// `microbit <port> connected, rtt X ms, dropped N` with the port and the two numbers
-/// (which depend on the machine's load) masked.
+/// `microbit <port> connected, rtt X ms, dropped N, car 0 X s lag N` with the port and
+/// the numbers (which depend on the machine's load) masked.
 fn redact(screen: &str, link: &Path) -> String {
     let mut out = screen.replace(&link.display().to_string(), "[PORT]");
-    for key in ["rtt ", "dropped "] {
+    for key in ["rtt ", "dropped ", "car 0 ", "lag "] {
         let mut done = String::new();
         let mut rest = out.as_str();
         while let Some(i) = rest.find(key) {
@@ -309,7 +309,9 @@ fn console_switches_to_the_link_and_shows_its_state() {
         ..scripted_options()
     };
     let mut app = App::run_view(exp, opts);
-    let s = script::parse("size 160x50\nb\nwait 100000\n").expect("script");
+    // Wide enough that the status bar holds the port (of any temporary folder and pid) and
+    // the car's heartbeat.
+    let s = script::parse("size 210x50\nb\nwait 100000\n").expect("script");
     let text = play_app(&mut app, &s).expect("plays");
     let view = app.run().expect("run view");
     assert_eq!(

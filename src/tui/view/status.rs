@@ -22,24 +22,26 @@ pub fn link_text(l: &LinkStatus) -> String {
             "disconnected"
         },
         l.frames_dropped
-    ) + &cars_text(&l.cars)
+    )
 }
 
-/// `, car 0 0.2 s lag 1, car 1 never heard`: each car's last heartbeat (how long ago, how
+/// `car 0 0.2 s lag 1, car 1 never heard`: each car's last heartbeat (how long ago, how
 /// far behind its commands, its battery where measured).
-fn cars_text(cars: &[crate::robot::CarHealth]) -> String {
-    cars.iter()
+pub fn cars_text(cars: &[crate::robot::CarHealth]) -> String {
+    let each: Vec<String> = cars
+        .iter()
         .map(|c| match c.heard_s_ago {
-            None => format!(", car {} never heard", c.robot),
+            None => format!("car {} never heard", c.robot),
             Some(s) => {
                 let lag = c.lag.map_or(String::new(), |l| format!(" lag {l}"));
                 let mv = c.battery_mv.map_or(String::new(), |mv| {
                     format!(" {:.2} V", f64::from(mv) / 1000.0)
                 });
-                format!(", car {} {s:.1} s{lag}{mv}", c.robot)
+                format!("car {} {s:.1} s{lag}{mv}", c.robot)
             }
         })
-        .collect()
+        .collect();
+    each.join(", ")
 }
 
 pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
@@ -79,7 +81,7 @@ pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
         format!("elapsed {:02}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
     };
     // What matters most first; parts that do not fit are left out whole (`…`).
-    let parts = [
+    let mut parts = vec![
         format!("run {}/{}{now}", m.job_now(), m.jobs()),
         format!("speed {}", speed_label(v.speed)),
         elapsed,
@@ -87,6 +89,10 @@ pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
         format!("backend {backend}"),
         "? help".into(),
     ];
+    // Last: the cars' heartbeats are left out before anything else when space is short.
+    if let Some(l) = m.link.as_ref().filter(|l| !l.cars.is_empty()) {
+        parts.push(cars_text(&l.cars));
+    }
     let room = usize::from(area.width).saturating_sub(state.width() + 1);
     Line::from(vec![
         state,
@@ -130,8 +136,11 @@ mod tests {
         };
         assert_eq!(
             link_text(&l),
-            "microbit /dev/ttyACM0 connected, rtt 4.2 ms, dropped 2, car 0 0.2 s lag 1, \
-             car 1 2.0 s lag 0 3.71 V, car 2 never heard"
+            "microbit /dev/ttyACM0 connected, rtt 4.2 ms, dropped 2"
+        );
+        assert_eq!(
+            cars_text(&l.cars),
+            "car 0 0.2 s lag 1, car 1 2.0 s lag 0 3.71 V, car 2 never heard"
         );
     }
 }

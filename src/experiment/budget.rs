@@ -3,7 +3,7 @@
 //! not bound products (a 64 Mi-cell map learned for a million episodes), so the loader and
 //! `amrlab run` refuse an experiment that would exceed these limits, saying by how much.
 
-use super::spec::Experiment;
+use super::definition::Experiment;
 
 /// Learning steps one planner may take in one run (about 100 s at 1e8 steps/s).
 pub const MAX_LEARNING_STEPS: f64 = 1e10;

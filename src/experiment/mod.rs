@@ -2,6 +2,7 @@
 
 pub mod bounds;
 pub mod budget;
+pub mod definition;
 pub mod events;
 mod job;
 pub mod metrics;

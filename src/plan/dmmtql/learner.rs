@@ -3,8 +3,8 @@
 //! plan. Planning updates (prioritized sweeping) are in `sweep.rs`.
 
 use super::DmmtqlParams;
+use super::queue::Queue;
 use super::route::Route;
-use super::sweep::Queue;
 use crate::Rng;
 use crate::grid::{Cell, Move, Transitions};
 use crate::plan::qtable::QTable;

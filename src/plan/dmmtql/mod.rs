@@ -28,6 +28,7 @@
 //! ```
 
 mod learner;
+mod queue;
 mod route;
 mod sight;
 mod sweep;

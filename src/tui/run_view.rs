@@ -424,8 +424,15 @@ impl RunView {
         if let Some(done) = self.finished_after {
             return done;
         }
-        let paused = self.paused_for + self.paused_since.map_or(Duration::ZERO, |s| s.elapsed());
-        self.started_at.elapsed().saturating_sub(paused)
+        // One reading of the clock: two would let a paused clock tick backwards by the
+        // time between them.
+        let now = Instant::now();
+        let paused = self.paused_for
+            + self
+                .paused_since
+                .map_or(Duration::ZERO, |s| now.saturating_duration_since(s));
+        now.saturating_duration_since(self.started_at)
+            .saturating_sub(paused)
     }
 }
 

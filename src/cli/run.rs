@@ -310,7 +310,43 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
             ),
         });
     }
+    warn_collisions(&exp, &outputs);
     link_failures(&outputs)
+}
+
+/// On robots (the micro:bit link, real or emulated), a collision is something that hit
+/// something: said on stderr as well as in the tables, so it is never missed in a log.
+fn warn_collisions(
+    exp: &spec::Experiment,
+    outputs: &[(PathBuf, amrlab::experiment::results::Results)],
+) {
+    let Some((_, results)) = outputs.last() else {
+        return;
+    };
+    if exp.robot.is_sim() {
+        return;
+    }
+    let hits: Vec<String> = results
+        .records()
+        .filter_map(|r| {
+            let e = r.execution.as_ref().filter(|e| !e.collisions.is_empty())?;
+            let why = e.failure.as_ref().map(ToString::to_string)?;
+            Some(format!(
+                "{} run {}: {why}",
+                results.planners[r.planner].name, r.run
+            ))
+        })
+        .collect();
+    if hits.is_empty() {
+        return;
+    }
+    eprintln!(
+        "warning: {} execution(s) on the robots ended in a collision (the robots were stopped):",
+        hits.len()
+    );
+    for h in hits {
+        eprintln!("  {h}");
+    }
 }
 
 /// A robot link that failed is not a result but a run that could not be carried out.

@@ -108,6 +108,8 @@ pub struct AmrController<'g> {
     active: Option<(usize, f64)>,
     last_mode: ControlMode,
     cruise_mps: f64,
+    /// The fraction of the cruise speed a slow link allows (`exec::latency`), 1 = all.
+    speed_factor: f64,
     hold: bool,
     /// Patrols no longer predicted along their lines (the AMR waited too long for them and
     /// there was no other way: it goes when the cone's constant-velocity test lets it).
@@ -133,6 +135,7 @@ impl<'g> AmrController<'g> {
             active: None,
             last_mode: ControlMode::Follow,
             cruise_mps,
+            speed_factor: 1.0,
             hold: false,
             released: Vec::new(),
         };
@@ -143,6 +146,21 @@ impl<'g> AmrController<'g> {
     /// The AMR's cruise speed (Table 3's motor initial), m/s.
     pub fn cruise_mps(&self) -> f64 {
         self.cruise_mps
+    }
+
+    /// Drive at `factor` (0..=1) of the cruise speed from now on, steering scaled with it
+    /// so the path's curvature stays (a slow link: `exec::latency`).
+    pub fn set_speed_factor(&mut self, factor: f64) {
+        self.speed_factor = factor.clamp(0.0, 1.0);
+    }
+
+    /// The speed the avoider plans with, m/s.
+    fn speed_mps(&self) -> f64 {
+        if self.speed_factor < 1.0 {
+            self.cruise_mps * self.speed_factor
+        } else {
+            self.cruise_mps
+        }
     }
 
     /// Drive the route through `cells` from now on, starting at `from_m` (the AMR's
@@ -375,7 +393,7 @@ impl<'g> AmrController<'g> {
             &Scene {
                 amr: me,
                 heading: amr.heading_rad,
-                cruise_mps: self.cruise_mps,
+                cruise_mps: self.speed_mps(),
                 wanted,
                 radius_m: p.amr_radius_m,
                 shift: &shift,
@@ -392,16 +410,25 @@ impl<'g> AmrController<'g> {
             } => Some((obstacle, d_alpha_rad.signum())),
             Avoidance::Slow { obstacle, .. } => Some((obstacle, 0.0)),
         };
-        let base = p.gains.motor_initial;
+        let full = p.gains.motor_initial;
+        // A slow link's speed: the base command of that speed, the steering scaled alike.
+        let (base, cruise_scale) = if self.speed_factor < 1.0 {
+            let b = p
+                .drive
+                .command_for_speed(self.cruise_mps * self.speed_factor);
+            (b.min(full), b.min(full) / full.max(1e-9))
+        } else {
+            (full, 1.0)
+        };
         let (mode, error, base, scale) = match avoidance {
             Avoidance::Turn { d_alpha_rad, .. } => (
                 ControlMode::AvoidTurn,
                 (d_alpha_rad / RING_STEP_RAD).clamp(-11.0, 12.0),
                 base,
-                1.0,
+                cruise_scale,
             ),
             _ if self.hold => (ControlMode::Hold, 0.0, 0.0, 0.0),
-            Avoidance::Clear => (ControlMode::Follow, follow_error, base, 1.0),
+            Avoidance::Clear => (ControlMode::Follow, follow_error, base, cruise_scale),
             Avoidance::Slow { speed_mps, .. } => {
                 let b = p.drive.command_for_speed(speed_mps).min(base);
                 let b = if b <= f64::from(p.drive.dead_band) {
@@ -409,7 +436,7 @@ impl<'g> AmrController<'g> {
                 } else {
                     b
                 };
-                (ControlMode::AvoidSlow, follow_error, b, b / base.max(1e-9))
+                (ControlMode::AvoidSlow, follow_error, b, b / full.max(1e-9))
             }
         };
         if mode != self.last_mode {

@@ -10,6 +10,7 @@
 
 pub mod backend;
 mod collide;
+pub mod latency;
 mod meter;
 mod online;
 pub mod outcome;

@@ -26,6 +26,15 @@ pub enum FailureReason {
     Stuck(String),
     /// The run was cancelled (the console restarted or quit, or a signal).
     Cancelled,
+    /// The link's round-trip time exceeded the longest the AMR can drive with
+    /// (`exec::latency`): stopped before it drove blind into something. A fault of the
+    /// link, not a result of the planner.
+    LinkTooSlow {
+        rtt_ms: f64,
+        limit_ms: f64,
+        /// The control period the limit was for (stretched by a slow link), ms.
+        period_ms: f64,
+    },
 }
 
 impl FailureReason {
@@ -52,7 +61,9 @@ impl FailureReason {
     pub fn is_link_failure(&self) -> bool {
         matches!(
             self,
-            FailureReason::Backend { .. } | FailureReason::Skipped(_)
+            FailureReason::Backend { .. }
+                | FailureReason::Skipped(_)
+                | FailureReason::LinkTooSlow { .. }
         )
     }
 }
@@ -82,6 +93,17 @@ impl std::fmt::Display for FailureReason {
             FailureReason::Skipped(why) => write!(f, "skipped: {why}"),
             FailureReason::Stuck(why) => write!(f, "planner gave up: {why}"),
             FailureReason::Cancelled => write!(f, "cancelled"),
+            FailureReason::LinkTooSlow {
+                rtt_ms,
+                limit_ms,
+                period_ms,
+            } => write!(
+                f,
+                "link too slow (rtt {rtt_ms:.0} ms > {limit_ms:.0} ms limit at a {period_ms:.0} ms \
+                 control period: even at its slowest the AMR would drive more than \
+                 [execution] blind_cells between a pose and the command answering it; \
+                 see docs/protocol.md, Latency)"
+            ),
         }
     }
 }

@@ -102,6 +102,19 @@ pub struct ExecutionParams {
     /// yielding to that patrol and crosses when the collision cone lets it (default 10;
     /// 0 = wait for ever).
     pub max_wait_s: f64,
+    /// Real-time links (`exec::latency`, docs/protocol.md "Latency"): the controllers see
+    /// each robot where its commanded wheel speeds take it over the link's measured
+    /// round-trip time (CHOICE true). No effect without latency (simulator, lockstep).
+    pub predict_latency: bool,
+    /// The most the AMR drives between a pose and the command that answers it (one
+    /// round-trip time and one control period), cells: a slow link lowers its speed to
+    /// keep to it (CHOICE 0.5, the clearance of a route past a block's side; 0 = never
+    /// slowed, no limit).
+    pub blind_cells: f64,
+    /// The slowest the AMR drives for a slow link, as a fraction of its cruise speed; a
+    /// link that would need slower aborts the run as "link too slow" (CHOICE 0.25: the
+    /// limit is then 177 ms at the default speed and control rate).
+    pub min_speed_fraction: f64,
     /// Drive train (Tiny:bit).
     pub drive: DriveParams,
     /// Collision cone.
@@ -145,6 +158,9 @@ impl Default for ExecutionParams {
             max_wait_s: 10.0,
             footprint: true,
             veto_s: 1.0,
+            predict_latency: true,
+            blind_cells: 0.5,
+            min_speed_fraction: 0.25,
             drive: DriveParams::default(),
             avoid: AvoidParams::default(),
         }
@@ -193,6 +209,8 @@ impl ExecutionParams {
             KeyRange::real("pacing", 0.01, 1000.0, "x real time; 0 = off").or_zero(),
             KeyRange::real("max_wait_s", 0.0, 3600.0, "s; 0 = wait for ever"),
             KeyRange::real("veto_s", 0.0, 3600.0, "s; 0 = never refused"),
+            KeyRange::real("blind_cells", 0.0, 100.0, "cells; 0 = never slowed"),
+            KeyRange::above("min_speed_fraction", 0.0, 1.0, "of the cruise speed"),
         ],
         tables: &[("drive", &Drive::RANGES), ("avoid", &AvoidParams::RANGES)],
     };
@@ -228,6 +246,17 @@ impl ExecutionParams {
             amr_radius_m: self.amr_radius_m,
             avoid: self.avoid.clone(),
             drive: self.drive.clone(),
+        }
+    }
+
+    /// Latency handling for a world of `cell_size_m` cells (see `exec::latency`).
+    pub fn lag_params(&self, cell_size_m: f64) -> super::latency::LagParams {
+        super::latency::LagParams {
+            predict: self.predict_latency,
+            blind_m: self.blind_cells * cell_size_m,
+            min_speed_fraction: self.min_speed_fraction,
+            period_s: 1.0 / self.control_rate_hz,
+            cruise_mps: self.amr_speed_mps(),
         }
     }
 
@@ -271,12 +300,19 @@ impl ExecutionParams {
             ("rejoin_lookahead_m", self.rejoin_lookahead_m),
             ("max_wait_s", self.max_wait_s),
             ("veto_s", self.veto_s),
+            ("blind_cells", self.blind_cells),
             ("ring_override_rad", self.ring_override_rad),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("execution.{name} must be >= 0, found {v}"));
             }
+        }
+        if !(self.min_speed_fraction > 0.0 && self.min_speed_fraction <= 1.0) {
+            return Err(format!(
+                "execution.min_speed_fraction must be in 0 < value <= 1 (of the cruise speed), found {}",
+                self.min_speed_fraction
+            ));
         }
         if !(0..255).contains(&self.drive.dead_band) {
             return Err(format!(

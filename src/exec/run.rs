@@ -12,6 +12,7 @@
 //! Success = target area reached, no collision of the AMR, within the time limit.
 
 use super::collide::pose_collision;
+use super::latency::{Cadence, CommandLog};
 use super::meter::Meter;
 use super::online::{Change, Online};
 use super::outcome::{ExecutionOutcome, FailureReason, TickRecord};
@@ -27,6 +28,7 @@ use crate::grid::Cell;
 use crate::plan::{GridWorld, Plan, Planner};
 use crate::robot::{Backend, Contact, MotorCommand, Pose};
 use nalgebra::Vector2;
+use std::borrow::Cow;
 use std::time::Instant;
 
 /// What one execution drives: the plan of a run, in its world.
@@ -125,6 +127,9 @@ pub fn execute(
     let mut overrule = false;
     // A patrol's corridor: the band its disc sweeps, enlarged by the AMR's and the margin.
     let corridor_m = params.amr_radius_m + params.obstacle_radius_m + params.avoid.safety_margin_m;
+    let lag = params.lag_params(cs);
+    let mut logs: Vec<CommandLog> = vec![CommandLog::default(); robots];
+    let mut cadence = Cadence::default();
 
     let failure = loop {
         if cancelled() {
@@ -169,6 +174,31 @@ pub fn execute(
         if t >= params.time_limit_s {
             break Some(FailureReason::TimeLimit);
         }
+        let latency = backend.latency_s();
+        let period = cadence.tick(obs.time_s);
+        match lag.speed_factor(latency, period) {
+            Ok(f) => amr.set_speed_factor(f),
+            Err(e) => {
+                break Some(FailureReason::LinkTooSlow {
+                    rtt_ms: e.latency_ms,
+                    limit_ms: e.limit_ms,
+                    period_ms: e.period_ms,
+                });
+            }
+        }
+        // The controllers act on where the robots are when their commands take effect;
+        // metrics and collisions stay with what was observed.
+        let ahead: Cow<[Pose]> = if lag.predict && latency > 0.0 {
+            Cow::Owned(
+                poses
+                    .iter()
+                    .zip(&logs)
+                    .map(|(p, log)| log.predict(&params.drive, *p, obs.time_s, latency))
+                    .collect(),
+            )
+        } else {
+            Cow::Borrowed(poses)
+        };
 
         // Velocities from the previous observation (a camera gives poses only).
         let velocity = |i: usize| -> Vector2<f64> {
@@ -188,18 +218,18 @@ pub fn execute(
             right: 0,
         });
         errors.push(None);
-        patrols.step(poses, &mut commands, &mut errors);
+        patrols.step(&ahead, &mut commands, &mut errors);
 
         // The planner's online decision at a cell crossing, then the controller.
         let motions: Vec<Motion> = (1..robots)
             .map(|i| Motion {
-                p: Vector2::new(poses[i].x_m, poses[i].y_m),
+                p: Vector2::new(ahead[i].x_m, ahead[i].y_m),
                 v: velocity(i),
             })
             .collect();
         let tracks = patrols.tracks(&motions);
         let sight = Sight {
-            pose: poses[0],
+            pose: ahead[0],
             velocity: velocity(0),
             tracks: &tracks,
         };
@@ -233,7 +263,7 @@ pub fn execute(
                 }
                 Change::Route(cells) | Change::Resume(cells) => {
                     amr.set_hold(false);
-                    amr.set_route(Some((poses[0].x_m, poses[0].y_m)), &cells);
+                    amr.set_route(Some((ahead[0].x_m, ahead[0].y_m)), &cells);
                 }
                 Change::Stuck(why) => break Some(FailureReason::Stuck(why)),
             }
@@ -271,7 +301,7 @@ pub fn execute(
                     match online.detour(planner, drive.grid_world, drive.plan, poses[0], &cells) {
                         Some(route) => {
                             amr.set_hold(false);
-                            amr.set_route(Some((poses[0].x_m, poses[0].y_m)), &route);
+                            amr.set_route(Some((ahead[0].x_m, ahead[0].y_m)), &route);
                         }
                         None => amr.release(k),
                     }
@@ -285,6 +315,13 @@ pub fn execute(
             right: cmd.right,
         };
         errors[0] = cmd.measured;
+        if latency > 0.0 {
+            for c in &commands {
+                if let Some(log) = logs.get_mut(usize::from(c.robot)) {
+                    log.commanded(&params.drive, obs.time_s, latency, c.left, c.right);
+                }
+            }
+        }
 
         if let Err(e) = backend.command(&commands) {
             break Some(FailureReason::backend(&e));
@@ -310,6 +347,14 @@ pub fn execute(
         prev = Some((obs.time_s, obs.poses));
     };
     backend.stop_all();
+    if let Some(f @ FailureReason::LinkTooSlow { .. }) = &failure
+        && out.ticks == 1
+    {
+        // Refused before the first command: the robots never drove.
+        let mut not_run = ExecutionOutcome::not_run(f.clone());
+        not_run.wall_time_s = Some(wall.elapsed().as_secs_f64());
+        return not_run;
+    }
     meter.finish(&mut out, px_per_m);
     out.decisions = online.counts;
     out.decision_time_s = Some(online.cpu_s);

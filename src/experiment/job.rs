@@ -338,6 +338,9 @@ impl Backend for LinkEvents<'_> {
     fn status(&self) -> LinkStatus {
         self.inner.status()
     }
+    fn latency_s(&self) -> f64 {
+        self.inner.latency_s()
+    }
     fn collisions(&self) -> Option<&[Collision]> {
         self.inner.collisions()
     }

@@ -83,6 +83,13 @@ pub trait Backend: Send {
     /// Stop every motor now. Must be safe to call more than once, and after a failure.
     fn stop_all(&mut self);
     fn status(&self) -> LinkStatus;
+    /// How long, in world time, a pose is old when the command computed from it takes
+    /// effect, s: 0 for the simulator and a lockstep link (the world waits for the host);
+    /// the measured round-trip time for a real-time link. The executor predicts poses
+    /// over it and slows down when it is long (`exec::latency`).
+    fn latency_s(&self) -> f64 {
+        0.0
+    }
     /// Put robots `0..poses.len()` at `poses`, stopped (the start of a run); robots beyond
     /// stay where they are. The simulator and the emulator can; real robots are put at
     /// their start by hand, so the default refuses.

@@ -55,10 +55,18 @@ enum Failure {
     NoPlan(String),
     Collision(Collision),
     TimeLimit,
-    Backend { message: String, link_lost: bool },
+    Backend {
+        message: String,
+        link_lost: bool,
+    },
     Skipped(String),
     Stuck(String),
     Cancelled,
+    LinkTooSlow {
+        rtt_ms: f64,
+        limit_ms: f64,
+        period_ms: f64,
+    },
 }
 
 impl From<&FailureReason> for Failure {
@@ -73,6 +81,15 @@ impl From<&FailureReason> for Failure {
             FailureReason::Skipped(s) => Failure::Skipped(s),
             FailureReason::Stuck(s) => Failure::Stuck(s),
             FailureReason::Cancelled => Failure::Cancelled,
+            FailureReason::LinkTooSlow {
+                rtt_ms,
+                limit_ms,
+                period_ms,
+            } => Failure::LinkTooSlow {
+                rtt_ms,
+                limit_ms,
+                period_ms,
+            },
         }
     }
 }
@@ -89,6 +106,15 @@ impl From<Failure> for FailureReason {
             Failure::Skipped(s) => FailureReason::Skipped(s),
             Failure::Stuck(s) => FailureReason::Stuck(s),
             Failure::Cancelled => FailureReason::Cancelled,
+            Failure::LinkTooSlow {
+                rtt_ms,
+                limit_ms,
+                period_ms,
+            } => FailureReason::LinkTooSlow {
+                rtt_ms,
+                limit_ms,
+                period_ms,
+            },
         }
     }
 }

@@ -421,6 +421,15 @@ impl Backend for MicrobitBackend {
         Ok(())
     }
 
+    /// The smoothed round-trip time: a telemetry frame's way here plus a motor frame's
+    /// way out (in lockstep the world stands still while frames travel: 0).
+    fn latency_s(&self) -> f64 {
+        if self.opts.lockstep {
+            return 0.0;
+        }
+        self.stats.rtt_smoothed_ms.map_or(0.0, |ms| ms * 1e-3)
+    }
+
     fn status(&self) -> LinkStatus {
         LinkStatus {
             name: format!("microbit {}", self.path.display()),

@@ -113,6 +113,9 @@ impl MicrobitBackend {
         let seq = self.next_seq();
         let bytes = Frame::new(seq, msg).encode();
         let is_tick = matches!(msg, Message::Tick { .. });
+        // The round-trip time counts from the first send: a reply slower than the reply
+        // timeout answers the first copy, and timing it from the repeat would make a slow
+        // link look fast (a lost first copy makes it look slower: the safe side).
         let start = Instant::now();
         let mut sends = 0u32;
         let mut got = Vec::<bool>::new();
@@ -163,12 +166,12 @@ impl MicrobitBackend {
                                 self.stats.relay_radio_group = Some(radio_group);
                                 self.stats.relay_radio_band = Some(radio_band);
                                 self.stats.replies += 1;
-                                self.stats.rtt(sent_at.elapsed());
+                                self.stats.rtt(start.elapsed());
                                 acked = true;
                             }
                             Message::Ack if f.seq == seq => {
                                 self.stats.replies += 1;
-                                self.stats.rtt(sent_at.elapsed());
+                                self.stats.rtt(start.elapsed());
                                 acked = true;
                             }
                             Message::Error { code } if code == ErrorCode::BAD_FRAME => {

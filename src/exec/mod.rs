@@ -22,6 +22,8 @@ pub mod world;
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_latency;
 
 pub use backend::{MicrobitSpec, Opened, RobotBackend, RobotSpec, RunSetup, SimSpec};
 pub use outcome::{ExecutionOutcome, FailureReason, ModeCounts, TickRecord};

@@ -153,6 +153,9 @@ pub struct MicrobitBackend {
     seq: u16,
     held: Vec<Held>,
     last_ping: Instant,
+    /// Real time: when the last `advance` ended, so the next one ends a period later
+    /// (see [`Backend::advance`]).
+    paced_until: Option<Instant>,
     table: Arc<Mutex<TelemetryTable>>,
     poses: Box<dyn PoseSource>,
     cars: CarBoard,
@@ -177,6 +180,7 @@ impl MicrobitBackend {
             seq: 0,
             held: Vec::new(),
             last_ping: Instant::now(),
+            paced_until: None,
             table,
             poses: Box::new(feed),
             cars: CarBoard::default(),
@@ -362,7 +366,16 @@ impl Backend for MicrobitBackend {
             }
             return Ok(());
         }
-        let end = Instant::now() + dt;
+        // Ticks keep to their period: the time the tick's own frames waited for their
+        // acks (about one round trip each on a slow link) is part of it, not added to it.
+        // A tick already late ends now; the first of a run (the last ended long ago)
+        // waits a whole dt.
+        let now = Instant::now();
+        let end = match self.paced_until {
+            Some(prev) if now.duration_since(prev) < Duration::from_secs(1) => (prev + dt).max(now),
+            _ => now + dt,
+        };
+        self.paced_until = Some(end);
         loop {
             self.refresh_due()?;
             if self.last_ping.elapsed() >= self.opts.heartbeat {

@@ -43,6 +43,12 @@ pub struct EmulateArgs {
     /// Telemetry frames per second per robot (real-time mode).
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub telemetry_hz: f64,
+    /// Film the arena with a ceiling camera instead of sending pose telemetry: one PNG a
+    /// `T` frame (lockstep; 30 a second in real time) in DIR, with DIR/camera.toml (its
+    /// calibration), DIR/frames.csv and DIR/truth.csv. The host must track
+    /// (`[tracking] source = "camera"`, `frames = "dir:DIR"`).
+    #[arg(long, value_name = "DIR")]
+    pub camera_dir: Option<PathBuf>,
 }
 
 /// Longest `--disconnect-after-s`: a day (any longer and the fault never comes).
@@ -111,6 +117,27 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
     opts.validate().map_err(bad_input)?;
     let exp = spec::load(&args.experiment).map_err(bad_input)?;
     let world = amrlab::experiment::emulated_world(&exp);
+    let mut opts = opts;
+    if let Some(dir) = &args.camera_dir {
+        let robots = 1 + exp.obstacles.len();
+        let markers = if exp.tracking.is_camera() {
+            exp.tracking.markers.clone()
+        } else if robots <= amrlab::exec::tracking::DEFAULT_MARKERS.len() {
+            amrlab::exec::tracking::default_markers(robots)
+        } else {
+            return Err(bad_input(format!(
+                "--camera-dir: {} has {robots} robots; give each a marker pair in \
+                 [tracking] markers",
+                args.experiment.display()
+            )));
+        };
+        opts.camera = Some(amrlab::link::CameraOptions::new(
+            dir.clone(),
+            exp.world.grid.clone(),
+            exp.cell_size_m,
+            markers.iter().map(|m| [m.front.rgb, m.rear.rgb]).collect(),
+        ));
+    }
     let stop = opts.stop.clone();
     install_stop_flag(stop);
     eprintln!(
@@ -124,6 +151,13 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
             "real time"
         }
     );
+    if let Some(dir) = &args.camera_dir {
+        eprintln!(
+            "camera frames (no pose telemetry) in {}: [tracking] source = \"camera\", frames = \"dir:{}\"",
+            dir.display(),
+            dir.display()
+        );
+    }
     let report = amrlab::link::run_emulator(opts, Box::new(world)).map_err(failed)?;
     eprintln!("{}", summary(&report));
     Ok(())

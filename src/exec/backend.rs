@@ -10,8 +10,9 @@
 //! ```
 
 use super::params::ExecutionParams;
+use super::tracking::TrackingSpec;
 use super::world::{ExecWorld, sim_backend_at};
-use crate::link::{MicrobitBackend, MicrobitOptions, PortChoice};
+use crate::link::{CameraPoses, MicrobitBackend, MicrobitOptions, PortChoice, Rgb};
 use crate::robot::{Backend, BackendError, Pose};
 use std::path::PathBuf;
 
@@ -23,6 +24,8 @@ pub struct RunSetup<'a> {
     pub start: &'a [Pose],
     /// The run's world seed (the simulator's noise).
     pub seed: u64,
+    /// Where the micro:bit backend's poses come from (`[tracking]`).
+    pub tracking: &'a TrackingSpec,
 }
 
 /// A backend opened for one run, with what the user should know about it.
@@ -160,6 +163,24 @@ impl RobotBackend for MicrobitSpec {
         ));
         let mut b = MicrobitBackend::open(o)?;
         let mut warnings = Vec::new();
+        if run.tracking.is_camera() {
+            let camera = CameraPoses::open(run.tracking, &run.params.drive)?;
+            b = b.with_pose_source(Box::new(camera));
+            // Each car shows its own two colours, so the tracker tells them and their
+            // heading apart.
+            for (k, m) in run.tracking.markers.iter().enumerate() {
+                let rgb = |c: [u8; 3]| Rgb::new(c[0], c[1], c[2]);
+                match b.set_markers(k as u8, rgb(m.front.rgb), rgb(m.rear.rgb)) {
+                    Ok(()) => {}
+                    Err(e @ BackendError::LinkLost(_)) => return Err(e),
+                    Err(e) => warnings.push(format!(
+                        "cannot light robot {k}'s marker LEDs: {e}; set them to {} (front) \
+                         and {} (rear) by hand",
+                        m.front.name, m.rear.name
+                    )),
+                }
+            }
+        }
         match b.place(run.start) {
             Ok(()) => {}
             Err(e @ BackendError::LinkLost(_)) => return Err(e),

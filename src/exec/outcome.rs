@@ -156,6 +156,10 @@ pub struct ExecutionOutcome {
     pub vetoed_routes: u32,
     /// Wall-clock seconds the execution took (simulated / wall = speed-up).
     pub wall_time_s: Option<f64>,
+    /// Camera tracking over this execution (`[tracking] source = "camera"`); `None`
+    /// (null) when the poses came from elsewhere.
+    #[serde(default)]
+    pub tracking: Option<crate::robot::TrackingStats>,
     /// The AMR's observed positions (x, y in m), thinned to one point per
     /// [`TRAJECTORY_STEP_RADII`] AMR radii travelled, the last one always kept: the red line
     /// of the paper's Tables 5 and 12. Written to `paths.csv`, not to `results.json`.
@@ -187,6 +191,7 @@ impl ExecutionOutcome {
             decision_time_s: None,
             vetoed_routes: 0,
             wall_time_s: None,
+            tracking: None,
             trajectory_m: Vec::new(),
         }
     }

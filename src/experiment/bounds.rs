@@ -5,7 +5,7 @@
 //! kind's `ranges()`); the file-level keys are here. `docs/ranges.md` lists them all
 //! ([`reference`]).
 
-use crate::exec::{ExecutionParams, MicrobitSpec};
+use crate::exec::{ExecutionParams, MicrobitSpec, TrackingSpec};
 use crate::plan::registry::Registry;
 use crate::ranges::{KeyRange, RangeTable, excerpt};
 use std::ops::Range;
@@ -25,6 +25,7 @@ pub const TOP: RangeTable = RangeTable {
     tables: &[
         ("execution", &ExecutionParams::RANGES),
         ("robot", &MicrobitSpec::RANGES),
+        ("tracking", &TrackingSpec::RANGES),
     ],
 };
 
@@ -238,6 +239,11 @@ mod tests {
             json(&MicrobitSpec::default()),
             &MicrobitSpec::RANGES,
             "robot",
+        );
+        check_struct(
+            json(&TrackingSpec::default()),
+            &TrackingSpec::RANGES,
+            "tracking",
         );
         let reg = Registry::builtin();
         for kind in reg.kinds() {

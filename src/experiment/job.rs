@@ -249,6 +249,7 @@ impl ExecJob<'_> {
             params: self.params,
             start: &start,
             seed: noise_seed(exp.seed, self.run - 1),
+            tracking: &exp.tracking,
         });
         let mut opened = match opened {
             Ok(o) => o,
@@ -285,7 +286,7 @@ impl ExecJob<'_> {
             None
         };
         let cancel = &opts.cancel;
-        let out = execute(
+        let mut out = execute(
             &drive,
             planner,
             rng,
@@ -298,6 +299,7 @@ impl ExecJob<'_> {
             tick_events,
         );
         backend.stop_all();
+        out.tracking = backend.tracking();
         obs.on_event(RunEvent::Link(backend.status()));
         if out
             .failure
@@ -343,5 +345,8 @@ impl Backend for LinkEvents<'_> {
     }
     fn place(&mut self, poses: &[Pose]) -> Result<(), BackendError> {
         self.inner.place(poses)
+    }
+    fn tracking(&self) -> Option<crate::robot::TrackingStats> {
+        self.inner.tracking()
     }
 }

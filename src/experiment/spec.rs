@@ -4,7 +4,7 @@
 //! Relative paths (the map) are resolved against the experiment file's folder.
 
 use super::paper::{Paper, PaperFile};
-use crate::exec::{ExecWorld, ExecutionParams, PatrolLine, RobotSpec};
+use crate::exec::{ExecWorld, ExecutionParams, PatrolLine, RobotSpec, TrackingSpec};
 use crate::grid::{Cell, CornerRule, Grid, read_map};
 use crate::plan::GridWorld;
 use crate::plan::astar::AStar;
@@ -57,6 +57,7 @@ struct ExperimentFile {
     /// Present = execute every plan on robots (seed sec. 4.4-4.5).
     execution: Option<Spanned<ExecutionParams>>,
     robot: Option<Spanned<RobotSpec>>,
+    tracking: Option<Spanned<TrackingSpec>>,
     /// The paper's reported values, shown beside ours (`experiment::paper`).
     paper: Option<Spanned<PaperFile>>,
 }
@@ -115,6 +116,9 @@ pub struct Experiment {
     pub execution: Option<ExecutionParams>,
     /// Which robots execute: the `[robot]` table (default: simulated).
     pub robot: RobotSpec,
+    /// Where the micro:bit backend's poses come from: the `[tracking]` table, its paths
+    /// resolved (default: the relay's telemetry).
+    pub tracking: TrackingSpec,
     /// The paper's reported values, when the file has a `[paper]` table.
     pub paper: Option<Paper>,
 }
@@ -495,6 +499,25 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         }
         None => RobotSpec::default(),
     };
+    let tracking = match raw.tracking {
+        Some(t) => {
+            let span = t.span();
+            let t = t
+                .into_inner()
+                .resolve(dir, 1 + obstacles.len())
+                .map_err(|why| ctx.at(span.clone(), "tracking", why))?;
+            if t.is_camera() && robot.is_sim() {
+                return Err(ctx.at(
+                    span,
+                    "tracking",
+                    "source = \"camera\" drives real (or emulated) cars: it needs \
+                     [robot] backend = \"microbit\"",
+                ));
+            }
+            t
+        }
+        None => TrackingSpec::default(),
+    };
 
     let spans = BudgetSpans {
         map: raw.map.span(),
@@ -519,6 +542,7 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         obstacles,
         execution,
         robot,
+        tracking,
         paper,
     };
     // One job at a time: over budget even so, no --threads can help; `amrlab run`

@@ -8,6 +8,7 @@
 //! - [`emulator`]: an emulated relay and robots behind a pseudo-terminal, serving any
 //!   simulated world, with fault injection.
 
+pub mod camera;
 pub mod emulator;
 pub mod microbit;
 pub mod protocol;
@@ -24,8 +25,9 @@ pub const DEFAULT_RADIO_GROUP: u8 = 42;
 /// band (`MicrobitOptions::radio_band`). docs/protocol.md, "Radio band".
 pub const DEFAULT_RADIO_BAND: u8 = 76;
 
+pub use camera::CameraPoses;
 pub use emulator::{
-    Emulator, EmulatorError, EmulatorOptions, EmulatorReport, Faults, run_emulator,
+    CameraOptions, Emulator, EmulatorError, EmulatorOptions, EmulatorReport, Faults, run_emulator,
 };
 pub use microbit::{
     CarStatus, LinkStats, MicrobitBackend, MicrobitOptions, PortChoice, PortInfo, PoseSource,

@@ -42,6 +42,17 @@ pub struct LinkStatus {
     pub frames_dropped: u64,
 }
 
+/// How a camera pose source did over one execution (`tracking` in the results): frames
+/// tracked, frames in which a car's markers were lost, and the position error against
+/// the emulator's truth when it writes one (`None` otherwise: not measured).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrackingStats {
+    pub frames: u64,
+    pub lost_frames: u64,
+    pub mean_error_m: Option<f64>,
+    pub max_error_m: Option<f64>,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum BackendError {
     #[error("link lost: {0}")]
@@ -95,6 +106,10 @@ pub trait Backend: Send {
     /// Every collision the backend itself detected so far, or `None` when it cannot detect
     /// collisions (a real link): the executor then checks the observed poses instead.
     fn collisions(&self) -> Option<&[Collision]> {
+        None
+    }
+    /// The camera tracking's counters so far, when poses come from a camera.
+    fn tracking(&self) -> Option<TrackingStats> {
         None
     }
 }

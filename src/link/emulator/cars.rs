@@ -112,7 +112,11 @@ impl Emulator {
         }
     }
 
+    /// Every robot's pose as telemetry; none with a camera, which stands in for it.
     pub(super) fn send_telemetry(&mut self, seq: u16) -> Result<(), EmulatorError> {
+        if self.camera.is_some() {
+            return Ok(());
+        }
         let obs = self.world.observe()?;
         let robots = obs.poses.len().min(255) as u8;
         for (k, pose) in obs.poses.iter().enumerate().take(255) {

@@ -116,6 +116,9 @@ impl Emulator {
                     self.last_tick_seq = Some(seq);
                     self.advance_lockstep(dt_us as f64 * 1e-6)?;
                     self.report.ticks += 1;
+                    // Before the ack: the host reads this frame once the ack is in
+                    // (camera::live, "Sync in lockstep").
+                    self.capture_frame()?;
                 }
                 self.send_telemetry(seq)?;
                 self.lockstep_heartbeats();

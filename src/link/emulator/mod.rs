@@ -20,6 +20,7 @@
 //! and corrupted frames in both directions, reply delay, and a disconnect after N frames
 //! or seconds.
 
+mod camera;
 mod cars;
 mod handle;
 mod options;
@@ -41,6 +42,7 @@ use super::protocol::{DecodeError, LineReader, Rgb};
 use crate::Rng;
 use crate::robot::{Backend, BackendError, MotorCommand};
 
+pub use camera::{CameraOptions, REALTIME_FPS};
 pub use cars::HEARTBEAT;
 pub use options::{EmulatorOptions, Faults};
 pub use report::{EmulatorReport, WatchdogStop};
@@ -61,6 +63,8 @@ pub enum EmulatorError {
     Io(io::Error),
     #[error("emulated world: {0}")]
     World(#[from] BackendError),
+    #[error("emulated camera: {0}")]
+    Camera(String),
 }
 
 /// An emulator whose pty and link exist; [`Emulator::run`] serves it.
@@ -91,6 +95,8 @@ pub struct Emulator {
     delayed: VecDeque<(Instant, Vec<u8>)>,
     pending: Vec<u8>,
     silent: bool,
+    /// `--camera-dir`: films the world instead of sending telemetry.
+    camera: Option<camera::CameraWriter>,
     report: EmulatorReport,
 }
 
@@ -126,7 +132,13 @@ impl Emulator {
             .collect();
         world.command(&held)?;
         let rng = Rng::seed_from_u64(opts.faults.seed);
+        let camera = opts
+            .camera
+            .clone()
+            .map(camera::CameraWriter::new)
+            .transpose()?;
         Ok(Emulator {
+            camera,
             report: EmulatorReport {
                 markers: vec![[Rgb::default(); 2]; robots],
                 radio_band: crate::link::DEFAULT_RADIO_BAND,
@@ -249,6 +261,9 @@ impl Emulator {
                         self.out_seq = self.out_seq.wrapping_add(1);
                         self.send_telemetry(self.out_seq)?;
                     }
+                }
+                if host_active && !self.silent {
+                    self.realtime_frame(now)?;
                 }
                 if host_active && !self.silent {
                     self.realtime_heartbeats(now);

@@ -56,6 +56,8 @@ pub struct EmulatorOptions {
     pub radio_group: u8,
     /// Set it to end [`Emulator::run`] (e.g. from a Ctrl-C handler).
     pub stop: Arc<AtomicBool>,
+    /// `--camera-dir`: render camera frames there and send no pose telemetry.
+    pub camera: Option<super::CameraOptions>,
 }
 
 impl EmulatorOptions {
@@ -68,6 +70,7 @@ impl EmulatorOptions {
             faults: Faults::default(),
             radio_group: crate::link::DEFAULT_RADIO_GROUP,
             stop: Arc::new(AtomicBool::new(false)),
+            camera: None,
         }
     }
 

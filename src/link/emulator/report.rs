@@ -40,6 +40,8 @@ pub struct EmulatorReport {
     pub radio_band: u8,
     /// Heartbeats (`H`) sent.
     pub heartbeats: u64,
+    /// Camera frames written (`--camera-dir`).
+    pub camera_frames: u64,
     pub last_valid_frame_at: Option<Instant>,
     pub disconnected_at: Option<Instant>,
 }

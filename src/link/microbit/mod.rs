@@ -31,7 +31,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::protocol::{self, LineReader, MAX_RADIO_BAND, MOTOR_MAX, Message, Rgb};
-use crate::robot::{Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose};
+use crate::robot::{
+    Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose, TrackingStats,
+};
 
 use cars::CarBoard;
 pub use cars::CarStatus;
@@ -334,6 +336,7 @@ impl Backend for MicrobitBackend {
                 )));
             }
             self.send_motors(*c)?;
+            self.poses.commanded(std::slice::from_ref(c));
             let fresh = Held {
                 cmd: *c,
                 sent_at: Instant::now(),
@@ -386,6 +389,16 @@ impl Backend for MicrobitBackend {
     }
 
     fn stop_all(&mut self) {
+        let stopped: Vec<MotorCommand> = self
+            .held
+            .iter()
+            .map(|h| MotorCommand {
+                left: 0,
+                right: 0,
+                ..h.cmd
+            })
+            .collect();
+        self.poses.commanded(&stopped);
         self.held.clear();
         if self.port.is_some() && self.lost.is_none() {
             let _ = self.exchange(Message::StopAll);
@@ -418,7 +431,11 @@ impl Backend for MicrobitBackend {
         }
         self.held.clear();
         *self.table.lock().unwrap_or_else(|p| p.into_inner()) = TelemetryTable::default();
-        Ok(())
+        self.poses.placed()
+    }
+
+    fn tracking(&self) -> Option<TrackingStats> {
+        self.poses.tracking()
     }
 
     fn status(&self) -> LinkStatus {

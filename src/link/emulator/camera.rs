@@ -1,0 +1,240 @@
+//! The emulator's ceiling camera (`amrlab emulate --camera-dir DIR`): one rendered frame
+//! of the arena per `T` frame in lockstep (at most [`REALTIME_FPS`] a second in real
+//! time), written in the live-directory format of `crate::link::camera::live`, with the
+//! exact calibration of the renderer's camera model and the true poses beside them.
+//! With a camera the emulator sends no pose telemetry: the host must track.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use rand::SeedableRng;
+
+use super::{Emulator, EmulatorError};
+use crate::Rng;
+use crate::grid::Grid;
+use crate::link::camera::live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
+use crate::link::protocol::Rgb;
+use crate::robot::Observation;
+use crate::robot::kinematics::wrap_angle;
+use crate::vision::{CameraModel, FrameRenderer, RenderParams, RobotMarkers, Scene};
+
+/// Real time: frames a second at most (a webcam's rate).
+pub const REALTIME_FPS: f64 = 30.0;
+
+/// What the camera films and where its frames go.
+#[derive(Debug, Clone)]
+pub struct CameraOptions {
+    pub dir: PathBuf,
+    pub grid: Grid,
+    pub cell_size_m: f64,
+    /// (front, rear) RGB per robot until the host lights the LEDs itself (`C` frames).
+    pub markers: Vec<[[u8; 3]; 2]>,
+    /// Image size, pixels (default 640 x 480).
+    pub size: (u32, u32),
+    /// Keep only the newest this many frame files (0 = all); the CSV files keep every
+    /// frame. Default 300: a lockstep host reads each frame at once, and 640 x 480 PNGs
+    /// with sensor noise are about 0.5 MB each.
+    pub keep: u64,
+    /// Seed of the sensor noise and the floor texture.
+    pub seed: u64,
+}
+
+impl CameraOptions {
+    pub fn new(dir: PathBuf, grid: Grid, cell_size_m: f64, markers: Vec<[[u8; 3]; 2]>) -> Self {
+        CameraOptions {
+            dir,
+            grid,
+            cell_size_m,
+            markers,
+            size: (640, 480),
+            keep: 300,
+            seed: 1,
+        }
+    }
+}
+
+/// The camera of a running emulator.
+pub(super) struct CameraWriter {
+    opts: CameraOptions,
+    renderer: FrameRenderer,
+    rng: Rng,
+    index: u64,
+    frames: File,
+    truth: File,
+    prev: Option<Observation>,
+    pub(super) last_wall: Option<std::time::Instant>,
+}
+
+fn io(dir: &std::path::Path, e: std::io::Error) -> EmulatorError {
+    EmulatorError::Camera(format!("{}: {e}", dir.display()))
+}
+
+/// The keystone of the emulated camera: slightly tilted, so the host needs the homography
+/// and not just a scale.
+const KEYSTONE: f64 = 0.02;
+
+impl CameraWriter {
+    pub(super) fn new(opts: CameraOptions) -> Result<CameraWriter, EmulatorError> {
+        let dir = &opts.dir;
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        // Frames of an earlier session would look like this one's.
+        for e in std::fs::read_dir(dir).map_err(|e| io(dir, e))?.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let ours = name.len() == 13
+                && name.starts_with('f')
+                && name.ends_with(".png")
+                && name[1..9].bytes().all(|b| b.is_ascii_digit());
+            if ours {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+        let params = RenderParams {
+            floor_seed: opts.seed,
+            ..RenderParams::default()
+        };
+        let (w_m, h_m) = (
+            opts.grid.width() as f64 * opts.cell_size_m,
+            opts.grid.height() as f64 * opts.cell_size_m,
+        );
+        let model = CameraModel::overhead(w_m, h_m, opts.size, KEYSTONE, params)
+            .map_err(|e| EmulatorError::Camera(e.to_string()))?;
+        model
+            .write_calibration(dir)
+            .map_err(|e| EmulatorError::Camera(e.to_string()))?;
+        let scene = Scene {
+            grid: &opts.grid,
+            cell_size_m: opts.cell_size_m,
+            robots: Vec::new(),
+            distractors: Vec::new(),
+        };
+        let renderer = FrameRenderer::new(&scene, &model);
+        let create = |name: &str, header: &str| -> Result<File, EmulatorError> {
+            let p = dir.join(name);
+            let mut f = File::create(&p).map_err(|e| io(&p, e))?;
+            writeln!(f, "{header}").map_err(|e| io(&p, e))?;
+            Ok(f)
+        };
+        Ok(CameraWriter {
+            frames: create("frames.csv", FRAMES_HEADER)?,
+            truth: create("truth.csv", TRUTH_HEADER)?,
+            rng: Rng::seed_from_u64(opts.seed),
+            renderer,
+            opts,
+            index: 0,
+            prev: None,
+            last_wall: None,
+        })
+    }
+
+    /// Film `obs` with each car's LEDs in `lit` (black = not set by the host: the
+    /// configured markers), and write the frame, its truth and its index line.
+    fn capture(&mut self, obs: &Observation, lit: &[[Rgb; 2]]) -> Result<(), EmulatorError> {
+        self.index += 1;
+        let dt = self
+            .prev
+            .as_ref()
+            .filter(|p| p.poses.len() == obs.poses.len())
+            .map_or(0.0, |p| obs.time_s - p.time_s);
+        let robots = obs
+            .poses
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                // Motion blur from the last frame's pose: the speeds over that interval.
+                let (v, w) = match (&self.prev, dt > 1e-9) {
+                    (Some(prev), true) if dt < 1.0 => {
+                        let q = prev.poses[k];
+                        let (dx, dy) = (p.x_m - q.x_m, p.y_m - q.y_m);
+                        let v = (dx * p.heading_rad.cos() + dy * p.heading_rad.sin()) / dt;
+                        (v, wrap_angle(p.heading_rad - q.heading_rad) / dt)
+                    }
+                    _ => (0.0, 0.0),
+                };
+                let set = lit
+                    .get(k)
+                    .filter(|m| m.iter().any(|c| *c != Rgb::default()));
+                let [front, rear] = match set {
+                    Some(m) => m.map(|c| [c.r, c.g, c.b]),
+                    None => self.opts.markers.get(k).copied().unwrap_or([[90; 3]; 2]),
+                };
+                RobotMarkers {
+                    x_m: p.x_m,
+                    y_m: p.y_m,
+                    heading_rad: p.heading_rad,
+                    v_m_s: v,
+                    omega_rad_s: w,
+                    front,
+                    rear,
+                }
+            })
+            .collect();
+        let scene = Scene {
+            grid: &self.opts.grid,
+            cell_size_m: self.opts.cell_size_m,
+            robots,
+            distractors: Vec::new(),
+        };
+        let image = self.renderer.render(&scene, &mut self.rng);
+        let dir = &self.opts.dir;
+        let name = frame_file(self.index);
+        let tmp = dir.join(format!(".{name}.part"));
+        image
+            .save_png(&tmp)
+            .map_err(|e| EmulatorError::Camera(e.to_string()))?;
+        std::fs::rename(&tmp, dir.join(&name)).map_err(|e| io(&tmp, e))?;
+        let time_us = (obs.time_s.max(0.0) * 1e6).round() as u64;
+        let mut rows = String::new();
+        for (k, p) in obs.poses.iter().enumerate() {
+            rows.push_str(&format!(
+                "{},{k},{},{},{}\n",
+                self.index, p.x_m, p.y_m, p.heading_rad
+            ));
+        }
+        // The truth first: a host that sees the index line finds its truth there.
+        self.truth
+            .write_all(rows.as_bytes())
+            .and_then(|()| self.truth.flush())
+            .map_err(|e| io(dir, e))?;
+        writeln!(self.frames, "{},{time_us},{name}", self.index)
+            .and_then(|()| self.frames.flush())
+            .map_err(|e| io(dir, e))?;
+        if self.opts.keep > 0 && self.index > self.opts.keep {
+            let _ = std::fs::remove_file(dir.join(frame_file(self.index - self.opts.keep)));
+        }
+        self.prev = Some(obs.clone());
+        Ok(())
+    }
+}
+
+impl Emulator {
+    /// Film the world now, when the emulator has a camera.
+    pub(super) fn capture_frame(&mut self) -> Result<(), EmulatorError> {
+        if self.camera.is_none() {
+            return Ok(());
+        }
+        let obs = self.world.observe()?;
+        let lit = self.report.markers.clone();
+        let cam = self.camera.as_mut().expect("checked above");
+        cam.capture(&obs, &lit)?;
+        self.report.camera_frames += 1;
+        Ok(())
+    }
+
+    /// Real time: film at most [`REALTIME_FPS`] frames a second.
+    pub(super) fn realtime_frame(&mut self, now: std::time::Instant) -> Result<(), EmulatorError> {
+        let every = Duration::from_secs_f64(1.0 / REALTIME_FPS);
+        let due = self
+            .camera
+            .as_ref()
+            .is_some_and(|c| c.last_wall.is_none_or(|t| now.duration_since(t) >= every));
+        if due {
+            if let Some(c) = self.camera.as_mut() {
+                c.last_wall = Some(now);
+            }
+            self.capture_frame()?;
+        }
+        Ok(())
+    }
+}

@@ -157,6 +157,9 @@ pub struct MicrobitBackend {
     last_ping: Instant,
     table: Arc<Mutex<TelemetryTable>>,
     poses: Box<dyn PoseSource>,
+    /// Lockstep: a `T` is complete only with every robot's telemetry. Not so when
+    /// another pose source (a camera) replaced the telemetry feed.
+    tick_telemetry: bool,
     cars: CarBoard,
     stats: LinkStats,
     lost: Option<String>,
@@ -181,6 +184,7 @@ impl MicrobitBackend {
             last_ping: Instant::now(),
             table,
             poses: Box::new(feed),
+            tick_telemetry: true,
             cars: CarBoard::default(),
             stats: LinkStats::default(),
             lost: None,
@@ -211,9 +215,11 @@ impl MicrobitBackend {
         Ok(b)
     }
 
-    /// Take poses from `source` instead of the relay's telemetry.
+    /// Take poses from `source` instead of the relay's telemetry (a lockstep `T` then
+    /// waits for its ack only).
     pub fn with_pose_source(mut self, source: Box<dyn PoseSource>) -> Self {
         self.poses = source;
+        self.tick_telemetry = false;
         self
     }
 

@@ -186,7 +186,8 @@ impl MicrobitBackend {
                     }
                 }
                 if acked {
-                    if !is_tick || (!got.is_empty() && got.iter().all(|&g| g)) {
+                    let complete = !got.is_empty() && got.iter().all(|&g| g);
+                    if !is_tick || !self.tick_telemetry || complete {
                         return Ok(());
                     }
                     acked = false; // telemetry incomplete: ask again

@@ -114,7 +114,10 @@ fn camera_tracking_refuses_a_sim_backend_and_names_the_key() {
     )
     .unwrap();
     let e = spec::load(&file).unwrap_err().to_string();
-    assert!(e.contains("field `tracking`") && e.contains("backend = \"microbit\""), "{e}");
+    assert!(
+        e.contains("field `tracking`") && e.contains("backend = \"microbit\""),
+        "{e}"
+    );
     std::fs::write(
         &file,
         "name = \"x\"\nmap = \"small.map\"\nstart = [1, 3]\ngoal = [12, 3]\n\

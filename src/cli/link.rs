@@ -189,6 +189,9 @@ fn summary(r: &amrlab::link::EmulatorReport) -> String {
     if r.disconnected_at.is_some() {
         s.push_str("\n  the link was cut (fault injection)");
     }
+    if r.camera_frames > 0 {
+        s.push_str(&format!("\n  {} camera frames filmed", r.camera_frames));
+    }
     s
 }
 

@@ -59,8 +59,10 @@ impl CameraOptions {
 pub(super) struct CameraWriter {
     opts: CameraOptions,
     renderer: FrameRenderer,
-    rng: Rng,
     index: u64,
+    /// Frames since the last placement: with the seed, they fix each frame's noise, so
+    /// a run's frames do not depend on the runs served before it.
+    run_frame: u64,
     frames: File,
     truth: File,
     prev: Option<Observation>,
@@ -119,13 +121,19 @@ impl CameraWriter {
         Ok(CameraWriter {
             frames: create("frames.csv", FRAMES_HEADER)?,
             truth: create("truth.csv", TRUTH_HEADER)?,
-            rng: Rng::seed_from_u64(opts.seed),
             renderer,
+            run_frame: 0,
             opts,
             index: 0,
             prev: None,
             last_wall: None,
         })
+    }
+
+    /// A robot was placed: a new run starts (no blur from before it, its own noise).
+    pub(super) fn placed(&mut self) {
+        self.prev = None;
+        self.run_frame = 0;
     }
 
     /// Film `obs` with each car's LEDs in `lit` (black = not set by the host: the
@@ -176,7 +184,10 @@ impl CameraWriter {
             robots,
             distractors: Vec::new(),
         };
-        let image = self.renderer.render(&scene, &mut self.rng);
+        self.run_frame += 1;
+        let mut rng =
+            Rng::seed_from_u64(self.opts.seed ^ self.run_frame.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let image = self.renderer.render(&scene, &mut rng);
         let dir = &self.opts.dir;
         let name = frame_file(self.index);
         let tmp = dir.join(format!(".{name}.part"));

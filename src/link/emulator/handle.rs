@@ -148,6 +148,9 @@ impl Emulator {
                 }
                 // Placed robots stand still; the world stopped every wheel.
                 self.stop_robots(None)?;
+                if let Some(c) = &mut self.camera {
+                    c.placed();
+                }
                 self.report.placements += 1;
                 self.send(Frame::new(seq, Message::Ack));
             }

@@ -4,20 +4,22 @@
 //!
 //! - Time: a live directory ([`live`]) stamps each frame with the world time it shows; a
 //!   pipe stamps it when its last byte is read; a recorded directory at `fps`.
-//! - Latency (CHOICE, kept simple): the frame's age when it is tracked (0 for a live
-//!   directory, whose frames are the world's present in lockstep) plus `[tracking]
-//!   latency_ms`. Each car's pose is carried forward over it along the arc its last
-//!   commanded wheel speeds give ([`integrate`]); the observation's clock is the capture
-//!   time plus the latency.
+//! - Latency (CHOICE, kept simple): the time since the frame arrived (a pipe is read by a
+//!   background thread that keeps only its newest frame, so no backlog builds up; 0 for a
+//!   directory, whose frames in lockstep are the world's present) plus `[tracking]
+//!   latency_ms`, the camera's own delay. Each call carries each car's last tracked pose
+//!   forward over it along the arc its last commanded wheel speeds give ([`integrate`]);
+//!   the observation's clock is the capture time plus that latency.
 //! - Lost markers: a lost car keeps its last pose and the frame counts as lost; after
 //!   `max_lost_frames` lost frames in a row the run stops with an error naming the car.
 //! - Truth: when the live directory has a `truth.csv`, the tracked positions (at capture,
 //!   before prediction) are compared with it for [`TrackingStats`], never used to drive.
 
 pub mod live;
+mod newest;
 
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::exec::{FramesSpec, TrackingSpec};
 use crate::link::PoseSource;
@@ -27,19 +29,24 @@ use crate::vision::{
     Calibration, DirSource, FrameSource, Image, MarkerPair, PipeSource, Tracker, TrackerParams,
 };
 use live::{FrameIndex, TruthReader};
+use newest::NewestFrame;
 
 /// Where the frames come from.
 enum Feed {
     /// `amrlab emulate --camera-dir` (or anything writing its format).
     Live(FrameIndex),
-    /// A pipe, or a recorded directory played once in name order.
-    Stream(Box<dyn FrameSource + Send>),
+    /// A live pipe: its newest frame.
+    Pipe(NewestFrame),
+    /// A recorded directory, played once in name order.
+    Recorded(Box<dyn FrameSource + Send>),
 }
+
+/// Real time: how long `poses` waits for a first frame from a pipe.
+const FIRST_FRAME_WAIT: Duration = Duration::from_secs(2);
 
 /// The camera pose source of one run.
 pub struct CameraPoses {
     feed: Feed,
-    opened: Instant,
     markers: Vec<MarkerPair>,
     calibration: Calibration,
     tracker: Tracker,
@@ -49,7 +56,8 @@ pub struct CameraPoses {
     latency_s: f64,
     max_lost: u32,
     lost_in_row: u32,
-    last: Option<Observation>,
+    /// The last tracked poses (at capture), and when a pipe frame arrived.
+    last: Option<(Observation, Option<Instant>)>,
     truth: Option<TruthReader>,
     frames: u64,
     lost_frames: u64,
@@ -82,22 +90,21 @@ impl CameraPoses {
             FramesSpec::Dir(d) if FrameIndex::is_live(d) => {
                 (Feed::Live(FrameIndex::open(d)), TruthReader::open(d))
             }
-            FramesSpec::Dir(d) => (Feed::Stream(Box::new(dir_source(d, spec.fps)?)), None),
+            FramesSpec::Dir(d) => (Feed::Recorded(Box::new(dir_source(d, spec.fps)?)), None),
             FramesSpec::Pipe {
                 command,
                 width,
                 height,
             } => (
-                Feed::Stream(Box::new(
+                Feed::Pipe(NewestFrame::spawn(Box::new(
                     PipeSource::spawn(command, *width, *height).map_err(|e| err(e.to_string()))?,
-                )),
+                ))),
                 None,
             ),
         };
         let tracker = new_tracker(&spec.markers, &calibration)?;
         let mut c = CameraPoses {
             feed,
-            opened: Instant::now(),
             wheels: vec![(0, 0); spec.markers.len()],
             markers: spec.markers.clone(),
             calibration,
@@ -129,26 +136,54 @@ impl CameraPoses {
         Ok(())
     }
 
-    /// The next frame: (index, capture time s, age s, image); `None` when a live
-    /// directory has nothing new.
-    fn next_frame(&mut self) -> Result<Option<(u64, f64, f64, Image)>, BackendError> {
+    /// The next frame: (index, capture time s, arrival, image); `None` when there is
+    /// nothing new.
+    #[allow(clippy::type_complexity)]
+    fn next_frame(&mut self) -> Result<Option<(u64, f64, Option<Instant>, Image)>, BackendError> {
         match &mut self.feed {
             Feed::Live(index) => {
                 let Some(e) = index.newest().map_err(err)? else {
                     return Ok(None);
                 };
                 let image = Image::load(&e.path).map_err(|x| err(x.to_string()))?;
-                Ok(Some((e.index, e.time_us as f64 * 1e-6, 0.0, image)))
+                Ok(Some((e.index, e.time_us as f64 * 1e-6, None, image)))
             }
-            Feed::Stream(s) => {
+            Feed::Pipe(p) => {
+                let wait = if self.last.is_some() {
+                    Duration::ZERO
+                } else {
+                    FIRST_FRAME_WAIT
+                };
+                Ok(p.take(wait)
+                    .map_err(err)?
+                    .map(|(f, at)| (f.index, f.t_s, Some(at), f.image)))
+            }
+            Feed::Recorded(s) => {
                 let f = s
                     .next_frame()
                     .map_err(|e| err(e.to_string()))?
-                    .ok_or_else(|| err("the frame source ended".into()))?;
-                let age = (self.opened.elapsed().as_secs_f64() - f.t_s).max(0.0);
-                Ok(Some((f.index, f.t_s, age, f.image)))
+                    .ok_or_else(|| err("the recorded frames ended".into()))?;
+                Ok(Some((f.index, f.t_s, None, f.image)))
             }
         }
+    }
+
+    /// The last tracked poses carried forward over their age and the camera's latency.
+    fn predicted(&self) -> Option<Observation> {
+        let (obs, arrived) = self.last.as_ref()?;
+        let age = arrived.map_or(0.0, |a| a.elapsed().as_secs_f64());
+        let dt = age + self.latency_s;
+        let mut out = obs.clone();
+        out.time_s += dt;
+        if dt > 0.0 {
+            for (p, &(l, r)) in out.poses.iter_mut().zip(&self.wheels) {
+                let (v, w) = self
+                    .drive
+                    .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+                *p = integrate(*p, v, w, dt);
+            }
+        }
+        Some(out)
     }
 
     /// Track one frame into an observation.
@@ -156,9 +191,9 @@ impl CameraPoses {
         &mut self,
         index: u64,
         t_s: f64,
-        age_s: f64,
+        arrived: Option<Instant>,
         image: &Image,
-    ) -> Result<Observation, BackendError> {
+    ) -> Result<(), BackendError> {
         let cars = self.tracker.track(image, t_s);
         self.frames += 1;
         if let Some(k) = cars.iter().position(|c| c.lost) {
@@ -200,33 +235,18 @@ impl CameraPoses {
                 }
             }
         }
-        let dt = age_s + self.latency_s;
-        if dt > 0.0 {
-            for (p, &(l, r)) in poses.iter_mut().zip(&self.wheels) {
-                let (v, w) = self
-                    .drive
-                    .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
-                *p = integrate(*p, v, w, dt);
-            }
-        }
-        let obs = Observation {
-            time_s: t_s + dt,
-            poses,
-        };
-        self.last = Some(obs.clone());
-        Ok(obs)
+        self.last = Some((Observation { time_s: t_s, poses }, arrived));
+        Ok(())
     }
 }
 
 impl PoseSource for CameraPoses {
     fn poses(&mut self) -> Result<Observation, BackendError> {
-        match self.next_frame()? {
-            Some((index, t_s, age, image)) => self.take(index, t_s, age, &image),
-            None => self
-                .last
-                .clone()
-                .ok_or_else(|| err("no frame since the robots were placed".into())),
+        if let Some((index, t_s, arrived, image)) = self.next_frame()? {
+            self.take(index, t_s, arrived, &image)?;
         }
+        self.predicted()
+            .ok_or_else(|| err("no frame since the robots were placed".into()))
     }
 
     fn commanded(&mut self, cmds: &[MotorCommand]) {
@@ -266,4 +286,150 @@ fn new_tracker(markers: &[MarkerPair], cal: &Calibration) -> Result<Tracker, Bac
 
 fn dir_source(d: &Path, fps: f64) -> Result<DirSource, BackendError> {
     DirSource::new(d, fps).map_err(|e| err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Rng;
+    use crate::grid::Grid;
+    use crate::vision::{CameraModel, FrameRenderer, RenderParams, RobotMarkers, Scene};
+    use live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
+    use rand::SeedableRng;
+    use std::fs::File;
+    use std::io::Write;
+
+    /// A live directory written by hand, one frame at a time, as the emulator does.
+    struct Film {
+        dir: tempfile::TempDir,
+        grid: Grid,
+        renderer: FrameRenderer,
+        frames: File,
+        truth: File,
+        index: u64,
+    }
+
+    impl Film {
+        fn new() -> Film {
+            let dir = tempfile::tempdir().unwrap();
+            let grid = Grid::new(10, 8);
+            let cam =
+                CameraModel::overhead(0.5, 0.4, (200, 160), 0.0, RenderParams::default()).unwrap();
+            cam.write_calibration(dir.path()).unwrap();
+            let scene = Scene {
+                grid: &grid,
+                cell_size_m: 0.05,
+                robots: vec![],
+                distractors: vec![],
+            };
+            let renderer = FrameRenderer::new(&scene, &cam);
+            let mut frames = File::create(dir.path().join("frames.csv")).unwrap();
+            writeln!(frames, "{FRAMES_HEADER}").unwrap();
+            let mut truth = File::create(dir.path().join("truth.csv")).unwrap();
+            writeln!(truth, "{TRUTH_HEADER}").unwrap();
+            Film {
+                dir,
+                grid,
+                renderer,
+                frames,
+                truth,
+                index: 0,
+            }
+        }
+
+        /// The next frame, 50 ms after the last: the car at (x, 0.2) facing +x, or none.
+        fn shoot(&mut self, x: Option<f64>) {
+            self.index += 1;
+            let k = self.index;
+            let robots = x.map(|x| RobotMarkers {
+                x_m: x,
+                y_m: 0.2,
+                heading_rad: 0.0,
+                v_m_s: 0.0,
+                omega_rad_s: 0.0,
+                front: [255, 20, 20],
+                rear: [20, 255, 40],
+            });
+            let scene = Scene {
+                grid: &self.grid,
+                cell_size_m: 0.05,
+                robots: robots.into_iter().collect(),
+                distractors: vec![],
+            };
+            let image = self.renderer.render(&scene, &mut Rng::seed_from_u64(k));
+            image
+                .save_png(&self.dir.path().join(frame_file(k)))
+                .unwrap();
+            if let Some(x) = x {
+                writeln!(self.truth, "{k},0,{x},0.2,0").unwrap();
+            }
+            writeln!(self.frames, "{k},{},{}", k * 50_000, frame_file(k)).unwrap();
+        }
+
+        fn spec(&self) -> TrackingSpec {
+            let text = format!(
+                "source = \"camera\"\nframes = \"dir:{}\"\nmax_lost_frames = 3",
+                self.dir.path().display()
+            );
+            toml::from_str::<TrackingSpec>(&text)
+                .unwrap()
+                .resolve(Path::new("."), 1)
+                .unwrap()
+        }
+    }
+
+    #[test]
+    fn tracks_new_frames_predicts_over_the_latency_and_stops_when_lost() {
+        let mut film = Film::new();
+        film.shoot(Some(0.1)); // before the source opened: never taken
+        let drive = DriveParams::default();
+        let mut cam = CameraPoses::open(&film.spec(), &drive).unwrap();
+        assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
+        for k in 0..3 {
+            let x = 0.2 + 0.01 * k as f64;
+            film.shoot(Some(x));
+            let obs = cam.poses().unwrap();
+            assert!((obs.poses[0].x_m - x).abs() < 0.002, "{obs:?}");
+            assert!(obs.poses[0].heading_rad.abs() < 0.05, "{obs:?}");
+            assert!((obs.time_s - (k + 2) as f64 * 0.05).abs() < 1e-9);
+        }
+        // No new frame: the same observation again.
+        assert!((cam.poses().unwrap().poses[0].x_m - 0.22).abs() < 0.002);
+        let t = cam.tracking().unwrap();
+        assert_eq!((t.frames, t.lost_frames), (3, 0));
+        assert!(t.mean_error_m.unwrap() < 0.002 && t.max_error_m.unwrap() < 0.003);
+
+        // 100 ms of camera latency at wheels (100, 100): carried 4.4 cm forward.
+        let mut spec = film.spec();
+        spec.latency_ms = 100.0;
+        let mut cam = CameraPoses::open(&spec, &drive).unwrap();
+        cam.commanded(&[MotorCommand {
+            robot: 0,
+            left: 100,
+            right: 100,
+        }]);
+        film.shoot(Some(0.2));
+        let obs = cam.poses().unwrap();
+        let ahead = 0.1 * drive.wheel_speed_mps(100);
+        assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002, "{obs:?}");
+        assert!((obs.time_s - (film.index as f64 * 0.05 + 0.1)).abs() < 1e-9);
+
+        // Lost: the last pose is kept, until 3 frames in a row.
+        for _ in 0..2 {
+            film.shoot(None);
+            let obs = cam.poses().unwrap();
+            assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002);
+        }
+        film.shoot(None);
+        let e = cam.poses().unwrap_err().to_string();
+        assert!(
+            e.contains("robot 0's markers (red front, green rear) lost in 3 frames in a row"),
+            "{e}"
+        );
+        assert_eq!(cam.tracking().unwrap().lost_frames, 3);
+
+        // Placed elsewhere: frames from before are void.
+        cam.placed().unwrap();
+        assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
+    }
 }

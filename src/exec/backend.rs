@@ -164,7 +164,7 @@ impl RobotBackend for MicrobitSpec {
         let mut b = MicrobitBackend::open(o)?;
         let mut warnings = Vec::new();
         if run.tracking.is_camera() {
-            let camera = CameraPoses::open(run.tracking, &run.params.drive)?;
+            let camera = CameraPoses::open(run.tracking, &run.params.drive, self.lockstep)?;
             b = b.with_pose_source(Box::new(camera));
             // Each car shows its own two colours, so the tracker tells them and their
             // heading apart.

@@ -4,10 +4,14 @@
 //!
 //! - Time: a live directory ([`live`]) stamps each frame with the world time it shows; a
 //!   pipe stamps it when its last byte is read; a recorded directory at `fps`.
-//! - Latency (CHOICE, kept simple): the time since the frame arrived (a pipe is read by a
-//!   background thread that keeps only its newest frame, so no backlog builds up; 0 for a
-//!   directory, whose frames in lockstep are the world's present) plus `[tracking]
-//!   latency_ms`, the camera's own delay. Each call carries each car's last tracked pose
+//! - Every frame since the last call is tracked, oldest first (at most the newest
+//!   [`live::BACKLOG`]), so the tracker follows fast turns when the control loop runs
+//!   slower than the camera; the newest gives the pose.
+//! - Latency (CHOICE, kept simple): the frame's age (a pipe's frame: since its last byte
+//!   arrived, read by a background thread that keeps only the newest frames, so no backlog
+//!   builds up; a live directory's in real time: since its `wall_us`, which needs host and
+//!   emulator on one machine; 0 in lockstep, whose frames are the world's present, and for
+//!   recorded frames) plus `[tracking] latency_ms`, the camera's own delay. Each call carries each car's last tracked pose
 //!   forward over it along the arc its last commanded wheel speeds give ([`integrate`]);
 //!   the observation's clock is the capture time plus that latency.
 //! - Lost markers: a lost car keeps its last pose and the frame counts as lost; after
@@ -35,7 +39,7 @@ use newest::NewestFrame;
 enum Feed {
     /// `amrlab emulate --camera-dir` (or anything writing its format).
     Live(FrameIndex),
-    /// A live pipe: its newest frame.
+    /// A live pipe: its newest frames.
     Pipe(NewestFrame),
     /// A recorded directory, played once in name order.
     Recorded(Box<dyn FrameSource + Send>),
@@ -54,6 +58,8 @@ pub struct CameraPoses {
     /// Last commanded (left, right) per robot.
     wheels: Vec<(i16, i16)>,
     latency_s: f64,
+    /// Lockstep: frames show the world's present; their wall clock is not used.
+    lockstep: bool,
     max_lost: u32,
     lost_in_row: u32,
     /// The last tracked poses (at capture), and when a pipe frame arrived.
@@ -72,8 +78,12 @@ fn err(m: String) -> BackendError {
 
 impl CameraPoses {
     /// Open the frames and the calibration of a resolved camera `[tracking]` table;
-    /// `drive` predicts the poses forward.
-    pub fn open(spec: &TrackingSpec, drive: &DriveParams) -> Result<CameraPoses, BackendError> {
+    /// `drive` predicts the poses forward; in `lockstep` frames have no age.
+    pub fn open(
+        spec: &TrackingSpec,
+        drive: &DriveParams,
+        lockstep: bool,
+    ) -> Result<CameraPoses, BackendError> {
         let frames = spec
             .frames_spec()
             .ok_or_else(|| err("[tracking] has no frames".into()))?;
@@ -111,6 +121,7 @@ impl CameraPoses {
             tracker,
             drive: drive.clone(),
             latency_s: spec.latency_ms * 1e-3,
+            lockstep,
             max_lost: spec.max_lost_frames.max(1),
             lost_in_row: 0,
             last: None,
@@ -131,23 +142,30 @@ impl CameraPoses {
         self.last = None;
         self.lost_in_row = 0;
         if let Feed::Live(index) = &mut self.feed {
-            index.newest().map_err(err)?;
+            index.fresh().map_err(err)?;
         }
         Ok(())
     }
 
-    /// The next frame: (index, capture time s, arrival, image); `None` when there is
-    /// nothing new.
+    /// The frames since the last call, oldest first: (index, capture time s, arrival,
+    /// image); empty when there is nothing new.
     #[allow(clippy::type_complexity)]
-    fn next_frame(&mut self) -> Result<Option<(u64, f64, Option<Instant>, Image)>, BackendError> {
+    fn next_frames(&mut self) -> Result<Vec<(u64, f64, Option<Instant>, Image)>, BackendError> {
+        let lockstep = self.lockstep;
         match &mut self.feed {
-            Feed::Live(index) => {
-                let Some(e) = index.newest().map_err(err)? else {
-                    return Ok(None);
-                };
-                let image = Image::load(&e.path).map_err(|x| err(x.to_string()))?;
-                Ok(Some((e.index, e.time_us as f64 * 1e-6, None, image)))
-            }
+            Feed::Live(index) => index
+                .fresh()
+                .map_err(err)?
+                .into_iter()
+                .map(|e| {
+                    let image = Image::load(&e.path).map_err(|x| err(x.to_string()))?;
+                    let captured = e.wall_us.filter(|_| !lockstep).and_then(|w| {
+                        let age = Duration::from_micros(live::wall_us().saturating_sub(w));
+                        Instant::now().checked_sub(age)
+                    });
+                    Ok((e.index, e.time_us as f64 * 1e-6, captured, image))
+                })
+                .collect(),
             Feed::Pipe(p) => {
                 let wait = if self.last.is_some() {
                     Duration::ZERO
@@ -156,14 +174,16 @@ impl CameraPoses {
                 };
                 Ok(p.take(wait)
                     .map_err(err)?
-                    .map(|(f, at)| (f.index, f.t_s, Some(at), f.image)))
+                    .into_iter()
+                    .map(|(f, at)| (f.index, f.t_s, Some(at), f.image))
+                    .collect())
             }
             Feed::Recorded(s) => {
                 let f = s
                     .next_frame()
                     .map_err(|e| err(e.to_string()))?
                     .ok_or_else(|| err("the recorded frames ended".into()))?;
-                Ok(Some((f.index, f.t_s, None, f.image)))
+                Ok(vec![(f.index, f.t_s, None, f.image)])
             }
         }
     }
@@ -242,7 +262,7 @@ impl CameraPoses {
 
 impl PoseSource for CameraPoses {
     fn poses(&mut self) -> Result<Observation, BackendError> {
-        if let Some((index, t_s, arrived, image)) = self.next_frame()? {
+        for (index, t_s, arrived, image) in self.next_frames()? {
             self.take(index, t_s, arrived, &image)?;
         }
         self.predicted()
@@ -383,7 +403,7 @@ mod tests {
         let mut film = Film::new();
         film.shoot(Some(0.1)); // before the source opened: never taken
         let drive = DriveParams::default();
-        let mut cam = CameraPoses::open(&film.spec(), &drive).unwrap();
+        let mut cam = CameraPoses::open(&film.spec(), &drive, true).unwrap();
         assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
         for k in 0..3 {
             let x = 0.2 + 0.01 * k as f64;
@@ -402,7 +422,7 @@ mod tests {
         // 100 ms of camera latency at wheels (100, 100): carried 4.4 cm forward.
         let mut spec = film.spec();
         spec.latency_ms = 100.0;
-        let mut cam = CameraPoses::open(&spec, &drive).unwrap();
+        let mut cam = CameraPoses::open(&spec, &drive, true).unwrap();
         cam.commanded(&[MotorCommand {
             robot: 0,
             left: 100,

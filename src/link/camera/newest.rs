@@ -1,24 +1,27 @@
-//! The newest frame of a live camera stream, read in the background.
+//! The newest frames of a live camera stream, read in the background.
 //!
 //! A camera command writes frames at its own rate whether or not the host keeps up; read
 //! one frame per control tick and the pipe's backlog would grow into seconds of latency.
-//! A thread reads every frame as it comes and keeps only the newest, stamped with the
-//! instant its last byte arrived; the host takes it when it wants a pose.
+//! A thread reads every frame as it comes and keeps the newest [`BACKLOG`], each stamped
+//! with the instant its last byte arrived; the host takes them all when it wants a pose,
+//! so the tracker still sees the cars move frame by frame.
 
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
+use super::live::BACKLOG;
 use crate::vision::{Frame, FrameSource};
 
 #[derive(Default)]
 struct Slot {
-    frame: Option<(Frame, Instant)>,
+    frames: VecDeque<(Frame, Instant)>,
     /// Why the stream ended, once it did.
     end: Option<String>,
 }
 
-/// A stream read by a background thread; only its newest frame is kept.
+/// A stream read by a background thread; only its newest frames are kept.
 pub struct NewestFrame {
     shared: Arc<(Mutex<Slot>, Condvar)>,
     stop: Arc<AtomicBool>,
@@ -35,7 +38,12 @@ impl NewestFrame {
                 let (lock, ready) = &*s;
                 let mut slot = lock.lock().unwrap_or_else(|p| p.into_inner());
                 match next {
-                    Ok(Some(f)) => slot.frame = Some((f, Instant::now())),
+                    Ok(Some(f)) => {
+                        if slot.frames.len() == BACKLOG {
+                            slot.frames.pop_front();
+                        }
+                        slot.frames.push_back((f, Instant::now()));
+                    }
                     Ok(None) => slot.end = Some("the frame source ended".into()),
                     Err(e) => slot.end = Some(e.to_string()),
                 }
@@ -50,21 +58,20 @@ impl NewestFrame {
         NewestFrame { shared, stop }
     }
 
-    /// The newest frame not taken yet and when it arrived, waiting up to `wait` for one;
-    /// `Ok(None)` when none came, an error once the stream ended.
-    pub fn take(&self, wait: Duration) -> Result<Option<(Frame, Instant)>, String> {
+    /// The frames not taken yet, oldest first, and when each arrived, waiting up to
+    /// `wait` for one; empty when none came, an error once the stream ended.
+    pub fn take(&self, wait: Duration) -> Result<Vec<(Frame, Instant)>, String> {
         let (lock, ready) = &*self.shared;
         let slot = lock.lock().unwrap_or_else(|p| p.into_inner());
         let (mut slot, _) = ready
-            .wait_timeout_while(slot, wait, |s| s.frame.is_none() && s.end.is_none())
+            .wait_timeout_while(slot, wait, |s| s.frames.is_empty() && s.end.is_none())
             .unwrap_or_else(|p| p.into_inner());
-        match slot.frame.take() {
-            Some(f) => Ok(Some(f)),
-            None => match &slot.end {
-                Some(e) => Err(e.clone()),
-                None => Ok(None),
-            },
+        if slot.frames.is_empty()
+            && let Some(e) = &slot.end
+        {
+            return Err(e.clone());
         }
+        Ok(slot.frames.drain(..).collect())
     }
 }
 
@@ -94,8 +101,8 @@ mod tests {
         let mut last: Option<Image> = None;
         loop {
             match newest.take(Duration::from_secs(5)) {
-                Ok(Some((f, _))) => last = Some(f.image),
-                Ok(None) => panic!("no frame in 5 s"),
+                Ok(frames) if frames.is_empty() => panic!("no frame in 5 s"),
+                Ok(frames) => last = frames.into_iter().last().map(|(f, _)| f.image),
                 Err(e) => {
                     assert!(e.contains("ended"), "{e}");
                     break;

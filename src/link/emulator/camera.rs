@@ -14,7 +14,7 @@ use rand::SeedableRng;
 use super::{Emulator, EmulatorError};
 use crate::Rng;
 use crate::grid::Grid;
-use crate::link::camera::live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
+use crate::link::camera::live::{FRAMES_HEADER, TRUTH_HEADER, frame_file, wall_us};
 use crate::link::protocol::Rgb;
 use crate::robot::Observation;
 use crate::robot::kinematics::wrap_angle;
@@ -208,7 +208,7 @@ impl CameraWriter {
             .write_all(rows.as_bytes())
             .and_then(|()| self.truth.flush())
             .map_err(|e| io(dir, e))?;
-        writeln!(self.frames, "{},{time_us},{name}", self.index)
+        writeln!(self.frames, "{},{time_us},{name},{}", self.index, wall_us())
             .and_then(|()| self.frames.flush())
             .map_err(|e| io(dir, e))?;
         if self.opts.keep > 0 && self.index > self.opts.keep {

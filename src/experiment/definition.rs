@@ -2,7 +2,7 @@
 //! and what the budget, the runner and the reports read.
 
 use super::paper::Paper;
-use crate::exec::{ExecWorld, ExecutionParams, PatrolLine, RobotSpec};
+use crate::exec::{ExecWorld, ExecutionParams, PatrolLine, RobotSpec, TrackingSpec};
 use crate::plan::GridWorld;
 use crate::plan::dynamic::DynamicObstacle;
 use crate::plan::registry::PlannerConfig;
@@ -44,6 +44,9 @@ pub struct Experiment {
     pub execution: Option<ExecutionParams>,
     /// Which robots execute: the `[robot]` table (default: simulated).
     pub robot: RobotSpec,
+    /// Where the micro:bit backend's poses come from: the `[tracking]` table, its paths
+    /// resolved (default: the relay's telemetry).
+    pub tracking: TrackingSpec,
     /// The paper's reported values, when the file has a `[paper]` table.
     pub paper: Option<Paper>,
 }

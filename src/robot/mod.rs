@@ -58,6 +58,17 @@ pub struct CarHealth {
     pub battery_mv: Option<u16>,
 }
 
+/// How a camera pose source did over one execution (`tracking` in the results): frames
+/// tracked, frames in which a car's markers were lost, and the position error against
+/// the emulator's truth when it writes one (`None` otherwise: not measured).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrackingStats {
+    pub frames: u64,
+    pub lost_frames: u64,
+    pub mean_error_m: Option<f64>,
+    pub max_error_m: Option<f64>,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum BackendError {
     #[error("link lost: {0}")]
@@ -118,6 +129,10 @@ pub trait Backend: Send {
     /// Every collision the backend itself detected so far, or `None` when it cannot detect
     /// collisions (a real link): the executor then checks the observed poses instead.
     fn collisions(&self) -> Option<&[Collision]> {
+        None
+    }
+    /// The camera tracking's counters so far, when poses come from a camera.
+    fn tracking(&self) -> Option<TrackingStats> {
         None
     }
 }

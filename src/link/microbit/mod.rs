@@ -31,7 +31,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::protocol::{self, LineReader, MAX_RADIO_BAND, MOTOR_MAX, Message, Rgb};
-use crate::robot::{Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose};
+use crate::robot::{
+    Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose, TrackingStats,
+};
 
 use cars::CarBoard;
 pub use cars::CarStatus;
@@ -158,6 +160,9 @@ pub struct MicrobitBackend {
     paced_until: Option<Instant>,
     table: Arc<Mutex<TelemetryTable>>,
     poses: Box<dyn PoseSource>,
+    /// Lockstep: a `T` is complete only with every robot's telemetry. Not so when
+    /// another pose source (a camera) replaced the telemetry feed.
+    tick_telemetry: bool,
     cars: CarBoard,
     stats: LinkStats,
     lost: Option<String>,
@@ -183,6 +188,7 @@ impl MicrobitBackend {
             paced_until: None,
             table,
             poses: Box::new(feed),
+            tick_telemetry: true,
             cars: CarBoard::default(),
             stats: LinkStats::default(),
             lost: None,
@@ -213,9 +219,11 @@ impl MicrobitBackend {
         Ok(b)
     }
 
-    /// Take poses from `source` instead of the relay's telemetry.
+    /// Take poses from `source` instead of the relay's telemetry (a lockstep `T` then
+    /// waits for its ack only).
     pub fn with_pose_source(mut self, source: Box<dyn PoseSource>) -> Self {
         self.poses = source;
+        self.tick_telemetry = false;
         self
     }
 
@@ -338,6 +346,7 @@ impl Backend for MicrobitBackend {
                 )));
             }
             self.send_motors(*c)?;
+            self.poses.commanded(std::slice::from_ref(c));
             let fresh = Held {
                 cmd: *c,
                 sent_at: Instant::now(),
@@ -399,6 +408,16 @@ impl Backend for MicrobitBackend {
     }
 
     fn stop_all(&mut self) {
+        let stopped: Vec<MotorCommand> = self
+            .held
+            .iter()
+            .map(|h| MotorCommand {
+                left: 0,
+                right: 0,
+                ..h.cmd
+            })
+            .collect();
+        self.poses.commanded(&stopped);
         self.held.clear();
         if self.port.is_some() && self.lost.is_none() {
             let _ = self.exchange(Message::StopAll);
@@ -431,7 +450,11 @@ impl Backend for MicrobitBackend {
         }
         self.held.clear();
         *self.table.lock().unwrap_or_else(|p| p.into_inner()) = TelemetryTable::default();
-        Ok(())
+        self.poses.placed()
+    }
+
+    fn tracking(&self) -> Option<TrackingStats> {
+        self.poses.tracking()
     }
 
     /// The smoothed round-trip time: a telemetry frame's way here plus a motor frame's

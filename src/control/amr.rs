@@ -156,11 +156,7 @@ impl<'g> AmrController<'g> {
 
     /// The speed the avoider plans with, m/s.
     fn speed_mps(&self) -> f64 {
-        if self.speed_factor < 1.0 {
-            self.cruise_mps * self.speed_factor
-        } else {
-            self.cruise_mps
-        }
+        self.cruise_mps * self.speed_factor
     }
 
     /// Drive the route through `cells` from now on, starting at `from_m` (the AMR's

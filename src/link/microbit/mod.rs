@@ -160,9 +160,10 @@ pub struct MicrobitBackend {
     paced_until: Option<Instant>,
     table: Arc<Mutex<TelemetryTable>>,
     poses: Box<dyn PoseSource>,
-    /// Lockstep: a `T` is complete only with every robot's telemetry. Not so when
-    /// another pose source (a camera) replaced the telemetry feed.
-    tick_telemetry: bool,
+    /// Poses come from the relay's telemetry (not a camera): a lockstep `T` is then
+    /// complete only with every robot's telemetry, and a pose is a round trip old when
+    /// the command it yields takes effect.
+    telemetry_poses: bool,
     cars: CarBoard,
     stats: LinkStats,
     lost: Option<String>,
@@ -188,7 +189,7 @@ impl MicrobitBackend {
             paced_until: None,
             table,
             poses: Box::new(feed),
-            tick_telemetry: true,
+            telemetry_poses: true,
             cars: CarBoard::default(),
             stats: LinkStats::default(),
             lost: None,
@@ -223,7 +224,7 @@ impl MicrobitBackend {
     /// waits for its ack only).
     pub fn with_pose_source(mut self, source: Box<dyn PoseSource>) -> Self {
         self.poses = source;
-        self.tick_telemetry = false;
+        self.telemetry_poses = false;
         self
     }
 
@@ -457,13 +458,20 @@ impl Backend for MicrobitBackend {
         self.poses.tracking()
     }
 
-    /// The smoothed round-trip time: a telemetry frame's way here plus a motor frame's
-    /// way out (in lockstep the world stands still while frames travel: 0).
+    /// With the relay's telemetry, the smoothed round-trip time: a telemetry frame's way
+    /// here plus a motor frame's way out. Another pose source (a camera) has already
+    /// carried its poses forward to the moment they are read, so only the way out is
+    /// left: half the round trip. In lockstep the world stands still while frames travel: 0.
     fn latency_s(&self) -> f64 {
         if self.opts.lockstep {
             return 0.0;
         }
-        self.stats.rtt_smoothed_ms.map_or(0.0, |ms| ms * 1e-3)
+        let rtt_s = self.stats.rtt_smoothed_ms.map_or(0.0, |ms| ms * 1e-3);
+        if self.telemetry_poses {
+            rtt_s
+        } else {
+            rtt_s / 2.0
+        }
     }
 
     fn status(&self) -> LinkStatus {

@@ -190,7 +190,7 @@ impl MicrobitBackend {
                 }
                 if acked {
                     let complete = !got.is_empty() && got.iter().all(|&g| g);
-                    if !is_tick || !self.tick_telemetry || complete {
+                    if !is_tick || !self.telemetry_poses || complete {
                         return Ok(());
                     }
                     acked = false; // telemetry incomplete: ask again

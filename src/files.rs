@@ -1,13 +1,36 @@
 //! Reading the files a user names: regular files only (a FIFO would block, `/dev/zero`
-//! never ends), and no more than a size cap, so no input can hang or exhaust memory.
+//! never ends), and no more than a size cap, so no input can hang or exhaust memory. And
+//! replacing a file without following a link planted at a predictable name.
 
-use std::io::{self, Read};
+use std::io::{self, Read, Write};
 use std::path::Path;
 
 /// Experiment files and console scripts.
 pub const MAX_TEXT_BYTES: u64 = 1 << 20;
 /// Map and scenario files: a 64 Mi-cell map with its line ends, and some slack.
 pub const MAX_MAP_BYTES: u64 = 80 << 20;
+
+/// How amrlab's temporary files begin (a results folder's recovery removes leftovers).
+pub const TMP_PREFIX: &str = ".amrlab-";
+
+/// Replace `path` with `bytes` at once, readers seeing the old file or the new one,
+/// never a part, through a temporary of an unpredictable name created exclusively (so a
+/// link planted beside it is never followed). Not synced: for files that are made again
+/// if lost (the emulator's camera frames), where a sync per file would cost the frame
+/// rate; results go through `experiment::store::commit`.
+pub fn replace_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut tmp = tempfile::Builder::new()
+        .prefix(TMP_PREFIX)
+        .suffix(".tmp")
+        .tempfile_in(dir)?;
+    tmp.write_all(bytes)?;
+    tmp.persist(path).map_err(|e| e.error)?;
+    Ok(())
+}
 
 /// The text of the regular file `path`, at most `limit` bytes of UTF-8.
 pub fn read_text(path: &Path, limit: u64) -> io::Result<String> {
@@ -79,5 +102,21 @@ mod tests {
         assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
         let e = read_text(&fifo, 10).unwrap_err();
         assert!(e.to_string().contains("not a regular file"), "{e}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn replace_file_replaces_a_link_at_the_target_and_leaves_its_target_alone() {
+        let d = tempfile::tempdir().unwrap();
+        let victim = d.path().join("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        let frame = d.path().join("f00000001.png");
+        std::os::unix::fs::symlink(&victim, &frame).unwrap();
+        replace_file(&frame, b"png").unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"keep");
+        assert_eq!(std::fs::read(&frame).unwrap(), b"png");
+        assert!(!std::fs::symlink_metadata(&frame).unwrap().is_symlink());
+        let names: Vec<_> = std::fs::read_dir(d.path()).unwrap().flatten().collect();
+        assert_eq!(names.len(), 2, "no temporary left");
     }
 }

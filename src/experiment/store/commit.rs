@@ -10,14 +10,13 @@
 //! into a folder recovers it first). A rename replaces a link at the target's name, never
 //! what it points to.
 
+use crate::files::TMP_PREFIX;
 use serde::{Deserialize, Serialize};
 use std::io::{self, Write};
 use std::path::{Component, Path, PathBuf};
 
 /// The journal of a commit in progress.
 pub const JOURNAL: &str = ".amrlab-commit.json";
-/// Temporary files start with this and end in `.tmp`.
-const TMP_PREFIX: &str = ".amrlab-";
 
 #[derive(Debug, Serialize, Deserialize)]
 struct Journal {

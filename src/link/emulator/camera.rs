@@ -190,11 +190,8 @@ impl CameraWriter {
         let image = self.renderer.render(&scene, &mut rng);
         let dir = &self.opts.dir;
         let name = frame_file(self.index);
-        let tmp = dir.join(format!(".{name}.part"));
-        image
-            .save_png(&tmp)
-            .map_err(|e| EmulatorError::Camera(e.to_string()))?;
-        std::fs::rename(&tmp, dir.join(&name)).map_err(|e| io(&tmp, e))?;
+        let path = dir.join(&name);
+        crate::files::replace_file(&path, &image.encode_png()).map_err(|e| io(&path, e))?;
         let time_us = (obs.time_s.max(0.0) * 1e6).round() as u64;
         let mut rows = String::new();
         for (k, p) in obs.poses.iter().enumerate() {

@@ -122,8 +122,8 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
         let robots = 1 + exp.obstacles.len();
         let markers = if exp.tracking.is_camera() {
             exp.tracking.markers.clone()
-        } else if robots <= amrlab::exec::tracking::DEFAULT_MARKERS.len() {
-            amrlab::exec::tracking::default_markers(robots)
+        } else if robots <= amrlab::link::camera::DEFAULT_MARKERS.len() {
+            amrlab::link::camera::default_markers(robots)
         } else {
             return Err(bad_input(format!(
                 "--camera-dir: {} has {robots} robots; give each a marker pair in \

@@ -10,8 +10,8 @@
 //! ```
 
 use super::params::ExecutionParams;
-use super::tracking::TrackingSpec;
 use super::world::{ExecWorld, sim_backend_at};
+use crate::link::camera::TrackingSpec;
 use crate::link::{CameraPoses, MicrobitBackend, MicrobitOptions, PortChoice, Rgb};
 use crate::robot::{Backend, BackendError, Pose};
 use std::path::PathBuf;

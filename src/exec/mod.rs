@@ -18,7 +18,6 @@ pub mod params;
 mod patrols;
 pub mod run;
 pub mod trace;
-pub mod tracking;
 pub mod world;
 
 #[cfg(test)]
@@ -26,12 +25,12 @@ mod tests;
 #[cfg(test)]
 mod tests_latency;
 
+pub use crate::link::camera::{FramesSpec, PoseSourceKind, TrackingSpec};
 pub use backend::{MicrobitSpec, Opened, RobotBackend, RobotSpec, RunSetup, SimSpec};
 pub use outcome::{ExecutionOutcome, FailureReason, ModeCounts, TickRecord};
 pub use params::ExecutionParams;
 pub use run::{Drive, execute};
 pub use trace::TraceWriter;
-pub use tracking::{FramesSpec, PoseSourceKind, TrackingSpec};
 pub use world::{
     ExecWorld, PatrolLine, cell_centre_m, patrol_pose_at_phase, sim_backend, sim_backend_at,
     start_pose, start_poses,

@@ -21,11 +21,13 @@
 
 pub mod live;
 mod newest;
+mod spec;
+
+pub use spec::{DEFAULT_MARKERS, FramesSpec, PoseSourceKind, TrackingSpec, default_markers};
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::exec::{FramesSpec, TrackingSpec};
 use crate::link::PoseSource;
 use crate::robot::kinematics::{DriveParams, integrate};
 use crate::robot::{BackendError, MotorCommand, Observation, Pose, TrackingStats};

@@ -1,4 +1,5 @@
-//! Where the micro:bit backend's poses come from: the `[tracking]` table.
+//! Where the micro:bit backend's poses come from: the `[tracking]` table (`exec` hands it
+//! to the backend; the camera pose source of this module reads it).
 //!
 //! ```toml
 //! [tracking]

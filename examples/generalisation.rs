@@ -8,8 +8,11 @@
 //!
 //! ```text
 //! cargo run --release --example generalisation -- [--seeds 1,2,3] [--runs N]
-//!     [--variant NAME]... [--doql 'key = value, ...'] [--list] [EXP.toml ...]
+//!     [--variant NAME]... [--doql 'key = value, ...'] [--failures] [--list] [EXP.toml ...]
 //! ```
+//!
+//! `--failures` also lists every failed execution (experiment, seed, planner, run, time,
+//! reason), to trace one with `amrlab run ... --trace`.
 
 use amrlab::exec::ExecutionParams;
 use amrlab::experiment::results::Results;
@@ -29,6 +32,10 @@ const VARIANTS: &[(&str, &str, Tweak)] = &[
     ("no-smooth", "zigzag smoothing off", |p| {
         p.smooth_zigzags = false
     }),
+    ("no-guard", "command guard off", |p| p.guard_s = 0.0),
+    ("static-guard", "command guard for static cells only", |p| {
+        p.guard_patrols = false
+    }),
     ("no-rejoin", "rejoin aim off", |p| {
         p.rejoin_lookahead_m = 0.0
     }),
@@ -41,6 +48,9 @@ const VARIANTS: &[(&str, &str, Tweak)] = &[
         |p| p.footprint = false,
     ),
     ("no-wait-bound", "wait for ever", |p| p.max_wait_s = 0.0),
+    ("still-wait", "the wait counts standing still only", |p| {
+        p.wait_without_progress = false
+    }),
     ("no-veto", "planner route changes never refused", |p| {
         p.veto_s = 0.0
     }),
@@ -85,6 +95,7 @@ fn main() {
     let mut runs: Option<u32> = None;
     let mut variants: Vec<String> = Vec::new();
     let mut doql: Option<String> = None;
+    let mut failures = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -99,6 +110,7 @@ fn main() {
             "--runs" => runs = args.next().and_then(|v| v.parse().ok()),
             "--variant" => variants.push(args.next().expect("--variant NAME")),
             "--doql" => doql = Some(args.next().expect("--doql 'key = value, ...'")),
+            "--failures" => failures = true,
             "--list" => {
                 for (n, what, _) in VARIANTS {
                     println!("{n:<14} {what}");
@@ -156,6 +168,9 @@ fn main() {
                     tweak(p);
                 }
                 let res: Results = run(&exp, &RunOptions::default(), &Quiet);
+                if failures {
+                    list_failures(file, seed, &res);
+                }
                 for p in &res.planners {
                     for key in [p.name.clone(), format!("all {}", p.name)] {
                         let row = if key.starts_with("all ") {
@@ -216,4 +231,22 @@ fn print_row(name: &str, rows: &BTreeMap<String, Row>, prefix: &str) {
         why(ql),
         why(doql)
     );
+}
+
+fn list_failures(file: &std::path::Path, seed: u64, res: &Results) {
+    let name = file.file_stem().unwrap_or_default().to_string_lossy();
+    for p in &res.planners {
+        for r in &p.runs {
+            let Some(e) = r.execution.as_ref() else {
+                continue;
+            };
+            if let Some(f) = &e.failure {
+                let t = e.time_taken_s.unwrap_or(0.0);
+                println!(
+                    "  FAIL {name} seed {seed} {} run {} at {t:.2} s: {f}",
+                    p.name, r.run
+                );
+            }
+        }
+    }
 }

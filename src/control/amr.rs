@@ -14,10 +14,11 @@
 //! replaces it when the planner's online decision changes it ([`AmrController::set_route`]).
 
 use super::avoid::{
-    AvoidParams, Avoidance, Motion, PatrolTrack, Scene, decide, heading_conflict_s,
+    AvoidParams, Avoidance, Motion, PatrolTrack, Scene, arc_conflict_s, decide, heading_conflict_s,
     route_conflict_s,
 };
 use super::follow::Follower;
+use super::guard::{Guard, Surroundings, heading_free};
 use super::pid::PidGains;
 use super::route::Progress;
 use super::sensors::{PATH, RING_STEP_RAD, Raster};
@@ -35,6 +36,9 @@ pub enum ControlMode {
     AvoidSlow,
     /// Stopped in its cell: the planner chose to wait.
     Hold,
+    /// Turning on the spot: the command would have carried the centre into a blocked cell
+    /// or a patrol's way ([`super::guard`]).
+    Guard,
 }
 
 impl ControlMode {
@@ -49,6 +53,7 @@ impl ControlMode {
             ControlMode::AvoidTurn => "avoid-turn",
             ControlMode::AvoidSlow => "avoid-slow",
             ControlMode::Hold => "hold",
+            ControlMode::Guard => "guard",
         }
     }
 }
@@ -67,6 +72,11 @@ pub struct AmrParams {
     pub rejoin_lookahead_m: f64,
     pub ring_override_rad: f64,
     pub amr_radius_m: f64,
+    /// A command whose arc leaves the free cells, or meets a patrol where standing would
+    /// not, within this becomes a turn on the spot, s; 0 = off ([`super::guard`]).
+    pub guard_s: f64,
+    /// ... and judges patrols, not static cells alone.
+    pub guard_patrols: bool,
     /// A turn must keep this far from blocked cells over `avoid.turn_check_m`.
     pub avoid: AvoidParams,
     pub drive: DriveParams,
@@ -114,6 +124,7 @@ pub struct AmrController<'g> {
     /// Patrols no longer predicted along their lines (the AMR waited too long for them and
     /// there was no other way: it goes when the cone's constant-velocity test lets it).
     released: Vec<usize>,
+    guard: Guard,
 }
 
 impl<'g> AmrController<'g> {
@@ -138,6 +149,7 @@ impl<'g> AmrController<'g> {
             speed_factor: 1.0,
             hold: false,
             released: Vec::new(),
+            guard: Guard::default(),
         };
         c.set_route(None, cells);
         c
@@ -303,41 +315,6 @@ impl<'g> AmrController<'g> {
         &self.raster
     }
 
-    /// Whether the straight run of `avoid.turn_check_m` along heading `h` keeps at least
-    /// `avoid.turn_clearance_m` from blocked cells and the map edge (sampled every quarter
-    /// cell; the first sample a quarter cell out, so a robot already near a wall may still
-    /// turn away).
-    fn heading_free(&self, amr: Pose, h: f64) -> bool {
-        let cs = self.cell_size_m;
-        let check_m = self.p.avoid.turn_check_m;
-        let r = self.p.avoid.turn_clearance_m.max(0.0);
-        let steps = (check_m / (0.25 * cs)).ceil().max(1.0) as usize;
-        let (s, c) = h.sin_cos();
-        let (w, hgt) = (
-            self.grid.width() as f64 * cs,
-            self.grid.height() as f64 * cs,
-        );
-        (1..=steps).all(|k| {
-            let d = check_m * k as f64 / steps as f64;
-            let (x, y) = (amr.x_m + d * c, amr.y_m + d * s);
-            if x - r < 0.0 || y - r < 0.0 || x + r >= w || y + r >= hgt {
-                return false;
-            }
-            let (x0, x1) = (((x - r) / cs).floor() as i32, ((x + r) / cs).floor() as i32);
-            let (y0, y1) = (((y - r) / cs).floor() as i32, ((y + r) / cs).floor() as i32);
-            (y0..=y1).all(|cy| {
-                (x0..=x1).all(|cx| {
-                    if self.grid.is_free(Cell::new(cx, cy)) {
-                        return true;
-                    }
-                    let nx = x.clamp(f64::from(cx) * cs, f64::from(cx + 1) * cs);
-                    let ny = y.clamp(f64::from(cy) * cs, f64::from(cy + 1) * cs);
-                    (nx - x).hypot(ny - y) >= r && r > 0.0
-                })
-            })
-        })
-    }
-
     /// One control tick: the wheel commands for what the AMR sees.
     pub fn step(&mut self, sight: &Sight<'_>) -> AmrCommand {
         let amr = sight.pose;
@@ -383,7 +360,16 @@ impl<'g> AmrController<'g> {
             Vector2::new(q.0 - here.0, q.1 - here.1)
         };
         let tracks = self.tracks(sight);
-        let free = |h: f64| self.heading_free(amr, h);
+        let free = |h: f64| {
+            heading_free(
+                self.grid,
+                self.cell_size_m,
+                amr,
+                h,
+                p.avoid.turn_check_m,
+                p.avoid.turn_clearance_m,
+            )
+        };
         let avoidance = decide(
             &p.avoid,
             &Scene {
@@ -440,11 +426,47 @@ impl<'g> AmrController<'g> {
             self.follower.reset_to(error);
             self.last_mode = mode;
         }
-        let (left, right) = if mode == ControlMode::Hold {
+        let (mut left, mut right) = if mode == ControlMode::Hold {
             (0, 0)
         } else {
             self.follower.steer_scaled(error, base, scale)
         };
+        let mut mode = mode;
+        let cruise_mps = self.speed_mps();
+        let meets_patrol = |speed: f64, omega: f64| {
+            if !p.guard_patrols {
+                return false;
+            }
+            let scene = Scene {
+                amr: me,
+                heading: amr.heading_rad,
+                cruise_mps,
+                wanted,
+                radius_m: p.amr_radius_m,
+                shift: &|_| Vector2::zeros(),
+                heading_free: &|_| true,
+                patrols: &tracks,
+                active: None,
+            };
+            arc_conflict_s(&p.avoid, &scene, speed, omega, p.guard_s).is_finite()
+        };
+        let around = Surroundings {
+            grid: self.grid,
+            cell_size_m: self.cell_size_m,
+            meets_patrol: &meets_patrol,
+        };
+        if mode != ControlMode::Hold
+            && let Some((l, r)) = self.guard.check(
+                &around,
+                &p.drive,
+                amr,
+                (left, right),
+                p.guard_s,
+                error.signum(),
+            )
+        {
+            (left, right, mode) = (l, r, ControlMode::Guard);
+        }
         AmrCommand {
             left,
             right,
@@ -470,6 +492,8 @@ mod tests {
             rejoin_lookahead_m: 0.1,
             ring_override_rad: std::f64::consts::FRAC_PI_2,
             amr_radius_m: 0.05,
+            guard_s: 0.1,
+            guard_patrols: true,
             avoid: AvoidParams::default(),
             drive: DriveParams::default(),
         }

@@ -6,6 +6,7 @@
 pub mod amr;
 pub mod avoid;
 pub mod follow;
+pub mod guard;
 pub mod patrol;
 pub mod pid;
 pub mod route;

@@ -16,6 +16,7 @@ mod online;
 pub mod outcome;
 pub mod params;
 mod patrols;
+mod progress;
 pub mod run;
 pub mod trace;
 pub mod world;

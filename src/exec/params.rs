@@ -46,6 +46,13 @@ pub struct ExecutionParams {
     /// doubles back (a dodge walked on the grid) back toward the start (CHOICE 1.571, 90
     /// degrees).
     pub ring_override_rad: f64,
+    /// The command guard: a wheel command whose arc would carry the AMR's centre into a
+    /// blocked cell or off the map, or within rho of a patrol where standing would not,
+    /// within this becomes a turn on the spot, s (CHOICE 0.1, two control periods at
+    /// 20 Hz; 0 = off). See docs/algorithms.md.
+    pub guard_s: f64,
+    /// The command guard judges patrols as well as static cells (CHOICE true).
+    pub guard_patrols: bool,
     /// Target area radius around the goal cell's centre, m (CHOICE 0.05).
     pub target_radius_m: f64,
     /// Disc radius of the AMR for robot-robot contacts and the cone, m (CHOICE 0.05).
@@ -102,6 +109,11 @@ pub struct ExecutionParams {
     /// yielding to that patrol and crosses when the collision cone lets it (default 10;
     /// 0 = wait for ever).
     pub max_wait_s: f64,
+    /// The bounded wait also counts the time the AMR has not got nearer the goal (by the
+    /// shortest grid length), moving or not: a robot dodging back and forth in front of a
+    /// patrol it cannot pass waits as surely as one standing still (CHOICE true; false =
+    /// standing still only).
+    pub wait_without_progress: bool,
     /// Real-time links (`exec::latency`, docs/protocol.md "Latency"): the controllers see
     /// each robot where its commanded wheel speeds take it over the link's measured
     /// round-trip time (CHOICE true). No effect without latency (simulator, lockstep).
@@ -133,6 +145,8 @@ impl Default for ExecutionParams {
             end_extension_px: -1.0,
             rejoin_lookahead_m: 0.1,
             ring_override_rad: std::f64::consts::FRAC_PI_2,
+            guard_s: 0.1,
+            guard_patrols: true,
             target_radius_m: 0.05,
             amr_radius_m: 0.05,
             obstacle_radius_m: 0.05,
@@ -156,6 +170,7 @@ impl Default for ExecutionParams {
             pacing: sim.pacing,
             smooth_zigzags: true,
             max_wait_s: 10.0,
+            wait_without_progress: true,
             footprint: true,
             veto_s: 1.0,
             predict_latency: true,
@@ -186,6 +201,7 @@ impl ExecutionParams {
             ),
             KeyRange::real("rejoin_lookahead_m", 0.0, 100.0, "m; 0 = off"),
             KeyRange::real("ring_override_rad", 0.0, PI, "rad"),
+            KeyRange::real("guard_s", 0.0, 10.0, "s; 0 = off"),
             KeyRange::above("target_radius_m", 0.0, 100.0, "m"),
             KeyRange::real("amr_radius_m", 0.0, 10.0, "m"),
             KeyRange::real("obstacle_radius_m", 0.0, 10.0, "m"),
@@ -244,6 +260,8 @@ impl ExecutionParams {
             rejoin_lookahead_m: self.rejoin_lookahead_m,
             ring_override_rad: self.ring_override_rad,
             amr_radius_m: self.amr_radius_m,
+            guard_s: self.guard_s,
+            guard_patrols: self.guard_patrols,
             avoid: self.avoid.clone(),
             drive: self.drive.clone(),
         }
@@ -302,6 +320,7 @@ impl ExecutionParams {
             ("veto_s", self.veto_s),
             ("blind_cells", self.blind_cells),
             ("ring_override_rad", self.ring_override_rad),
+            ("guard_s", self.guard_s),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -18,6 +18,7 @@ use super::online::{Change, Online};
 use super::outcome::{ExecutionOutcome, FailureReason, TickRecord};
 use super::params::ExecutionParams;
 use super::patrols::Patrols;
+use super::progress::Progress;
 use super::world::{ExecWorld, cell_centre_m};
 use crate::Rng;
 use crate::control::amr::{AmrController, Sight};
@@ -121,9 +122,10 @@ pub fn execute(
     let mut prev: Option<(f64, Vec<Pose>)> = None;
     let mut commands: Vec<MotorCommand> = Vec::with_capacity(robots);
     let mut errors: Vec<Option<f64>> = Vec::with_capacity(robots);
-    // Since when the AMR has stood still for a patrol (the bounded wait), and whether the
-    // wait just ran out.
+    // Since when the AMR has stood still for a patrol, or (`wait_without_progress`) not
+    // got nearer the goal (the bounded wait), and whether the wait just ran out.
     let mut waiting_since: Option<f64> = None;
+    let mut progress = Progress::new(drive.grid_world);
     let mut overrule = false;
     // A patrol's corridor: the band its disc sweeps, enlarged by the AMR's and the margin.
     let corridor_m = params.amr_radius_m + params.obstacle_radius_m + params.avoid.safety_margin_m;
@@ -274,8 +276,9 @@ pub fn execute(
         if cmd.mode.is_avoiding() {
             out.avoid_ticks += 1;
         }
-        // The bounded wait: stood still for a patrol too long, take another way around
-        // its corridor, or with none go when the cone's own test lets it.
+        // The bounded wait: stood still for a patrol too long, or gone as long without
+        // getting nearer the goal, take another way around its corridor, or with none go
+        // when the cone's own test lets it.
         // Standing still because of a patrol: the one the avoider answered, else (the
         // planner waits) the nearest.
         let still = velocity(0).norm() < 0.01 && cmd.left == 0 && cmd.right == 0;
@@ -289,11 +292,14 @@ pub fn execute(
                 .map(|(_, k)| k)
         });
         overrule = false;
+        let stalled = params.wait_without_progress
+            && progress.stalled(drive.grid_world, poses[0], cs, t, params.max_wait_s);
         match reason {
-            Some(k) if still && params.max_wait_s > 0.0 => {
+            Some(k) if (still || stalled) && params.max_wait_s > 0.0 => {
                 let since = *waiting_since.get_or_insert(t);
-                if t - since >= params.max_wait_s {
+                if stalled || t - since >= params.max_wait_s {
                     waiting_since = None;
+                    progress.restart(t);
                     // The planner's next route is taken as it comes, even if it is worse
                     // than standing here.
                     overrule = true;

@@ -113,6 +113,31 @@ pub fn heading_conflict_s(p: &AvoidParams, s: &Scene<'_>, target: Vector2<f64>) 
     .map_or(f64::INFINITY, |(t, _)| t)
 }
 
+/// When the AMR on the arc of a wheel command (forward speed `speed_mps`, turn rate
+/// `omega_rad_s` from its heading) first comes within rho of a patrol within `horizon_s`,
+/// s (infinite = clear, or avoidance off): how the command actually sent is judged, as the
+/// candidates above are judged on straight lines.
+pub fn arc_conflict_s(
+    p: &AvoidParams,
+    s: &Scene<'_>,
+    speed_mps: f64,
+    omega_rad_s: f64,
+    horizon_s: f64,
+) -> f64 {
+    if !p.enabled || s.patrols.is_empty() || horizon_s <= 0.0 {
+        return f64::INFINITY;
+    }
+    let path = Path::Arc {
+        heading: s.heading,
+        speed: speed_mps,
+        omega: omega_rad_s,
+    };
+    // Samples of at most a quarter of the horizon: a guard's horizon is short.
+    let step = p.predict_step_s.max(1e-3).min(0.25 * horizon_s);
+    first_conflict(s.amr.p, path, &forecasts(p, s), horizon_s, step)
+        .map_or(f64::INFINITY, |(t, _)| t)
+}
+
 fn forecasts(p: &AvoidParams, s: &Scene<'_>) -> Vec<(Forecast, f64)> {
     s.patrols
         .iter()

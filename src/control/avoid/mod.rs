@@ -39,7 +39,7 @@ mod decide;
 mod predict;
 
 pub use cone::{Cone, Encounter, Motion, eq20_phi, eq21_delta_gamma};
-pub use decide::{Avoidance, Scene, decide, heading_conflict_s, route_conflict_s};
+pub use decide::{Avoidance, Scene, arc_conflict_s, decide, heading_conflict_s, route_conflict_s};
 pub use predict::PatrolTrack;
 
 /// Avoidance parameters (`[execution.avoid]`; the defaults are our CHOICE).

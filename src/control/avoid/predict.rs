@@ -155,6 +155,13 @@ pub(crate) enum Path<'a> {
     },
     /// Straight on a heading at a speed.
     Heading { heading: f64, speed: f64 },
+    /// On the arc of a wheel command: forward speed, turn rate (positive = right), from
+    /// this heading.
+    Arc {
+        heading: f64,
+        speed: f64,
+        omega: f64,
+    },
 }
 
 impl Path<'_> {
@@ -163,6 +170,19 @@ impl Path<'_> {
             Path::Route { speed, shift } => p0 + shift(speed * t),
             Path::Heading { heading, speed } => {
                 p0 + Vector2::new(heading.cos(), heading.sin()) * (speed * t)
+            }
+            Path::Arc {
+                heading,
+                speed,
+                omega,
+            } => {
+                let start = crate::robot::Pose {
+                    x_m: p0.x,
+                    y_m: p0.y,
+                    heading_rad: heading,
+                };
+                let q = crate::robot::kinematics::integrate(start, speed, omega, t);
+                Vector2::new(q.x_m, q.y_m)
             }
         }
     }

@@ -33,6 +33,12 @@ const VARIANTS: &[(&str, &str, Tweak)] = &[
         p.smooth_zigzags = false
     }),
     ("no-guard", "command guard off", |p| p.guard_s = 0.0),
+    ("guard-0.3s", "command guard horizon 0.3 s (not 0.1)", |p| {
+        p.guard_s = 0.3
+    }),
+    ("guard-0.05s", "command guard horizon 0.05 s, one tick", |p| {
+        p.guard_s = 0.05
+    }),
     ("static-guard", "command guard for static cells only", |p| {
         p.guard_patrols = false
     }),

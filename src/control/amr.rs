@@ -14,7 +14,7 @@
 //! replaces it when the planner's online decision changes it ([`AmrController::set_route`]).
 
 use super::avoid::{
-    AvoidParams, Avoidance, Motion, PatrolTrack, Scene, arc_conflict_s, decide, heading_conflict_s,
+    AvoidParams, Avoidance, Motion, PatrolTrack, Scene, arc_gap_m, decide, heading_conflict_s,
     route_conflict_s,
 };
 use super::follow::Follower;
@@ -75,9 +75,10 @@ pub struct AmrParams {
     /// A command whose arc leaves the free cells, or meets a patrol where standing would
     /// not, within this becomes a turn on the spot, s; 0 = off ([`super::guard`]).
     pub guard_s: f64,
-    /// ... and judges patrols, not static cells alone.
+    /// ... and judges patrols, not static cells alone; ... and, inside rho, refuses
+    /// coming closer than standing would.
     pub guard_patrols: bool,
-    /// A turn must keep this far from blocked cells over `avoid.turn_check_m`.
+    pub guard_closer: bool,
     pub avoid: AvoidParams,
     pub drive: DriveParams,
 }
@@ -433,9 +434,9 @@ impl<'g> AmrController<'g> {
         };
         let mut mode = mode;
         let cruise_mps = self.speed_mps();
-        let meets_patrol = |speed: f64, omega: f64| {
+        let patrol_gap = |speed: f64, omega: f64| {
             if !p.guard_patrols {
-                return false;
+                return f64::INFINITY;
             }
             let scene = Scene {
                 amr: me,
@@ -448,12 +449,13 @@ impl<'g> AmrController<'g> {
                 patrols: &tracks,
                 active: None,
             };
-            arc_conflict_s(&p.avoid, &scene, speed, omega, p.guard_s).is_finite()
+            arc_gap_m(&p.avoid, &scene, speed, omega, p.guard_s)
         };
         let around = Surroundings {
             grid: self.grid,
             cell_size_m: self.cell_size_m,
-            meets_patrol: &meets_patrol,
+            patrol_gap: &patrol_gap,
+            refuse_closer: p.guard_closer,
         };
         if mode != ControlMode::Hold
             && let Some((l, r)) = self.guard.check(
@@ -494,6 +496,7 @@ mod tests {
             amr_radius_m: 0.05,
             guard_s: 0.1,
             guard_patrols: true,
+            guard_closer: true,
             avoid: AvoidParams::default(),
             drive: DriveParams::default(),
         }

@@ -1,7 +1,8 @@
 //! The command guard (CHOICE, docs/algorithms.md "Execution level: robots and
 //! controllers"): a wheel command whose arc would, within a short horizon, carry the
 //! AMR's centre into a blocked cell or off the map, or within rho of a patrol where
-//! standing would not, becomes a turn on the spot, the same way round.
+//! standing would not (or, inside rho, closer than standing would), becomes a turn on the
+//! spot, the same way round.
 //!
 //! Why: the grid is C-space (seed sec. 4.2), so the centre must stay in free cells, but
 //! the seed's PID (Eq. 10-12) steers by slowing one wheel and speeding the other, so a
@@ -30,13 +31,15 @@ fn free_at(grid: &Grid, cell_size_m: f64, x_m: f64, y_m: f64) -> bool {
         && grid.is_free(Cell::new(cx.floor() as i32, cy.floor() as i32))
 }
 
-/// Where the guard looks: the grid, and whether moving at a forward speed and turn rate
-/// (m/s, rad/s; 0, 0 = standing) from the AMR's pose comes within rho of a patrol within
-/// the horizon.
+/// Where the guard looks: the grid, and the smallest gap to a patrol's disc enlarged to rho
+/// (m, negative = within rho; infinite = none) of moving at a forward speed and turn rate
+/// (m/s, rad/s; 0, 0 = standing) from the AMR's pose within the horizon.
 pub struct Surroundings<'a> {
     pub grid: &'a Grid,
     pub cell_size_m: f64,
-    pub meets_patrol: &'a dyn Fn(f64, f64) -> bool,
+    pub patrol_gap: &'a dyn Fn(f64, f64) -> f64,
+    /// Inside rho, also refuse a command that comes closer to a patrol than standing would.
+    pub refuse_closer: bool,
 }
 
 /// The guard of one execution: it remembers the way it spins, so that a follower whose
@@ -122,7 +125,17 @@ fn unsafe_command(
         let p = integrate(pose, v, omega, horizon_s * f64::from(k) / samples);
         free_at(grid, cell_size_m, p.x_m, p.y_m)
     });
-    !static_safe || ((at.meets_patrol)(v, omega) && !(at.meets_patrol)(0.0, 0.0))
+    if !static_safe {
+        return true;
+    }
+    // Within rho where standing is not; or, standing within rho as well, closer still (a
+    // robot a passing patrol grazes must not drive into it). Spinning keeps standing's gap.
+    let moving = (at.patrol_gap)(v, omega);
+    if moving >= 0.0 {
+        return false;
+    }
+    let standing = (at.patrol_gap)(0.0, 0.0);
+    standing >= 0.0 || (at.refuse_closer && moving < standing)
 }
 
 /// Whether the straight run of `check_m` from `amr` along heading `h` keeps at least
@@ -180,15 +193,16 @@ mod tests {
         }
     }
 
-    fn no_patrol(_: f64, _: f64) -> bool {
-        false
+    fn no_patrol(_: f64, _: f64) -> f64 {
+        f64::INFINITY
     }
 
     fn walls(g: &Grid) -> Surroundings<'_> {
         Surroundings {
             grid: g,
             cell_size_m: 0.05,
-            meets_patrol: &no_patrol,
+            patrol_gap: &no_patrol,
+            refuse_closer: true,
         }
     }
 
@@ -277,32 +291,33 @@ mod tests {
     }
 
     #[test]
-    fn an_arc_into_a_patrol_spins_unless_standing_meets_it_too() {
+    fn an_arc_into_a_patrol_spins_unless_standing_meets_it_as_closely() {
         let g = Grid::new(10, 10);
         let d = DriveParams::default();
         let pose = at(0.25, 0.25, 0.0);
-        // Moving meets the patrol, standing does not: spin.
-        let moving = |v: f64, _: f64| v > 0.0;
-        let s = Surroundings {
-            grid: &g,
-            cell_size_m: 0.05,
-            meets_patrol: &moving,
-        };
-        assert!(
+        let guarded = |gap: &dyn Fn(f64, f64) -> f64, refuse_closer: bool| {
+            let s = Surroundings {
+                grid: &g,
+                cell_size_m: 0.05,
+                patrol_gap: gap,
+                refuse_closer,
+            };
             Guard::default()
                 .check(&s, &d, pose, (240, -40), 0.1, 0.0)
                 .is_some()
-        );
-        // Standing meets it as well: the command stands.
-        let always = |_: f64, _: f64| true;
-        let s = Surroundings {
-            grid: &g,
-            cell_size_m: 0.05,
-            meets_patrol: &always,
         };
-        assert_eq!(
-            Guard::default().check(&s, &d, pose, (240, -40), 0.1, 0.0),
-            None
-        );
+        // Moving comes within rho, standing does not: spin.
+        let moving = |v: f64, _: f64| if v > 0.0 { -0.01 } else { 0.02 };
+        assert!(guarded(&moving, true));
+        assert!(guarded(&moving, false));
+        // Both within rho, moving closer: spin, unless only entering rho is refused.
+        let closer = |v: f64, _: f64| if v > 0.0 { -0.03 } else { -0.005 };
+        assert!(guarded(&closer, true));
+        assert!(!guarded(&closer, false));
+        // Both within rho, moving away: the command stands.
+        let away = |v: f64, _: f64| if v > 0.0 { -0.001 } else { -0.005 };
+        assert!(!guarded(&away, true));
+        // Clear either way.
+        assert!(!guarded(&no_patrol, true));
     }
 }

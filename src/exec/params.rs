@@ -53,6 +53,9 @@ pub struct ExecutionParams {
     pub guard_s: f64,
     /// The command guard judges patrols as well as static cells (CHOICE true).
     pub guard_patrols: bool,
+    /// ... and, when standing would be within rho of a patrol too, refuses a command that
+    /// comes closer to it than standing would (CHOICE true).
+    pub guard_closer: bool,
     /// Target area radius around the goal cell's centre, m (CHOICE 0.05).
     pub target_radius_m: f64,
     /// Disc radius of the AMR for robot-robot contacts and the cone, m (CHOICE 0.05).
@@ -147,6 +150,7 @@ impl Default for ExecutionParams {
             ring_override_rad: std::f64::consts::FRAC_PI_2,
             guard_s: 0.1,
             guard_patrols: true,
+            guard_closer: true,
             target_radius_m: 0.05,
             amr_radius_m: 0.05,
             obstacle_radius_m: 0.05,
@@ -262,6 +266,7 @@ impl ExecutionParams {
             amr_radius_m: self.amr_radius_m,
             guard_s: self.guard_s,
             guard_patrols: self.guard_patrols,
+            guard_closer: self.guard_closer,
             avoid: self.avoid.clone(),
             drive: self.drive.clone(),
         }

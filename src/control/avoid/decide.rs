@@ -1,11 +1,12 @@
 //! The AMR's response to the patrols in one tick (see the parent module's docs): follow
 //! when following is predicted clear; else the first clear candidate of: slowing down
 //! along the route (Eq. 21's slow-down, then lower speeds to a stop), the Eq. 21 turns,
-//! the escape headings; else the candidate whose conflict comes last.
+//! the escape headings; else the candidate that touches a patrol last (then: whose conflict
+//! comes last).
 
 use super::AvoidParams;
 use super::cone::{Encounter, Motion};
-use super::predict::{Forecast, Path, PatrolTrack, first_conflict};
+use super::predict::{Forecast, Path, PatrolTrack, first_conflict, smallest_gap};
 use crate::robot::kinematics::wrap_angle;
 use nalgebra::Vector2;
 
@@ -41,9 +42,10 @@ pub struct Scene<'a> {
     pub active: Option<(usize, f64)>,
 }
 
-/// A candidate and when its first conflict comes (infinite = clear).
-struct Judged {
+/// A candidate, how it moves, and when its first conflict comes (infinite = clear).
+struct Judged<'a> {
     avoidance: Avoidance,
+    path: Path<'a>,
     conflict_s: f64,
     turn: f64,
 }
@@ -113,11 +115,12 @@ pub fn heading_conflict_s(p: &AvoidParams, s: &Scene<'_>, target: Vector2<f64>) 
     .map_or(f64::INFINITY, |(t, _)| t)
 }
 
-/// When the AMR on the arc of a wheel command (forward speed `speed_mps`, turn rate
-/// `omega_rad_s` from its heading) first comes within rho of a patrol within `horizon_s`,
-/// s (infinite = clear, or avoidance off): how the command actually sent is judged, as the
-/// candidates above are judged on straight lines.
-pub fn arc_conflict_s(
+/// The smallest gap to a patrol's disc enlarged to rho (m, negative = within rho) of the
+/// AMR on the arc of a wheel command (forward speed `speed_mps`, turn rate `omega_rad_s`
+/// from its heading; 0, 0 = standing) within `horizon_s` (infinite with avoidance off or
+/// no patrols): how the command actually sent is judged, as the candidates above are
+/// judged on straight lines.
+pub fn arc_gap_m(
     p: &AvoidParams,
     s: &Scene<'_>,
     speed_mps: f64,
@@ -134,8 +137,7 @@ pub fn arc_conflict_s(
     };
     // Samples of at most a quarter of the horizon: a guard's horizon is short.
     let step = p.predict_step_s.max(1e-3).min(0.25 * horizon_s);
-    first_conflict(s.amr.p, path, &forecasts(p, s), horizon_s, step)
-        .map_or(f64::INFINITY, |(t, _)| t)
+    smallest_gap(s.amr.p, path, &forecasts(p, s), horizon_s, step)
 }
 
 fn forecasts(p: &AvoidParams, s: &Scene<'_>) -> Vec<(Forecast, f64)> {
@@ -166,10 +168,11 @@ pub fn decide(p: &AvoidParams, s: &Scene<'_>) -> Avoidance {
         return Avoidance::Clear;
     };
     let mut judged: Vec<Judged> = Vec::new();
-    let mut judge = |avoidance: Avoidance, path: Path<'_>, turn: f64| -> bool {
+    let mut judge = |avoidance: Avoidance, path, turn: f64| -> bool {
         let c = conflict(path);
         judged.push(Judged {
             avoidance,
+            path,
             conflict_s: c.map_or(f64::INFINITY, |(t, _)| t),
             turn,
         });
@@ -253,12 +256,27 @@ pub fn decide(p: &AvoidParams, s: &Scene<'_>) -> Avoidance {
             return turn;
         }
     }
-    // Nothing is clear: the candidate whose conflict comes last, the smaller turn on ties.
-    judged
+    // Nothing is clear. Rho's margin cannot be kept, so the discs themselves decide: the
+    // candidate that touches a patrol last (a robot already within rho of a passing patrol
+    // that would only graze the margin standing still must not drive into it), then the one
+    // whose conflict comes last, then the smaller turn.
+    let touching: Vec<(Forecast, f64)> = forecasts
         .iter()
-        .max_by(|a, b| {
-            a.conflict_s
-                .total_cmp(&b.conflict_s)
+        .map(|(f, rho)| (f.clone(), rho - p.safety_margin_m))
+        .collect();
+    let touch_s = |path: Path<'_>| {
+        if !p.touch_fallback {
+            return 0.0;
+        }
+        first_conflict(s.amr.p, path, &touching, p.horizon_s, step)
+            .map_or(f64::INFINITY, |(t, _)| t)
+    };
+    let ranked: Vec<(f64, &Judged<'_>)> = judged.iter().map(|j| (touch_s(j.path), j)).collect();
+    ranked
+        .iter()
+        .max_by(|(ta, a), (tb, b)| {
+            ta.total_cmp(tb)
+                .then(a.conflict_s.total_cmp(&b.conflict_s))
                 .then(b.turn.total_cmp(&a.turn))
         })
         .map_or(
@@ -266,7 +284,7 @@ pub fn decide(p: &AvoidParams, s: &Scene<'_>) -> Avoidance {
                 speed_mps: 0.0,
                 obstacle: k,
             },
-            |j| j.avoidance,
+            |(_, j)| j.avoidance,
         )
 }
 
@@ -352,5 +370,42 @@ mod tests {
             ..AvoidParams::default()
         };
         assert_eq!(decide(&off, &scene(&pt, &east, &free)), Avoidance::Clear);
+    }
+
+    #[test]
+    fn inside_rho_with_nothing_clear_the_amr_does_not_drive_into_a_passing_patrol() {
+        // 0.115 m above a patrol's line, within rho (0.13 m) of the patrol passing below,
+        // facing the line, walls on either side of that heading: every candidate conflicts
+        // at once. Standing, the discs never touch (0.115 > 0.1); straight on, they do.
+        let line = [Vector2::new(-1.0, 0.0), Vector2::new(2.0, 0.0)];
+        let down = |d: f64| Vector2::new(0.0, -d);
+        let narrow = |h: f64| wrap_angle(h + std::f64::consts::FRAC_PI_2).abs() < 0.3;
+        let pt = [track(&line, m(0.03, 0.0, -0.3, 0.0))];
+        let s = Scene {
+            amr: m(0.0, 0.115, 0.0, -0.4),
+            heading: -std::f64::consts::FRAC_PI_2,
+            wanted: -std::f64::consts::FRAC_PI_2,
+            ..scene(&pt, &down, &narrow)
+        };
+        let p = AvoidParams::default();
+        assert_eq!(
+            decide(&p, &s),
+            Avoidance::Slow {
+                speed_mps: 0.0,
+                obstacle: 0
+            }
+        );
+        // Ranked by rho's conflict alone, every candidate ties at 0 and straight on wins.
+        let rho_only = AvoidParams {
+            touch_fallback: false,
+            ..p
+        };
+        assert_eq!(
+            decide(&rho_only, &s),
+            Avoidance::Turn {
+                d_alpha_rad: 0.0,
+                obstacle: 0
+            }
+        );
     }
 }

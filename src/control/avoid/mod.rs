@@ -28,7 +28,9 @@
 //!   most `max_turn_rad`, never into static obstacles (the caller's `heading_free`).
 //! - Else escape: `escape_headings` evenly spaced headings, the one nearest the wanted
 //!   heading first.
-//! - With nothing clear: the candidate whose conflict comes last.
+//! - With nothing clear: the candidate whose discs touch a patrol last, then the one
+//!   whose conflict comes last (`touch_fallback`): inside rho the margin is lost anyway,
+//!   and a robot a passing patrol would only graze standing still must not drive into it.
 //!
 //! Angles follow the world frame (from +x toward +y, clockwise on the screen): the
 //! equations hold in any consistently oriented frame, so a positive heading change is a
@@ -39,7 +41,7 @@ mod decide;
 mod predict;
 
 pub use cone::{Cone, Encounter, Motion, eq20_phi, eq21_delta_gamma};
-pub use decide::{Avoidance, Scene, arc_conflict_s, decide, heading_conflict_s, route_conflict_s};
+pub use decide::{Avoidance, Scene, arc_gap_m, decide, heading_conflict_s, route_conflict_s};
 pub use predict::PatrolTrack;
 
 /// Avoidance parameters (`[execution.avoid]`; the defaults are our CHOICE).
@@ -76,6 +78,9 @@ pub struct AvoidParams {
     /// Headings tried by the escape, evenly spaced around the robot (default 24, the
     /// ring's 15 degrees).
     pub escape_headings: u32,
+    /// With no candidate clear, rank them by when the discs would first touch a patrol,
+    /// then by when they come within rho (default true); false = by rho only.
+    pub touch_fallback: bool,
 }
 
 impl AvoidParams {
@@ -118,6 +123,7 @@ impl Default for AvoidParams {
             newton_steps: 2,
             slow_steps: 4,
             escape_headings: 24,
+            touch_fallback: true,
         }
     }
 }

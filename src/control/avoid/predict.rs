@@ -62,6 +62,7 @@ fn polyline_reflected(line: &[Vector2<f64>], s: f64) -> Vector2<f64> {
 }
 
 /// A patrol's predicted positions, one per direction it may be going.
+#[derive(Clone)]
 pub(crate) struct Forecast {
     line: Vec<Vector2<f64>>,
     start_s: f64,
@@ -210,6 +211,30 @@ pub(crate) fn first_conflict(
         q0 = q1;
         hit
     })
+}
+
+/// The smallest predicted gap of the AMR at `p0` moving on `path` to the patrols' enlarged
+/// discs (distance - rho, m; negative = within rho) within `horizon`, sampled every `step`
+/// s; infinite with no patrols.
+pub(crate) fn smallest_gap(
+    p0: Vector2<f64>,
+    path: Path<'_>,
+    patrols: &[(Forecast, f64)],
+    horizon: f64,
+    step: f64,
+) -> f64 {
+    let n = (horizon / step).ceil().max(1.0) as u32;
+    let mut q0 = path.at(p0, 0.0);
+    let mut gap = f64::INFINITY;
+    for k in 1..=n {
+        let (t0, t1) = (f64::from(k - 1) * step, f64::from(k) * step);
+        let q1 = path.at(p0, t1);
+        for (f, rho) in patrols {
+            gap = gap.min(f.closest_between(q0, q1, t0, t1) - rho);
+        }
+        q0 = q1;
+    }
+    gap
 }
 
 #[cfg(test)]

@@ -36,11 +36,27 @@ const VARIANTS: &[(&str, &str, Tweak)] = &[
     ("guard-0.3s", "command guard horizon 0.3 s (not 0.1)", |p| {
         p.guard_s = 0.3
     }),
-    ("guard-0.05s", "command guard horizon 0.05 s, one tick", |p| {
-        p.guard_s = 0.05
-    }),
+    (
+        "guard-0.05s",
+        "command guard horizon 0.05 s, one tick",
+        |p| p.guard_s = 0.05,
+    ),
     ("static-guard", "command guard for static cells only", |p| {
         p.guard_patrols = false
+    }),
+    (
+        "guard-entry",
+        "guard refuses entering rho only, not closer",
+        |p| p.guard_closer = false,
+    ),
+    (
+        "no-touch",
+        "nothing clear: rank by rho's conflict only",
+        |p| p.avoid.touch_fallback = false,
+    ),
+    ("rho-only", "no-touch and guard-entry together", |p| {
+        p.avoid.touch_fallback = false;
+        p.guard_closer = false
     }),
     ("no-rejoin", "rejoin aim off", |p| {
         p.rejoin_lookahead_m = 0.0

@@ -21,6 +21,11 @@ use amrlab::experiment::spec;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+const USAGE: &str = "usage: generalisation [--seeds 1,2,3] [--runs N] [--variant NAME]... \
+[--doql 'key = value, ...'] [--failures] [--list] [EXP.toml ...]
+  (run from the repository root; without files: experiments/generalisation/dyn-*.toml and
+  experiments/paper-dynamic.toml; without --variant: every variant, see --list)";
+
 type Tweak = fn(&mut ExecutionParams);
 
 /// The rule variants: (name, what it switches off, the change).
@@ -139,6 +144,14 @@ fn main() {
                 }
                 return;
             }
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return;
+            }
+            flag if flag.starts_with('-') => {
+                eprintln!("unknown option {flag}\n{USAGE}");
+                std::process::exit(2);
+            }
             _ => files.push(a.into()),
         }
     }
@@ -154,6 +167,13 @@ fn main() {
         v.sort();
         v.push("experiments/paper-dynamic.toml".into());
         files = v;
+    }
+    if let Some(v) = variants
+        .iter()
+        .find(|v| !VARIANTS.iter().any(|(n, _, _)| n == v))
+    {
+        eprintln!("unknown variant {v}; --list names them");
+        std::process::exit(2);
     }
     let chosen: Vec<&(&str, &str, Tweak)> = VARIANTS
         .iter()

@@ -75,9 +75,9 @@ pub struct AmrParams {
     /// A command whose arc leaves the free cells, or meets a patrol where standing would
     /// not, within this becomes a turn on the spot, s; 0 = off ([`super::guard`]).
     pub guard_s: f64,
-    /// ... and judges patrols, not static cells alone; ... and, inside rho, refuses
-    /// coming closer than standing would.
+    /// ... and judges patrols, not static cells alone.
     pub guard_patrols: bool,
+    /// ... and, where standing is within rho too, refuses coming closer than standing.
     pub guard_closer: bool,
     pub avoid: AvoidParams,
     pub drive: DriveParams,

@@ -189,6 +189,33 @@ impl Path<'_> {
     }
 }
 
+/// The predicted gaps of the AMR at `p0` moving on `path` to the patrols' enlarged discs
+/// (forecasts with their radii rho): for every interval of `step` s within `horizon` and
+/// every patrol, the interval's start, the patrol, and its closest distance - rho (m,
+/// negative = within rho), in time order.
+fn gaps<'p>(
+    p0: Vector2<f64>,
+    path: Path<'p>,
+    patrols: &'p [(Forecast, f64)],
+    horizon: f64,
+    step: f64,
+) -> impl Iterator<Item = (f64, usize, f64)> + 'p {
+    let n = (horizon / step).ceil().max(1.0) as u32;
+    // Each sample's position once: the route's shift is not free.
+    (1..=n)
+        .scan(path.at(p0, 0.0), move |q, k| {
+            let (t0, t1) = (f64::from(k - 1) * step, f64::from(k) * step);
+            let q1 = path.at(p0, t1);
+            Some((t0, t1, std::mem::replace(q, q1), q1))
+        })
+        .flat_map(move |(t0, t1, q0, q1)| {
+            patrols
+                .iter()
+                .enumerate()
+                .map(move |(i, (f, rho))| (t0, i, f.closest_between(q0, q1, t0, t1) - rho))
+        })
+}
+
 /// The first predicted conflict of the AMR at `p0` moving on `path` with the patrols
 /// (forecasts with their enlarged radii rho): its time and the patrol, within `horizon`
 /// sampled every `step` s. `None` = clear.
@@ -199,18 +226,9 @@ pub(crate) fn first_conflict(
     horizon: f64,
     step: f64,
 ) -> Option<(f64, usize)> {
-    let n = (horizon / step).ceil().max(1.0) as u32;
-    let mut q0 = path.at(p0, 0.0);
-    (1..=n).find_map(|k| {
-        let (t0, t1) = (f64::from(k - 1) * step, f64::from(k) * step);
-        let q1 = path.at(p0, t1);
-        let hit = patrols
-            .iter()
-            .position(|(f, rho)| f.closest_between(q0, q1, t0, t1) < *rho)
-            .map(|i| (t0, i));
-        q0 = q1;
-        hit
-    })
+    gaps(p0, path, patrols, horizon, step)
+        .find(|&(_, _, gap)| gap < 0.0)
+        .map(|(t0, i, _)| (t0, i))
 }
 
 /// The smallest predicted gap of the AMR at `p0` moving on `path` to the patrols' enlarged
@@ -223,18 +241,7 @@ pub(crate) fn smallest_gap(
     horizon: f64,
     step: f64,
 ) -> f64 {
-    let n = (horizon / step).ceil().max(1.0) as u32;
-    let mut q0 = path.at(p0, 0.0);
-    let mut gap = f64::INFINITY;
-    for k in 1..=n {
-        let (t0, t1) = (f64::from(k - 1) * step, f64::from(k) * step);
-        let q1 = path.at(p0, t1);
-        for (f, rho) in patrols {
-            gap = gap.min(f.closest_between(q0, q1, t0, t1) - rho);
-        }
-        q0 = q1;
-    }
-    gap
+    gaps(p0, path, patrols, horizon, step).fold(f64::INFINITY, |m, (_, _, gap)| m.min(gap))
 }
 
 #[cfg(test)]

@@ -153,7 +153,7 @@ impl Online {
         plan: &Plan,
         pose: Pose,
         obstacles: &[(Pose, Vector2<f64>)],
-        hazard: &dyn Fn(Cell, Cell) -> f64,
+        hazard: &dyn Fn(&[Cell], Cell) -> f64,
         t_s: f64,
         rng: &mut Rng,
     ) -> Change {
@@ -195,7 +195,7 @@ impl Online {
             at,
             seen: &self.seen,
             avoid: &self.avoid,
-            hazard: Some(&|c| hazard(c, at)),
+            hazard: Some(&|route| hazard(route, at)),
         };
         let mut note = TraceStep::new(self.decisions, at, Mode::Normal);
         let t0 = crate::thread_cpu_s();

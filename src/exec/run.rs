@@ -244,7 +244,7 @@ pub fn execute(
                 drive.plan,
                 poses[0],
                 &seen,
-                &|c, own| amr.hazard_s(&sight, c, own),
+                &|route, own| amr.hazard_s(&sight, route, own),
                 t,
                 rng,
             );

@@ -129,9 +129,12 @@ pub struct Situation<'a> {
     /// execution level): routes go around them. Empty on the grid.
     pub avoid: &'a [Cell],
     /// At execution level, the collision cone's prediction: the time, s, until the robot
-    /// heading for a neighbouring cell (or staying, for its own cell) first comes within
-    /// reach of a patrol on its known line; infinite = clear. `None` on the grid.
-    pub hazard: Option<&'a dyn Fn(Cell) -> f64>,
+    /// first comes within reach of a patrol on its known line (infinite = clear) driving
+    /// the given cells from where it is: a neighbouring cell alone = straight toward it
+    /// and on past it; the robot's own cell alone = staying; more cells = that route (the
+    /// step, then its route on, as the executor drives it) at the best of the speeds the
+    /// avoider can slow to along it. `None` on the grid.
+    pub hazard: Option<&'a Hazard<'a>>,
 }
 
 /// A planner kind's parameters, as its `[[planner]]` table holds them (serde, unknown
@@ -154,6 +157,10 @@ pub trait PlannerParams:
         &crate::ranges::RangeTable::EMPTY
     }
 }
+
+/// The collision cone's prediction for cells driven from where the robot is, s: see
+/// [`Situation::hazard`].
+pub type Hazard<'a> = dyn Fn(&[Cell]) -> f64 + 'a;
 
 /// An online decision: where the robot goes from its cell.
 #[derive(Debug, Clone, PartialEq)]

@@ -84,6 +84,10 @@ pub struct DoqlParams {
     /// At execution level, a move the collision cone predicts to meet a patrol within this
     /// is infeasible, within twice this distorted, s. Default 1.
     pub hazard_s: f64,
+    /// Judge a move's hazard along the route the robot drives after it (the move, then
+    /// the table's route on from its cell); false = straight toward the cell and on past
+    /// it. Default true.
+    pub hazard_along_route: bool,
 }
 
 impl Default for DoqlParams {
@@ -103,6 +107,7 @@ impl Default for DoqlParams {
             max_optimization_steps: 200,
             turn_cost: 1.0,
             hazard_s: 1.0,
+            hazard_along_route: true,
         }
     }
 }
@@ -350,9 +355,17 @@ impl Planner for Doql {
             Step::To(c) => *c,
             _ => at,
         };
-        let vouched = sit
-            .hazard
-            .is_some_and(|h| h(table_next) >= 2.0 * p.hazard_s);
+        // What the robot drives for a move to `c`: `on`, the table's route on from `c`.
+        let drives = |c: Cell, on: Option<&[Cell]>| -> Vec<Cell> {
+            match on {
+                Some(r) if p.hazard_along_route && c != at && r.first() == Some(&c) => r.to_vec(),
+                _ => vec![c],
+            }
+        };
+        let vouched = sit.hazard.is_some_and(|h| {
+            let on = route.as_deref().map(|r| r.get(1..).unwrap_or_default());
+            h(&drives(table_next, on)) >= 2.0 * p.hazard_s
+        });
         if detected.is_empty() || vouched {
             self.optimizing = 0;
             if let Some(n) = note {
@@ -382,7 +395,10 @@ impl Planner for Doql {
         if let Some(hazard) = sit.hazard {
             let soon = p.hazard_s.max(1e-9);
             for c in &mut cands {
-                let h = hazard(c.cell);
+                let on = (p.hazard_along_route && c.cell != at)
+                    .then(|| self.route_from(world, sit.plan, c.cell, sit.avoid))
+                    .flatten();
+                let h = hazard(&drives(c.cell, on.as_deref()));
                 // Standing is only safe if nothing comes for a while: a patrol does not
                 // stop for the robot.
                 let limit = if c.cell == at { 2.0 * soon } else { soon };

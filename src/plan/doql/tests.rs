@@ -199,3 +199,60 @@ fn dynamic_runs_are_deterministic() {
     // Another seed moves the patrols' start phases.
     assert_ne!(once(11, true).1[0].obstacles, once(12, true).1[0].obstacles);
 }
+
+/// DOQL's decision from (3, 2) on an open 10x5 grid, a patrol detected at (6, 2) coming
+/// west, where the cone predicts trouble only for routes through the table route's cell
+/// after next: what a move's hazard is judged on decides whether the table's step is
+/// vouched for. Returns the table's next cell too.
+fn decide_beside_a_patrol(along_route: bool) -> (Step, Mode, Cell) {
+    let w = open(10, 5, (0, 2), (9, 2));
+    let mut d = Doql::new(DoqlParams {
+        hazard_along_route: along_route,
+        ..DoqlParams::default()
+    });
+    let plan = d.learn(
+        &w,
+        &mut Rng::seed_from_u64(5),
+        &mut crate::plan::keep_learning,
+    );
+    assert!(plan.success);
+    let at = Cell::new(3, 2);
+    let ahead = d.route_from(&w, &plan, at, &[]).expect("a table route");
+    let (next, after) = (ahead[1], ahead[2]);
+    let seen = [SeenObstacle {
+        cell: Cell::new(6, 2),
+        velocity: (-1.0, 0.0),
+    }];
+    let hazard = |route: &[Cell]| {
+        if route.contains(&after) {
+            0.5
+        } else {
+            f64::INFINITY
+        }
+    };
+    let sit = Situation {
+        world: &w,
+        plan: &plan,
+        t: 1,
+        at,
+        seen: &seen,
+        avoid: &[],
+        hazard: Some(&hazard),
+    };
+    let mut note = TraceStep::new(1, at, Mode::Normal);
+    let step = d.react(&sit, &mut Rng::seed_from_u64(6), Some(&mut note));
+    (step, note.mode, next)
+}
+
+#[test]
+fn a_moves_hazard_is_judged_along_the_route_driven_after_it() {
+    // Judged straight toward the table's next cell and on past it, its step is clear
+    // (vouched for: the table's step, shown as distortion mode with a patrol in range)...
+    let (step, mode, next) = decide_beside_a_patrol(false);
+    assert_eq!((step, mode), (Step::To(next), Mode::Distortion));
+    // ...but the route on from there runs into the patrol: the distortion (or the
+    // optimization) takes another move.
+    let (step, mode, next) = decide_beside_a_patrol(true);
+    assert_ne!(mode, Mode::Normal);
+    assert!(matches!(step, Step::To(c) if c != next), "{step:?}");
+}

@@ -12,11 +12,9 @@
 //!
 //! The route is what the planner intends to drive from the AMR's cell on; the executor
 //! replaces it when the planner's online decision changes it ([`AmrController::set_route`]).
+//! What the avoider predicts for routes and moves proposed by others is in [`conflicts`].
 
-use super::avoid::{
-    AvoidParams, Avoidance, Motion, PatrolTrack, Scene, arc_gap_m, decide, heading_conflict_s,
-    route_conflict_s,
-};
+use super::avoid::{AvoidParams, Avoidance, Motion, PatrolTrack, Scene, arc_gap_m, decide};
 use super::follow::Follower;
 use super::guard::{Guard, Surroundings, heading_free};
 use super::pid::PidGains;
@@ -26,6 +24,8 @@ use crate::grid::{Cell, Grid};
 use crate::robot::Pose;
 use crate::robot::kinematics::{DriveParams, wrap_angle};
 use nalgebra::Vector2;
+
+mod conflicts;
 
 /// What the AMR's controller did in a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -197,105 +197,6 @@ impl<'g> AmrController<'g> {
         self.drawn = Raster::extended(&pts_px, self.p.end_extension_px);
         self.raster.draw_polyline(&self.drawn, w, PATH);
         self.progress = Progress::new(&pts_m);
-    }
-
-    /// When driving the route through `cells` (the first being the AMR's own cell) from
-    /// where the AMR is now would first meet a patrol, s (infinite = clear): how the
-    /// executor judges a route the planner proposes against the one it drives.
-    pub fn route_conflict_s(&self, sight: &Sight<'_>, cells: &[Cell]) -> f64 {
-        let cs = self.cell_size_m;
-        let centre = |c: Cell| ((f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs);
-        let mut pts = vec![(sight.pose.x_m, sight.pose.y_m)];
-        pts.extend(cells.iter().skip(1).map(|&c| centre(c)));
-        self.conflict_along(sight, &Progress::new(&pts), 0.0, false)
-    }
-
-    /// The latest first conflict the avoider can get on the route driven now, slowing
-    /// down along it or stopping (infinite = one of them is clear).
-    pub fn current_conflict_s(&mut self, sight: &Sight<'_>) -> f64 {
-        let along = self.progress.update((sight.pose.x_m, sight.pose.y_m));
-        self.conflict_along(sight, &self.progress.clone(), along, true)
-    }
-
-    /// The hazard of heading for cell `c` from where the AMR is (staying, for the cell it
-    /// is in): see [`crate::plan::Situation::hazard`].
-    pub fn hazard_s(&self, sight: &Sight<'_>, c: Cell, own: Cell) -> f64 {
-        let cs = self.cell_size_m;
-        let here = Vector2::new(sight.pose.x_m, sight.pose.y_m);
-        let target = if c == own {
-            here
-        } else {
-            Vector2::new((f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs)
-        };
-        let tracks = self.tracks(sight);
-        heading_conflict_s(
-            &self.p.avoid,
-            &Scene {
-                amr: Motion {
-                    p: here,
-                    v: sight.velocity,
-                },
-                heading: sight.pose.heading_rad,
-                cruise_mps: self.cruise_mps,
-                wanted: sight.pose.heading_rad,
-                radius_m: self.p.amr_radius_m,
-                shift: &|_| Vector2::zeros(),
-                heading_free: &|_| true,
-                patrols: &tracks,
-                active: None,
-            },
-            target,
-        )
-    }
-
-    fn conflict_along(
-        &self,
-        sight: &Sight<'_>,
-        progress: &Progress,
-        along: f64,
-        best: bool,
-    ) -> f64 {
-        let here = progress.point_at(along);
-        let shift = |d: f64| {
-            let q = progress.point_at(along + d);
-            Vector2::new(q.0 - here.0, q.1 - here.1)
-        };
-        let tracks = self.tracks(sight);
-        route_conflict_s(
-            &self.p.avoid,
-            &Scene {
-                amr: Motion {
-                    p: Vector2::new(sight.pose.x_m, sight.pose.y_m),
-                    v: sight.velocity,
-                },
-                heading: sight.pose.heading_rad,
-                cruise_mps: self.cruise_mps,
-                wanted: sight.pose.heading_rad,
-                radius_m: self.p.amr_radius_m,
-                shift: &shift,
-                heading_free: &|_| true,
-                patrols: &tracks,
-                active: None,
-            },
-            best,
-        )
-    }
-
-    /// The patrols as judged: released ones at constant velocity (no line).
-    fn tracks<'a>(&self, sight: &Sight<'a>) -> Vec<PatrolTrack<'a>> {
-        sight
-            .tracks
-            .iter()
-            .enumerate()
-            .map(|(k, t)| PatrolTrack {
-                line: if self.released.contains(&k) {
-                    &[]
-                } else {
-                    t.line
-                },
-                ..t.clone()
-            })
-            .collect()
     }
 
     /// Hold (stop in the cell) while `on`: the planner's wait.
@@ -588,7 +489,7 @@ mod tests {
         let cmd = c.step(&sight);
         assert!(cmd.mode.is_avoiding() && cmd.obstacle == Some(0), "{cmd:?}");
         // Waiting on its line is no answer either: the hazard of standing is close.
-        assert!(c.hazard_s(&sight, Cell::new(6, 5), Cell::new(6, 5)) < 2.0);
+        assert!(c.hazard_s(&sight, &[Cell::new(6, 5)], Cell::new(6, 5)) < 2.0);
         assert!(c.route_conflict_s(&sight, &route[4..]) < 2.0);
         c.release(0);
         assert!(c.step(&sight).mode.is_avoiding());

@@ -92,6 +92,24 @@ const VARIANTS: &[(&str, &str, Tweak)] = &[
     }),
 ];
 
+/// Variants of DOQL's own parameters: (name, what it switches off, keys written into its
+/// `[[planner]]` table, as `--doql` writes them).
+const DOQL_VARIANTS: &[(&str, &str, &str)] = &[(
+    "hazard-straight",
+    "DOQL judges a move straight on past its cell",
+    "hazard_along_route = false",
+)];
+
+/// Every variant: (name, what, the execution change, DOQL's keys).
+fn every_variant() -> Vec<(&'static str, &'static str, Tweak, &'static str)> {
+    let keep: Tweak = |_| {};
+    VARIANTS
+        .iter()
+        .map(|&(n, w, t)| (n, w, t, ""))
+        .chain(DOQL_VARIANTS.iter().map(|&(n, w, k)| (n, w, keep, k)))
+        .collect()
+}
+
 struct Row {
     plan_ok: u32,
     exec_ok: u32,
@@ -139,7 +157,7 @@ fn main() {
             "--doql" => doql = Some(args.next().expect("--doql 'key = value, ...'")),
             "--failures" => failures = true,
             "--list" => {
-                for (n, what, _) in VARIANTS {
+                for (n, what, _, _) in every_variant() {
                     println!("{n:<14} {what}");
                 }
                 return;
@@ -168,38 +186,43 @@ fn main() {
         v.push("experiments/paper-dynamic.toml".into());
         files = v;
     }
+    let all = every_variant();
     if let Some(v) = variants
         .iter()
-        .find(|v| !VARIANTS.iter().any(|(n, _, _)| n == v))
+        .find(|v| !all.iter().any(|(n, _, _, _)| n == v))
     {
         eprintln!("unknown variant {v}; --list names them");
         std::process::exit(2);
     }
-    let chosen: Vec<&(&str, &str, Tweak)> = VARIANTS
-        .iter()
-        .filter(|(n, _, _)| variants.is_empty() || variants.iter().any(|v| v == n))
+    let chosen: Vec<_> = all
+        .into_iter()
+        .filter(|(n, _, _, _)| variants.is_empty() || variants.iter().any(|v| v == n))
         .collect();
-    for (vname, what, tweak) in chosen {
+    for (vname, what, tweak, keys) in chosen {
         println!("== variant {vname}: {what}; seeds {seeds:?}");
         println!(
             "{:<18} {:>9} {:>9} {:>9} {:>9}  failures (QL | DOQL)",
             "experiment", "QL plan", "DOQL plan", "QL exec", "DOQL exec"
         );
+        // DOQL's own parameters: the variant's, then --doql's.
+        let extra: Vec<&str> = [keys, doql.as_deref().unwrap_or("")]
+            .into_iter()
+            .filter(|k| !k.is_empty())
+            .collect();
         let mut total: BTreeMap<String, Row> = BTreeMap::new();
         for file in &files {
             let mut rows: BTreeMap<String, Row> = BTreeMap::new();
             for &seed in &seeds {
-                let mut exp = match &doql {
-                    None => spec::load(file),
-                    Some(extra) => {
-                        // DOQL's own parameters, written into its [[planner]] table.
-                        let text = std::fs::read_to_string(file).expect("readable");
-                        let text = text.replace(
-                            "kind = \"doql\"\n",
-                            &format!("kind = \"doql\"\n{}\n", extra.replace(',', "\n")),
-                        );
-                        spec::parse(file, &text)
-                    }
+                let mut exp = if extra.is_empty() {
+                    spec::load(file)
+                } else {
+                    // Written into DOQL's [[planner]] table.
+                    let text = std::fs::read_to_string(file).expect("readable");
+                    let text = text.replace(
+                        "kind = \"doql\"\n",
+                        &format!("kind = \"doql\"\n{}\n", extra.join(",").replace(',', "\n")),
+                    );
+                    spec::parse(file, &text)
                 }
                 .unwrap_or_else(|e| panic!("{e}"));
                 exp.seed = seed;

@@ -1,7 +1,7 @@
 //! What the AMR's avoider predicts for the routes and moves others propose: the
-//! executor's veto of a planner's new route, the bounded wait's "can the route driven be
-//! kept clear", and the hazard a planner's online decision weighs (all by the same
-//! prediction along the patrols' lines as the avoider's own candidates).
+//! executor's veto of a planner's new route (against how well the route driven now can be
+//! kept clear), and the hazard a planner's online decision weighs; all by the same
+//! prediction along the patrols' lines as the avoider's own candidates.
 
 use super::{AmrController, Sight};
 use crate::control::avoid::{Motion, PatrolTrack, Scene, heading_conflict_s, route_conflict_s};

@@ -220,7 +220,7 @@ fn main() {
                     let text = std::fs::read_to_string(file).expect("readable");
                     let text = text.replace(
                         "kind = \"doql\"\n",
-                        &format!("kind = \"doql\"\n{}\n", extra.join(",").replace(',', "\n")),
+                        &format!("kind = \"doql\"\n{}\n", extra.join("\n").replace(',', "\n")),
                     );
                     spec::parse(file, &text)
                 }

@@ -33,6 +33,6 @@ pub use params::ExecutionParams;
 pub use run::{Drive, execute};
 pub use trace::TraceWriter;
 pub use world::{
-    ExecWorld, PatrolLine, cell_centre_m, patrol_pose_at_phase, sim_backend, sim_backend_at,
-    start_pose, start_poses,
+    ExecWorld, PatrolLine, patrol_pose_at_phase, sim_backend, sim_backend_at, start_pose,
+    start_poses,
 };

@@ -3,7 +3,7 @@
 //! Also what the AMR knows of the patrols: their lines and cruise speeds.
 
 use super::params::ExecutionParams;
-use super::world::{ExecWorld, cell_centre_m};
+use super::world::ExecWorld;
 use crate::control::avoid::{Motion, PatrolTrack};
 use crate::control::patrol::{LineGeometry, Patroller};
 use crate::control::route::distance_to_polyline;
@@ -55,7 +55,7 @@ impl Patrols {
                 p.cells
                     .iter()
                     .map(|&c| {
-                        let (x, y) = cell_centre_m(c, cs);
+                        let (x, y) = c.centre_m(cs);
                         Vector2::new(x, y)
                     })
                     .collect(),
@@ -121,7 +121,7 @@ impl Patrols {
             for x in x0..=x1 {
                 let c = Cell::new(x, y);
                 if grid.is_free(c)
-                    && distance_to_polyline(cell_centre_m(c, cell_size_m), &pts) < half_width_m
+                    && distance_to_polyline(c.centre_m(cell_size_m), &pts) < half_width_m
                 {
                     out.push(c);
                 }

@@ -19,7 +19,7 @@ use super::outcome::{ExecutionOutcome, FailureReason, TickRecord};
 use super::params::ExecutionParams;
 use super::patrols::Patrols;
 use super::progress::Progress;
-use super::world::{ExecWorld, cell_centre_m};
+use super::world::ExecWorld;
 use crate::Rng;
 use crate::control::amr::{AmrController, Sight};
 use crate::control::avoid::Motion;
@@ -100,7 +100,7 @@ pub fn execute(
     // whatever the AMR drives now.
     let mut plan_cells = drive.plan.path.clone();
     plan_cells.dedup();
-    let planned: Vec<(f64, f64)> = plan_cells.iter().map(|&c| cell_centre_m(c, cs)).collect();
+    let planned: Vec<(f64, f64)> = plan_cells.iter().map(|&c| c.centre_m(cs)).collect();
     let mut meter = Meter::new(planned, params.amr_radius_m, params.obstacle_radius_m);
     let footprint_m = if params.footprint {
         params.amr_radius_m + params.obstacle_radius_m + params.avoid.safety_margin_m
@@ -114,7 +114,7 @@ pub fn execute(
         params.smooth_zigzags,
         &route,
     );
-    let goal_m = cell_centre_m(goal, cs);
+    let goal_m = goal.centre_m(cs);
     let dt = 1.0 / params.control_rate_hz;
     let robots = 1 + patrols.len();
     let mut seen_collisions = 0usize;

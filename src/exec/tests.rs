@@ -334,7 +334,7 @@ fn patrols_drive_at_their_speed_and_start_at_their_phase() {
     );
     assert!((speed(2) - 0.15).abs() < 0.02, "{}", speed(2));
     // No phase: the first cell of the line; phase 0.25: half way out.
-    let first = cell_centre_m(Cell::new(14, 2), 0.05);
+    let first = Cell::new(14, 2).centre_m(0.05);
     assert!((ticks[0].poses[1].y_m - first.1).abs() < 0.05);
     assert!(
         (ticks[0].poses[2].y_m - 0.725).abs() < 0.05,

@@ -28,19 +28,11 @@ pub struct ExecWorld<'a> {
     pub patrols: &'a [PatrolLine],
 }
 
-/// Centre of a cell in metres.
-pub fn cell_centre_m(c: Cell, cell_size_m: f64) -> (f64, f64) {
-    (
-        (f64::from(c.x) + 0.5) * cell_size_m,
-        (f64::from(c.y) + 0.5) * cell_size_m,
-    )
-}
-
 /// Pose at the first cell of a polyline, facing along its first segment (east if none).
 pub fn start_pose(cells: &[Cell], cell_size_m: f64) -> Pose {
     let (x, y) = cells
         .first()
-        .map_or((0.0, 0.0), |&c| cell_centre_m(c, cell_size_m));
+        .map_or((0.0, 0.0), |&c| c.centre_m(cell_size_m));
     let heading = cells
         .iter()
         .skip(1)
@@ -65,7 +57,7 @@ pub fn patrol_pose_at_phase(cells: &[Cell], cell_size_m: f64, front_m: f64, phas
     let pts: Vec<Vector2<f64>> = cells
         .iter()
         .map(|&c| {
-            let (x, y) = cell_centre_m(c, cell_size_m);
+            let (x, y) = c.centre_m(cell_size_m);
             Vector2::new(x, y)
         })
         .collect();

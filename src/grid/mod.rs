@@ -31,6 +31,14 @@ impl Cell {
         (dx * dx + dy * dy).sqrt()
     }
 
+    /// The cell's centre in metres, cells of `cell_size_m`.
+    pub fn centre_m(self, cell_size_m: f64) -> (f64, f64) {
+        (
+            (f64::from(self.x) + 0.5) * cell_size_m,
+            (f64::from(self.y) + 0.5) * cell_size_m,
+        )
+    }
+
     /// Chebyshev (king-move) distance, in cells.
     pub fn chebyshev(self, other: Cell) -> i32 {
         (self.x - other.x).abs().max((self.y - other.y).abs())

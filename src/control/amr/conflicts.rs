@@ -9,19 +9,26 @@ use crate::control::route::Progress;
 use crate::grid::Cell;
 use nalgebra::Vector2;
 
+/// A scene's static-obstacle test for these judgements: the planner and the executor
+/// propose free cells, so only the patrols are judged.
+fn anywhere(_: f64) -> bool {
+    true
+}
+
 impl AmrController<'_> {
     /// When driving the route through `cells` (the first being the AMR's own cell) from
     /// where the AMR is now would first meet a patrol, s (infinite = clear): how the
     /// executor judges a route the planner proposes against the one it drives.
     pub fn route_conflict_s(&self, sight: &Sight<'_>, cells: &[Cell]) -> f64 {
-        self.route_conflict_at(sight, cells, false)
+        self.conflict_through(sight, cells.get(1..).unwrap_or_default(), false)
     }
 
-    fn route_conflict_at(&self, sight: &Sight<'_>, cells: &[Cell], best: bool) -> f64 {
+    /// The first conflict driving from where the AMR is through the centres of `ahead`:
+    /// at cruise speed, or (`best`) at the best of the speeds the avoider can slow to.
+    fn conflict_through(&self, sight: &Sight<'_>, ahead: &[Cell], best: bool) -> f64 {
         let cs = self.cell_size_m;
-        let centre = |c: Cell| ((f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs);
         let mut pts = vec![(sight.pose.x_m, sight.pose.y_m)];
-        pts.extend(cells.iter().skip(1).map(|&c| centre(c)));
+        pts.extend(ahead.iter().map(|&c| c.centre_m(cs)));
         self.conflict_along(sight, &Progress::new(&pts), 0.0, best)
     }
 
@@ -35,40 +42,22 @@ impl AmrController<'_> {
     /// The hazard of driving `route` from where the AMR is, in cell `own`: see
     /// [`crate::plan::Situation::hazard`].
     pub fn hazard_s(&self, sight: &Sight<'_>, route: &[Cell], own: Cell) -> f64 {
-        let c = match route {
-            [] => own,
-            [c] => *c,
-            _ => {
-                let cells: Vec<Cell> = std::iter::once(own).chain(route.iter().copied()).collect();
-                // Judged as the avoider will drive it: at the best of the speeds it can
-                // slow to along the route (a stop included), as the route driven is.
-                return self.route_conflict_at(sight, &cells, true);
-            }
-        };
-        let cs = self.cell_size_m;
         let here = Vector2::new(sight.pose.x_m, sight.pose.y_m);
-        let target = if c == own {
-            here
-        } else {
-            Vector2::new((f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs)
+        let target = match route {
+            [] => here,
+            [c] if *c == own => here,
+            [c] => {
+                let (x, y) = c.centre_m(self.cell_size_m);
+                Vector2::new(x, y)
+            }
+            // Judged as the avoider will drive it: at the best of the speeds it can slow
+            // to along the route (a stop included), as the route driven is.
+            _ => return self.conflict_through(sight, route, true),
         };
         let tracks = self.tracks(sight);
         heading_conflict_s(
             &self.p.avoid,
-            &Scene {
-                amr: Motion {
-                    p: here,
-                    v: sight.velocity,
-                },
-                heading: sight.pose.heading_rad,
-                cruise_mps: self.cruise_mps,
-                wanted: sight.pose.heading_rad,
-                radius_m: self.p.amr_radius_m,
-                shift: &|_| Vector2::zeros(),
-                heading_free: &|_| true,
-                patrols: &tracks,
-                active: None,
-            },
+            &self.scene(sight, &|_| Vector2::zeros(), &tracks),
             target,
         )
     }
@@ -86,24 +75,31 @@ impl AmrController<'_> {
             Vector2::new(q.0 - here.0, q.1 - here.1)
         };
         let tracks = self.tracks(sight);
-        route_conflict_s(
-            &self.p.avoid,
-            &Scene {
-                amr: Motion {
-                    p: Vector2::new(sight.pose.x_m, sight.pose.y_m),
-                    v: sight.velocity,
-                },
-                heading: sight.pose.heading_rad,
-                cruise_mps: self.cruise_mps,
-                wanted: sight.pose.heading_rad,
-                radius_m: self.p.amr_radius_m,
-                shift: &shift,
-                heading_free: &|_| true,
-                patrols: &tracks,
-                active: None,
+        route_conflict_s(&self.p.avoid, &self.scene(sight, &shift, &tracks), best)
+    }
+
+    /// The scene these judgements see: the AMR as it is, heading where it faces, moving by
+    /// `shift` along its route.
+    fn scene<'a>(
+        &self,
+        sight: &Sight<'_>,
+        shift: &'a dyn Fn(f64) -> Vector2<f64>,
+        tracks: &'a [PatrolTrack<'a>],
+    ) -> Scene<'a> {
+        Scene {
+            amr: Motion {
+                p: Vector2::new(sight.pose.x_m, sight.pose.y_m),
+                v: sight.velocity,
             },
-            best,
-        )
+            heading: sight.pose.heading_rad,
+            cruise_mps: self.cruise_mps,
+            wanted: sight.pose.heading_rad,
+            radius_m: self.p.amr_radius_m,
+            shift,
+            heading_free: &anywhere,
+            patrols: tracks,
+            active: None,
+        }
     }
 
     /// The patrols as judged: released ones at constant velocity (no line).

@@ -177,13 +177,12 @@ impl<'g> AmrController<'g> {
     /// first cell's centre.
     pub fn set_route(&mut self, from_m: Option<(f64, f64)>, cells: &[Cell]) {
         let cs = self.cell_size_m;
-        let centre = |c: Cell| ((f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs);
         let mut pts_m: Vec<(f64, f64)> = Vec::with_capacity(cells.len() + 1);
         let skip = usize::from(from_m.is_some());
         if let Some(p) = from_m {
             pts_m.push(p);
         }
-        pts_m.extend(cells.iter().skip(skip).map(|&c| centre(c)));
+        pts_m.extend(cells.iter().skip(skip).map(|&c| c.centre_m(cs)));
         if pts_m.is_empty() {
             pts_m.push((0.0, 0.0));
         }

@@ -30,9 +30,7 @@ pub fn paths_csv(results: &Results) -> String {
         let name = csv_field(&results.planners[r.planner].name);
         let mut planned = r.path.clone();
         planned.dedup();
-        let centres = planned
-            .iter()
-            .map(|c| [(f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs]);
+        let centres = planned.iter().map(|c| <[f64; 2]>::from(c.centre_m(cs)));
         for (i, [x, y]) in centres.enumerate() {
             out.push_str(&format!(
                 "{name},{},planned,{},{x:.4},{y:.4}\n",

@@ -355,15 +355,20 @@ impl Planner for Doql {
             Step::To(c) => *c,
             _ => at,
         };
-        // What the robot drives for a move to `c`: `on`, the table's route on from `c`.
+        // What the hazard judges for a move to `c`: the table's route on from `c` (`on`,
+        // starting at `c`) with `hazard_along_route`, else `c` alone (for `at`: staying).
+        let along = |c: Cell| p.hazard_along_route && c != at;
         let drives = |c: Cell, on: Option<&[Cell]>| -> Vec<Cell> {
             match on {
-                Some(r) if p.hazard_along_route && c != at && r.first() == Some(&c) => r.to_vec(),
+                Some(r) if r.first() == Some(&c) => r.to_vec(),
                 _ => vec![c],
             }
         };
         let vouched = sit.hazard.is_some_and(|h| {
-            let on = route.as_deref().map(|r| r.get(1..).unwrap_or_default());
+            let on = route
+                .as_deref()
+                .and_then(|r| r.get(1..))
+                .filter(|_| along(table_next));
             h(&drives(table_next, on)) >= 2.0 * p.hazard_s
         });
         if detected.is_empty() || vouched {
@@ -395,7 +400,7 @@ impl Planner for Doql {
         if let Some(hazard) = sit.hazard {
             let soon = p.hazard_s.max(1e-9);
             for c in &mut cands {
-                let on = (p.hazard_along_route && c.cell != at)
+                let on = along(c.cell)
                     .then(|| self.route_from(world, sit.plan, c.cell, sit.avoid))
                     .flatten();
                 let h = hazard(&drives(c.cell, on.as_deref()));

@@ -9,8 +9,8 @@
 //! is the octile distance in the same units (admissible and consistent with them).
 //! One iteration runs all 910 queries; divan's item counter gives queries per second.
 
-use amrlab::grid::{Grid, Problem, Transitions, read_scen};
-use amrlab::plan::astar::AStar;
+use amrlab_engine::grid::{Grid, Problem, Transitions, read_scen};
+use amrlab_engine::plan::astar::AStar;
 use divan::counter::ItemsCount;
 use std::path::Path;
 

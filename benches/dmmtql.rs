@@ -5,11 +5,11 @@
 //! ChaCha8 stream i of seed 1, as `amrlab scen` does. `cargo bench --bench dmmtql`; see
 //! benches/README.md.
 
-use amrlab::Rng;
-use amrlab::grid::{Cell, Selection, read_scen};
-use amrlab::plan::astar::AStar;
-use amrlab::plan::dmmtql::{Dmmtql, DmmtqlParams};
-use amrlab::plan::{GridWorld, Planner};
+use amrlab_engine::Rng;
+use amrlab_engine::grid::{Cell, Selection, read_scen};
+use amrlab_engine::plan::astar::AStar;
+use amrlab_engine::plan::dmmtql::{Dmmtql, DmmtqlParams};
+use amrlab_engine::plan::{GridWorld, Planner};
 use divan::counter::ItemsCount;
 use rand::SeedableRng;
 use std::path::Path;
@@ -69,7 +69,7 @@ fn dmmtql(bencher: divan::Bencher, map: &str) {
                 let plan = Dmmtql::new(DmmtqlParams::default()).learn(
                     &world,
                     &mut rng,
-                    &mut amrlab::plan::keep_learning,
+                    &mut amrlab_engine::plan::keep_learning,
                 );
                 assert!(plan.success, "{map} problem {i}: {:?}", plan.failure);
                 total += plan.length();

@@ -10,11 +10,11 @@
 //! `cargo bench --bench ql`; benches/README.md has the figures and the comparison with
 //! a pure-Python loop.
 
-use amrlab::Rng;
-use amrlab::grid::{Transitions, read_scen};
-use amrlab::plan::GridWorld;
-use amrlab::plan::ql::{QlParams, run_episode};
-use amrlab::plan::qtable::QTable;
+use amrlab_engine::Rng;
+use amrlab_engine::grid::{Transitions, read_scen};
+use amrlab_engine::plan::GridWorld;
+use amrlab_engine::plan::ql::{QlParams, run_episode};
+use amrlab_engine::plan::qtable::QTable;
 use divan::counter::ItemsCount;
 use rand::{RngExt, SeedableRng};
 use std::path::Path;

@@ -2,10 +2,10 @@
 //! A* path drawn, a few overlay robots) into a 200 x 60 `TestBackend`. The budget is a
 //! 30 fps frame, 33 ms.
 
-use amrlab::experiment::spec;
 use amrlab::tui::app::App;
 use amrlab::tui::overlay::{ObstacleView, RobotView};
 use amrlab::tui::{scripted_options, view};
+use amrlab_engine::experiment::spec;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use std::path::Path;

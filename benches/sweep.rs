@@ -4,8 +4,8 @@
 //! differ. `cargo bench --bench sweep`; the ratio of the two medians is the speed-up
 //! (benches/README.md).
 
-use amrlab::experiment::runner::{Quiet, RunOptions, run};
-use amrlab::experiment::spec;
+use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};
+use amrlab_engine::experiment::spec;
 use std::path::Path;
 
 fn main() {

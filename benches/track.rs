@@ -5,11 +5,13 @@
 //! before timing (noise, blur, distractors) and played forward then backward, so the
 //! tracker never sees a jump. The target is >= 60 frames/s.
 
-#[path = "../tests/vision_support/mod.rs"]
+// The tests use the whole of it; the bench only renders sequences.
+#[allow(dead_code)]
+#[path = "../tests/it/vision_support.rs"]
 mod vision_support;
 
-use amrlab::vision::hsv::bin_of;
-use amrlab::vision::{Image, Tracker, TrackerParams};
+use amrlab_engine::vision::hsv::bin_of;
+use amrlab_engine::vision::{Image, Tracker, TrackerParams};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -18,7 +20,7 @@ fn main() {
     divan::main();
 }
 
-fn frames() -> (Vec<Image>, Vec<amrlab::vision::MarkerPair>) {
+fn frames() -> (Vec<Image>, Vec<amrlab_engine::vision::MarkerPair>) {
     let seq = vision_support::sequence(42, 3, 60, true);
     let mut f = seq.frames.clone();
     f.extend(seq.frames.into_iter().rev());
@@ -30,7 +32,7 @@ fn byte_pass(im: &Image) -> u64 {
 }
 
 fn hsv_pass(im: &Image) -> u64 {
-    let mut counts = [0u64; amrlab::vision::hsv::BINS];
+    let mut counts = [0u64; amrlab_engine::vision::hsv::BINS];
     for px in im.as_raw().chunks_exact(3) {
         counts[bin_of([px[0], px[1], px[2]]) as usize] += 1;
     }

@@ -11,12 +11,12 @@
 //! "worse without learning" when alpha = 0 succeeds less often, or as often with a larger
 //! mean ratio.
 
-use amrlab::Rng;
-use amrlab::experiment::runner::thread_cpu_s;
-use amrlab::grid::{Cell, Selection, read_scen};
-use amrlab::plan::astar::AStar;
-use amrlab::plan::dmmtql::{Dmmtql, DmmtqlParams};
-use amrlab::plan::{GridWorld, Planner};
+use amrlab_engine::Rng;
+use amrlab_engine::experiment::runner::thread_cpu_s;
+use amrlab_engine::grid::{Cell, Selection, read_scen};
+use amrlab_engine::plan::astar::AStar;
+use amrlab_engine::plan::dmmtql::{Dmmtql, DmmtqlParams};
+use amrlab_engine::plan::{GridWorld, Planner};
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 
@@ -183,7 +183,7 @@ fn run(set: &mut MapSet, params: &DmmtqlParams, astar: &mut AStar) -> Tally {
             let plan = Dmmtql::new(params.clone()).learn(
                 w,
                 &mut Rng::seed_from_u64(seed),
-                &mut amrlab::plan::keep_learning,
+                &mut amrlab_engine::plan::keep_learning,
             );
             t.cpu_s += thread_cpu_s() - clock;
             t.runs += 1;

@@ -14,10 +14,10 @@
 //! `--failures` also lists every failed execution (experiment, seed, planner, run, time,
 //! reason), to trace one with `amrlab run ... --trace`.
 
-use amrlab::exec::ExecutionParams;
-use amrlab::experiment::results::Results;
-use amrlab::experiment::runner::{Quiet, RunOptions, run};
-use amrlab::experiment::spec;
+use amrlab_engine::exec::ExecutionParams;
+use amrlab_engine::experiment::results::Results;
+use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};
+use amrlab_engine::experiment::spec;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 

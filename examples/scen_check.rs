@@ -1,7 +1,7 @@
 //! Full A* check of the bundled Moving AI scenarios (every problem of every file):
 //! `cargo run --release --example scen_check [FILE.scen ...]`. Exits 1 on any mismatch.
 
-use amrlab::experiment::scen::{ScenOptions, ScenPlanner, run_scenario};
+use amrlab_engine::experiment::scen::{ScenOptions, ScenPlanner, run_scenario};
 use std::path::PathBuf;
 use std::time::Instant;
 

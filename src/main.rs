@@ -3,8 +3,8 @@
 
 mod cli;
 
-use amrlab::grid::Cell;
-use amrlab::ranges::excerpt;
+use amrlab_engine::grid::Cell;
+use amrlab_engine::ranges::excerpt;
 use clap::{CommandFactory, Parser, Subcommand};
 use cli::calibrate::{CalibrateArgs, cmd_calibrate};
 use cli::firmware::cmd_firmware;

@@ -1,9 +1,9 @@
 //! `amrlab calibrate`: the camera's homography pixel -> metres from the map's corners.
 
 use super::{Failure, bad_input, failed};
-use amrlab::grid::read_map;
-use amrlab::vision::calib::parse_corners;
-use amrlab::vision::{Calibration, Image};
+use amrlab_engine::grid::read_map;
+use amrlab_engine::vision::calib::parse_corners;
+use amrlab_engine::vision::{Calibration, Image};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]

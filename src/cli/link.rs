@@ -1,7 +1,7 @@
 //! `amrlab ports` and `amrlab emulate`.
 
 use super::{Failure, bad_input, failed};
-use amrlab::experiment::spec;
+use amrlab_engine::experiment::spec;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -38,7 +38,7 @@ pub struct EmulateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Radio group the emulated relay reports.
-    #[arg(long, default_value_t = amrlab::link::DEFAULT_RADIO_GROUP)]
+    #[arg(long, default_value_t = amrlab_engine::link::DEFAULT_RADIO_GROUP)]
     pub radio_group: u8,
     /// Telemetry frames per second per robot (real-time mode).
     #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
@@ -81,12 +81,12 @@ fn parse_delay_ms(s: &str) -> Result<Duration, String> {
 }
 
 impl EmulateArgs {
-    fn options(&self) -> amrlab::link::EmulatorOptions {
-        let mut opts = amrlab::link::EmulatorOptions::new(&self.link);
+    fn options(&self) -> amrlab_engine::link::EmulatorOptions {
+        let mut opts = amrlab_engine::link::EmulatorOptions::new(&self.link);
         opts.lockstep = self.lockstep;
         opts.telemetry_hz = self.telemetry_hz;
         opts.radio_group = self.radio_group;
-        opts.faults = amrlab::link::Faults {
+        opts.faults = amrlab_engine::link::Faults {
             drop_prob: self.drop,
             corrupt_prob: self.corrupt,
             delay: self.delay_ms,
@@ -100,7 +100,7 @@ impl EmulateArgs {
 }
 
 pub fn cmd_ports() -> Result<(), Failure> {
-    let ports = amrlab::link::list_ports();
+    let ports = amrlab_engine::link::list_ports();
     if ports.is_empty() {
         println!(
             "no serial ports found (a micro:bit shows as USB 0D28:0204; try `amrlab emulate` without one)"
@@ -116,14 +116,14 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
     let opts = args.options();
     opts.validate().map_err(bad_input)?;
     let exp = spec::load(&args.experiment).map_err(bad_input)?;
-    let world = amrlab::experiment::emulated_world(&exp);
+    let world = amrlab_engine::experiment::emulated_world(&exp);
     let mut opts = opts;
     if let Some(dir) = &args.camera_dir {
         let robots = 1 + exp.obstacles.len();
         let markers = if exp.tracking.is_camera() {
             exp.tracking.markers.clone()
-        } else if robots <= amrlab::link::camera::DEFAULT_MARKERS.len() {
-            amrlab::link::camera::default_markers(robots)
+        } else if robots <= amrlab_engine::link::camera::DEFAULT_MARKERS.len() {
+            amrlab_engine::link::camera::default_markers(robots)
         } else {
             return Err(bad_input(format!(
                 "--camera-dir: {} has {robots} robots; give each a marker pair in \
@@ -131,7 +131,7 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
                 args.experiment.display()
             )));
         };
-        opts.camera = Some(amrlab::link::CameraOptions::new(
+        opts.camera = Some(amrlab_engine::link::CameraOptions::new(
             dir.clone(),
             exp.world.grid.clone(),
             exp.cell_size_m,
@@ -158,13 +158,13 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
             dir.display()
         );
     }
-    let report = amrlab::link::run_emulator(opts, Box::new(world)).map_err(failed)?;
+    let report = amrlab_engine::link::run_emulator(opts, Box::new(world)).map_err(failed)?;
     eprintln!("{}", summary(&report));
     Ok(())
 }
 
 /// What the emulator did, in a few lines (after Ctrl-C, or when the host hung up).
-fn summary(r: &amrlab::link::EmulatorReport) -> String {
+fn summary(r: &amrlab_engine::link::EmulatorReport) -> String {
     let mut s = format!(
         "emulator stopped: {} lines from the host ({} valid frames, {} refused), {} frames sent",
         r.lines_in, r.frames_valid, r.frames_bad, r.frames_out

@@ -1,7 +1,7 @@
 //! `amrlab map show`.
 
 use super::{Failure, bad_input};
-use amrlab::grid::{Cell, Grid, read_map, write_map};
+use amrlab_engine::grid::{Cell, Grid, read_map, write_map};
 use std::path::Path;
 
 /// The map with column numbers above (tens, then units) and row numbers on the left: for

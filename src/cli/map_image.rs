@@ -2,9 +2,9 @@
 
 use super::calibrate::{corners_on_image, load_image};
 use super::{Failure, bad_input, failed};
-use amrlab::grid::write_map;
-use amrlab::vision::map_from_image;
-use amrlab::vision::mapimg::{MapFromImage, parse_size};
+use amrlab_engine::grid::write_map;
+use amrlab_engine::vision::map_from_image;
+use amrlab_engine::vision::mapimg::{MapFromImage, parse_size};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -3,10 +3,10 @@
 
 use super::outdir::{self, Format};
 use super::{Failure, bad_input, failed};
-use amrlab::experiment::spec;
-use amrlab::experiment::store::commit::{check_writable_dir, recover};
-use amrlab::experiment::store::runlog::{self, RUN_LOG};
-use amrlab::experiment::sweep::{self, MergeError, Sweep, fingerprint};
+use amrlab_engine::experiment::spec;
+use amrlab_engine::experiment::store::commit::{check_writable_dir, recover};
+use amrlab_engine::experiment::store::runlog::{self, RUN_LOG};
+use amrlab_engine::experiment::sweep::{self, MergeError, Sweep, fingerprint};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args)]

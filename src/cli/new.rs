@@ -1,9 +1,9 @@
 //! `amrlab new NAME [--map FILE]`: a commented experiment template that passes `check`.
 
 use super::{Failure, bad_input, failed};
-use amrlab::experiment::spec;
-use amrlab::grid::{Cell, Grid, read_map, write_map};
-use amrlab::plan::registry::Registry;
+use amrlab_engine::experiment::spec;
+use amrlab_engine::grid::{Cell, Grid, read_map, write_map};
+use amrlab_engine::plan::registry::Registry;
 use std::collections::VecDeque;
 use std::path::{Component, Path, PathBuf};
 

@@ -3,11 +3,11 @@
 //! the records at the end; and the tables printed from the same results.
 
 use super::{Failure, bad_input, failed};
-use amrlab::experiment::report;
-use amrlab::experiment::results::Results;
-use amrlab::experiment::store::commit::{check_writable_dir, recover, write_together};
-use amrlab::experiment::store::runlog::{self, Header, Logged, RUN_LOG, RunLog};
-use amrlab::experiment::sweep::{self, expected_records, header_difference};
+use amrlab_engine::experiment::report;
+use amrlab_engine::experiment::results::Results;
+use amrlab_engine::experiment::store::commit::{check_writable_dir, recover, write_together};
+use amrlab_engine::experiment::store::runlog::{self, Header, Logged, RUN_LOG, RunLog};
+use amrlab_engine::experiment::sweep::{self, expected_records, header_difference};
 use clap::ValueEnum;
 use std::path::{Path, PathBuf};
 

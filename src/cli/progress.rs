@@ -2,8 +2,8 @@
 //! control ticks of the runs in progress, so it moves between runs too. Also collects the
 //! ticks of `--trace`.
 
-use amrlab::exec::TickRecord;
-use amrlab::experiment::runner::{Observer, RunEvent};
+use amrlab_engine::exec::TickRecord;
+use amrlab_engine::experiment::runner::{Observer, RunEvent};
 use std::io::IsTerminal;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -113,7 +113,7 @@ impl Observer for Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use amrlab::plan::Episode;
+    use amrlab_engine::plan::Episode;
 
     #[test]
     fn steps_count_between_finished_runs() {

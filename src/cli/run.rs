@@ -4,13 +4,13 @@ use super::outdir::{self, Format, Out};
 use super::progress::Progress;
 use super::signals::{self, StopSignals};
 use super::{Failure, bad_input, failed};
-use amrlab::exec::{TickRecord, TraceWriter};
-use amrlab::experiment::bounds::MAX_RUNS;
-use amrlab::experiment::runner::{self, Cancel, Job, RunOptions};
-use amrlab::experiment::store::commit::{check_writable_file, write_atomic};
-use amrlab::experiment::store::runlog::Logged;
-use amrlab::experiment::sweep::{self, Shard, Sweep, parse_seeds, with_seed};
-use amrlab::experiment::{budget, spec};
+use amrlab_engine::exec::{TickRecord, TraceWriter};
+use amrlab_engine::experiment::bounds::MAX_RUNS;
+use amrlab_engine::experiment::runner::{self, Cancel, Job, RunOptions};
+use amrlab_engine::experiment::store::commit::{check_writable_file, write_atomic};
+use amrlab_engine::experiment::store::runlog::Logged;
+use amrlab_engine::experiment::sweep::{self, Shard, Sweep, parse_seeds, with_seed};
+use amrlab_engine::experiment::{budget, spec};
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -297,7 +297,8 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         let how = match (&args.out, &args.resume) {
             (Some(d), _) | (None, Some(d)) => format!(
                 "; the finished runs are in {}, continue with the same command and --resume {}",
-                d.join(amrlab::experiment::store::runlog::RUN_LOG).display(),
+                d.join(amrlab_engine::experiment::store::runlog::RUN_LOG)
+                    .display(),
                 d.display()
             ),
             (None, None) => String::new(),
@@ -318,7 +319,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
 /// something: said on stderr as well as in the tables, so it is never missed in a log.
 fn warn_collisions(
     exp: &spec::Experiment,
-    outputs: &[(PathBuf, amrlab::experiment::results::Results)],
+    outputs: &[(PathBuf, amrlab_engine::experiment::results::Results)],
 ) {
     let Some((_, results)) = outputs.last() else {
         return;
@@ -351,7 +352,7 @@ fn warn_collisions(
 
 /// A robot link that failed is not a result but a run that could not be carried out.
 fn link_failures(
-    outputs: &[(PathBuf, amrlab::experiment::results::Results)],
+    outputs: &[(PathBuf, amrlab_engine::experiment::results::Results)],
 ) -> Result<(), Failure> {
     let Some((_, results)) = outputs.last() else {
         return Ok(());

@@ -1,8 +1,8 @@
 //! `amrlab scen`.
 
 use super::{Failure, bad_input, failed, progress_bar};
-use amrlab::experiment::scen::{ScenOptions, ScenPlanner, run_scenario};
-use amrlab::grid::Selection;
+use amrlab_engine::experiment::scen::{ScenOptions, ScenPlanner, run_scenario};
+use amrlab_engine::grid::Selection;
 use clap::ValueEnum;
 use std::path::PathBuf;
 

@@ -23,7 +23,7 @@ impl StopSignals {
             signal_hook::flag::register(sig, Arc::clone(cancel))?;
         }
         // The micro:bit link's own handlers stop the robots; the run ends itself.
-        amrlab::link::keep_running_on_signals();
+        amrlab_engine::link::keep_running_on_signals();
         Ok(StopSignals { which })
     }
 

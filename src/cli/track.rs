@@ -1,8 +1,8 @@
 //! `amrlab track`: the camera tracker over recorded or piped frames, offline.
 
 use super::{Failure, bad_input, failed};
-use amrlab::vision::mapimg::parse_size;
-use amrlab::vision::{
+use amrlab_engine::vision::mapimg::parse_size;
+use amrlab_engine::vision::{
     Calibration, FrameSource, MarkerPair, TrackedCar, Tracker, TrackerParams, VisionError,
     open_source,
 };
@@ -162,7 +162,7 @@ pub fn cmd_track(args: &TrackArgs) -> Result<(), Failure> {
 
 /// The next frame; a frame that cannot be read is the user's file (exit 2), a pipe that
 /// breaks is a failed run (exit 1).
-fn next(source: &mut dyn FrameSource) -> Result<Option<amrlab::vision::Frame>, Failure> {
+fn next(source: &mut dyn FrameSource) -> Result<Option<amrlab_engine::vision::Frame>, Failure> {
     source.next_frame().map_err(|e| match e {
         VisionError::Source(_) => failed(e),
         other => bad_input(other),

@@ -5,7 +5,7 @@
 use super::PlotError;
 use super::data::{PlannerIn, PlotData, StatIn};
 use super::figure::{Figure, centred, draw_err, font, planner_colour, short};
-use crate::experiment::metrics::t975;
+use amrlab_engine::experiment::metrics::t975;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

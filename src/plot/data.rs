@@ -4,9 +4,9 @@
 //! pictures.
 
 use super::PlotError;
-use crate::experiment::report::results_files;
-use crate::experiment::results::Results;
-use crate::grid::{Cell, Grid, parse_map};
+use amrlab_engine::experiment::report::results_files;
+use amrlab_engine::experiment::results::Results;
+use amrlab_engine::grid::{Cell, Grid, parse_map};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 

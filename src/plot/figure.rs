@@ -88,7 +88,7 @@ pub fn write(fig: &impl Figure, dir: &Path, stem: &str) -> Result<Vec<PathBuf>, 
         .into_iter()
         .map(|(name, bytes)| {
             let path = dir.join(name);
-            crate::experiment::report::write_atomic(&path, &bytes)
+            amrlab_engine::experiment::report::write_atomic(&path, &bytes)
                 .map_err(|e| PlotError::Io(format!("cannot write {}: {e}", path.display())))?;
             Ok(path)
         })

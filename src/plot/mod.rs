@@ -18,7 +18,7 @@ mod scen;
 
 pub use data::PlotData;
 
-use crate::experiment::results::Results;
+use amrlab_engine::experiment::results::Results;
 use std::path::{Path, PathBuf};
 
 /// A plot that could not be made.

@@ -60,7 +60,7 @@ impl PathsFigure<'_> {
             .draw()
             .map_err(draw_err)?;
         let blocked = (0..g.height() as i32)
-            .flat_map(|y| (0..g.width() as i32).map(move |x| crate::grid::Cell::new(x, y)))
+            .flat_map(|y| (0..g.width() as i32).map(move |x| amrlab_engine::grid::Cell::new(x, y)))
             .filter(|&c| g.is_blocked(c))
             .map(|c| {
                 let (x, y) = (f64::from(c.x), f64::from(c.y));
@@ -73,7 +73,7 @@ impl PathsFigure<'_> {
                 RGBColor(150, 150, 150).stroke_width(1),
             )])
             .map_err(draw_err)?;
-        let centre = |c: &crate::grid::Cell| (f64::from(c.x) + 0.5, f64::from(c.y) + 0.5);
+        let centre = |c: &amrlab_engine::grid::Cell| (f64::from(c.x) + 0.5, f64::from(c.y) + 0.5);
         for patrol in &d.results.patrols {
             let line: Vec<(f64, f64)> = patrol.iter().map(centre).collect();
             chart

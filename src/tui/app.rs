@@ -4,7 +4,7 @@
 
 use super::catalog::Catalog;
 use super::input::{Action, Key, action_of};
-use crate::experiment::spec::Experiment;
+use amrlab_engine::experiment::spec::Experiment;
 use std::time::Duration;
 
 pub use super::options::{MIN_SIZE, Options, microbit_ports};

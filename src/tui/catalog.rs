@@ -1,7 +1,7 @@
 //! The experiment browser's state: every `*.toml` in a folder, loaded, with its error when
 //! it does not load (listed, never fatal).
 
-use crate::experiment::spec::{self, Experiment};
+use amrlab_engine::experiment::spec::{self, Experiment};
 use std::path::{Path, PathBuf};
 
 pub struct Entry {

@@ -16,8 +16,8 @@
 //! later event pass; the runner sees the flag at its next episode or control tick, stops
 //! the robots and returns.
 
-use crate::experiment::runner::{self, Cancel, Observer, RunEvent, RunOptions};
-use crate::experiment::spec::Experiment;
+use amrlab_engine::experiment::runner::{self, Cancel, Observer, RunEvent, RunOptions};
+use amrlab_engine::experiment::spec::Experiment;
 use std::sync::Mutex;
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
@@ -271,7 +271,7 @@ impl Drop for Runner {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::spec;
+    use amrlab_engine::experiment::spec;
     use std::path::Path;
 
     fn fig1(runs: u32) -> Experiment {

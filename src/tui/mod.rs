@@ -21,7 +21,7 @@ pub mod term;
 pub mod theme;
 pub mod view;
 
-use crate::experiment::spec::{self, Experiment};
+use amrlab_engine::experiment::spec::{self, Experiment};
 use app::{App, Options};
 use catalog::Catalog;
 use input::Key;
@@ -300,7 +300,7 @@ pub fn tui_command(
     }
     let script = match script {
         Some(p) => {
-            let text = crate::files::read_text(p, crate::files::MAX_TEXT_BYTES)
+            let text = amrlab_engine::files::read_text(p, amrlab_engine::files::MAX_TEXT_BYTES)
                 .map_err(|e| TuiError::BadInput(format!("cannot read {}: {e}", p.display())))?;
             script::parse(&text).map_err(|e| TuiError::BadInput(format!("{}: {e}", p.display())))?
         }
@@ -313,7 +313,7 @@ pub fn tui_command(
     };
     let screen = play_with(load(experiment)?, &script, opts)?;
     match screen_dump {
-        Some(out) => crate::experiment::report::write_atomic(out, screen.as_bytes())
+        Some(out) => amrlab_engine::experiment::report::write_atomic(out, screen.as_bytes())
             .map_err(|e| TuiError::Failed(format!("cannot write {}: {e}", out.display()))),
         None => {
             print!("{screen}");

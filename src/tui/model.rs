@@ -4,11 +4,11 @@
 //! layer in its panel; nothing else changes.
 
 use super::overlay::{GridOverlay, ObstacleView, RobotView};
-use crate::experiment::results::{Results, RunRecord, aggregate};
-use crate::experiment::runner::RunEvent;
-use crate::experiment::spec::Experiment;
-use crate::plan::{Episode, Mode, Plan, TraceStep};
-use crate::robot::LinkStatus;
+use amrlab_engine::experiment::results::{Results, RunRecord, aggregate};
+use amrlab_engine::experiment::runner::RunEvent;
+use amrlab_engine::experiment::spec::Experiment;
+use amrlab_engine::plan::{Episode, Mode, Plan, TraceStep};
+use amrlab_engine::robot::LinkStatus;
 use std::collections::VecDeque;
 
 /// One planner's live state.
@@ -363,7 +363,7 @@ fn opt(v: Option<f64>, decimals: usize) -> String {
 }
 
 /// A patrol's way-points through the cell centres, in cell units.
-fn patrol_line(cells: &[crate::grid::Cell]) -> Vec<(f64, f64)> {
+fn patrol_line(cells: &[amrlab_engine::grid::Cell]) -> Vec<(f64, f64)> {
     cells
         .iter()
         .map(|c| (f64::from(c.x) + 0.5, f64::from(c.y) + 0.5))
@@ -373,8 +373,8 @@ fn patrol_line(cells: &[crate::grid::Cell]) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::runner::{Observer, RunOptions};
-    use crate::experiment::spec;
+    use amrlab_engine::experiment::runner::{Observer, RunOptions};
+    use amrlab_engine::experiment::spec;
     use std::path::Path;
     use std::sync::Mutex;
 
@@ -399,7 +399,7 @@ mod tests {
             tick_events: true,
             ..RunOptions::default()
         };
-        let results = crate::experiment::runner::run(&exp, &opts, &c);
+        let results = amrlab_engine::experiment::runner::run(&exp, &opts, &c);
         let mut m = RunModel::new(&exp);
         for e in c.0.into_inner().expect("events") {
             m.apply(&exp, e);
@@ -408,7 +408,7 @@ mod tests {
         assert_eq!(m.records.len(), 4);
         assert_eq!(m.job_now(), 4);
         // JSON, not ==: an undefined improvement is NaN, and NaN != NaN.
-        let json = crate::experiment::report::json::to_string;
+        let json = amrlab_engine::experiment::report::json::to_string;
         assert_eq!(m.results.as_ref().map(json), Some(json(&results)));
         let ql = &m.planners[0];
         assert_eq!(ql.curve_run, Some(2), "runs count from 1");

@@ -37,9 +37,9 @@ impl Default for Options {
     }
 }
 
-/// The micro:bits among [`crate::link::list_ports`] (USB 0D28:0204).
+/// The micro:bits among [`amrlab_engine::link::list_ports`] (USB 0D28:0204).
 pub fn microbit_ports() -> Vec<String> {
-    crate::link::list_ports()
+    amrlab_engine::link::list_ports()
         .into_iter()
         .filter(|p| p.is_microbit)
         .map(|p| p.path)

@@ -5,7 +5,7 @@
 //! obstacles arrive. Positions are in *cell units*: `x = x_m / cell_size_m`, so cell
 //! `(cx, cy)` covers `[cx, cx + 1) x [cy, cy + 1)` and its centre is `(cx + 0.5, cy + 0.5)`.
 
-use crate::grid::Cell;
+use amrlab_engine::grid::Cell;
 
 /// A robot's pose on the grid panel.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -20,7 +20,7 @@ pub struct RobotView {
 
 impl RobotView {
     /// From a pose in metres.
-    pub fn from_pose(p: &crate::robot::Pose, cell_size_m: f64) -> RobotView {
+    pub fn from_pose(p: &amrlab_engine::robot::Pose, cell_size_m: f64) -> RobotView {
         RobotView {
             x: p.x_m / cell_size_m,
             y: p.y_m / cell_size_m,

@@ -5,9 +5,9 @@
 use super::driver::{Control, Runner};
 use super::model::RunModel;
 use super::options::Options;
-use crate::exec::RobotSpec;
-use crate::experiment::results::aggregate;
-use crate::experiment::spec::Experiment;
+use amrlab_engine::exec::RobotSpec;
+use amrlab_engine::experiment::results::aggregate;
+use amrlab_engine::experiment::spec::Experiment;
 use std::cell::Cell as StdCell;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};

@@ -2,8 +2,8 @@
 //! to a plain file name (so `name = "../../x"` or an absolute name stays inside the root),
 //! and the results files written together.
 
-use crate::experiment::report;
-use crate::experiment::results::Results;
+use amrlab_engine::experiment::report;
+use amrlab_engine::experiment::results::Results;
 use std::path::{Path, PathBuf};
 
 /// Longest folder name kept from an experiment name.

@@ -12,8 +12,8 @@
 //! Steps are counted, not timed, so a script gives the same screen on every machine.
 
 use super::input::{Key, from_word};
-use crate::experiment::bounds::MAX_RUNS;
-use crate::ranges::excerpt;
+use amrlab_engine::experiment::bounds::MAX_RUNS;
+use amrlab_engine::ranges::excerpt;
 use std::ops::RangeInclusive;
 
 /// The screen sizes a script may ask for (columns, rows).

@@ -28,7 +28,7 @@ impl TermSignals {
         signal_hook::flag::register(SIGCONT, Arc::clone(&s.resumed))?;
         // The micro:bit link's handlers stop the robots; the console ends itself, after
         // restoring the terminal.
-        crate::link::keep_running_on_signals();
+        amrlab_engine::link::keep_running_on_signals();
         Ok(s)
     }
 

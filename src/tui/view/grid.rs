@@ -8,9 +8,9 @@
 //! 110 x 52 panel at k = 5. Point marks (start, goal, robots, ...) are drawn on top as
 //! characters in both densities.
 
-use crate::grid::{Cell, Grid};
 use crate::tui::overlay::{GridOverlay, heading_arrow, segment_cells};
 use crate::tui::theme;
+use amrlab_engine::grid::{Cell, Grid};
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Style};

@@ -6,10 +6,10 @@
 //! is too narrow whole columns are left out, least important first, and the title says
 //! how many (only the planner names may be shortened, with `…`).
 
-use crate::experiment::metrics::Stat;
-use crate::experiment::paper::Level;
-use crate::experiment::results::{PlannerResult, Results};
 use crate::tui::theme;
+use amrlab_engine::experiment::metrics::Stat;
+use amrlab_engine::experiment::paper::Level;
+use amrlab_engine::experiment::results::{PlannerResult, Results};
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};

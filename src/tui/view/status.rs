@@ -1,7 +1,7 @@
 //! The status bar: runner state, run k/N, speed, backend and link state, seed, elapsed.
 
-use crate::robot::LinkStatus;
 use crate::tui::app::{RunView, speed_label};
+use amrlab_engine::robot::LinkStatus;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Style};
@@ -27,7 +27,7 @@ pub fn link_text(l: &LinkStatus) -> String {
 
 /// `car 0 0.2 s lag 1, car 1 never heard`: each car's last heartbeat (how long ago, how
 /// far behind its commands, its battery where measured).
-pub fn cars_text(cars: &[crate::robot::CarHealth]) -> String {
+pub fn cars_text(cars: &[amrlab_engine::robot::CarHealth]) -> String {
     let each: Vec<String> = cars
         .iter()
         .map(|c| match c.heard_s_ago {
@@ -106,7 +106,7 @@ pub fn render(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::robot::CarHealth;
+    use amrlab_engine::robot::CarHealth;
 
     #[test]
     fn the_link_text_names_each_car_and_its_heartbeat() {

@@ -1,0 +1,268 @@
+//! Range checks of an experiment file: every numeric key against its [`RangeTable`], the
+//! fault pointed at the value itself (`file:line:col`, the dotted key, the range).
+//!
+//! The tables live beside the parameter structs (`ExecutionParams::RANGES`, each planner
+//! kind's `ranges()`); the file-level keys are here. `docs/ranges.md` lists them all
+//! ([`reference`]).
+
+use crate::exec::{ExecutionParams, MicrobitSpec, TrackingSpec};
+use crate::plan::registry::Registry;
+use crate::ranges::{KeyRange, RangeTable, excerpt};
+use std::ops::Range;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+/// Runs per planner, in the file and on the command line.
+pub const MAX_RUNS: u32 = 100_000;
+
+/// The keys at the top of an experiment file, and the tables below it.
+pub const TOP: RangeTable = RangeTable {
+    keys: &[
+        KeyRange::whole("runs", 1, MAX_RUNS as u64, "runs per planner"),
+        KeyRange::above("cell_size_m", 0.0, 100.0, "m"),
+        KeyRange::whole("inflate_cells", 0, 1000, "cells"),
+    ],
+    tables: &[
+        ("execution", &ExecutionParams::RANGES),
+        ("robot", &MicrobitSpec::RANGES),
+        ("tracking", &TrackingSpec::RANGES),
+    ],
+};
+
+/// A `[[dynamic_obstacle]]` table (its `path` cells must lie on the map's free cells).
+pub const OBSTACLE: RangeTable = RangeTable {
+    keys: &[KeyRange::real("speed", 0.0, 10.0, "cells per grid step")],
+    tables: &[],
+};
+
+/// A value outside its range.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct OutOfRange {
+    /// The value's bytes in the file.
+    pub span: Range<usize>,
+    /// The dotted key (`execution.avoid.horizon_s`).
+    pub field: String,
+    pub message: String,
+}
+
+/// Check every numeric key of `text` that has a range. A file that does not parse as
+/// TOML passes here (the typed reading reports it).
+pub(crate) fn check(text: &str, registry: &Registry) -> Result<(), OutOfRange> {
+    let Ok(doc) = DeTable::parse(text) else {
+        return Ok(());
+    };
+    let doc = doc.get_ref();
+    walk(text, doc, &TOP, "")?;
+    for (name, item) in array_tables(doc, "planner") {
+        let kind = match item.get("kind").map(Spanned::get_ref) {
+            Some(DeValue::String(k)) => registry.get(k),
+            _ => None,
+        };
+        if let Some(kind) = kind {
+            walk(text, item, kind.ranges(), name)?;
+        }
+    }
+    for (name, item) in array_tables(doc, "dynamic_obstacle") {
+        walk(text, item, &OBSTACLE, name)?;
+    }
+    Ok(())
+}
+
+/// The tables of the array `key` (`[[planner]]`), each with its field prefix.
+fn array_tables<'a>(
+    doc: &'a DeTable<'a>,
+    key: &'static str,
+) -> Vec<(&'static str, &'a DeTable<'a>)> {
+    match doc.get(key).map(Spanned::get_ref) {
+        Some(DeValue::Array(items)) => items
+            .iter()
+            .filter_map(|v| match v.get_ref() {
+                DeValue::Table(t) => Some((key, t)),
+                _ => None,
+            })
+            .collect(),
+        _ => Vec::new(),
+    }
+}
+
+fn walk(text: &str, table: &DeTable, ranges: &RangeTable, prefix: &str) -> Result<(), OutOfRange> {
+    for (key, value) in table.iter() {
+        let key = key.get_ref().as_ref();
+        let field = if prefix.is_empty() {
+            key.to_string()
+        } else {
+            format!("{prefix}.{key}")
+        };
+        let number = match value.get_ref() {
+            DeValue::Integer(i) => i128::from_str_radix(i.as_str(), i.radix())
+                .ok()
+                .map(|v| v as f64),
+            DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
+            DeValue::Table(t) => {
+                if let Some(sub) = ranges.table(key) {
+                    walk(text, t, sub, &field)?;
+                }
+                continue;
+            }
+            _ => continue,
+        };
+        let (Some(v), Some(range)) = (number, ranges.key(key)) else {
+            continue;
+        };
+        if !range.accepts(v) {
+            let span = value.span();
+            let found = text.get(span.clone()).unwrap_or_default();
+            return Err(OutOfRange {
+                span,
+                field,
+                message: format!(
+                    "{} is out of range; allowed: {}. Use a value in that range (docs/ranges.md lists every key)",
+                    excerpt(found.trim(), 40),
+                    range.describe()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The reference of every range, as the Markdown of `docs/ranges.md`.
+pub fn reference(registry: &Registry) -> String {
+    let mut out = String::from(
+        "# Valid ranges of the experiment keys\n\n\
+         Generated from the range tables in the code (`cargo test --lib ranges_doc` checks\n\
+         this file; `AMRLAB_BLESS=1 cargo test --lib ranges_doc` rewrites it). A value outside\n\
+         its range is refused by `amrlab check` and `amrlab run` with exit code 2, naming the\n\
+         file, line and column of the value, the key and the range. `seed` takes any whole\n\
+         number from 0 (TOML integers end at 2^63 - 1); `start`, `goal` and the cells of a\n\
+         patrol's `path` must be free cells of the map.\n\n",
+    );
+    let mut section = |title: &str, rows: Vec<(String, KeyRange)>| {
+        out.push_str(&format!(
+            "## {title}\n\n| key | valid values |\n| --- | --- |\n"
+        ));
+        for (k, r) in rows {
+            out.push_str(&format!("| `{k}` | {} |\n", r.describe()));
+        }
+        out.push('\n');
+    };
+    section("Experiment file", TOP.flatten(""));
+    section(
+        "`[[dynamic_obstacle]]`",
+        OBSTACLE.flatten("dynamic_obstacle"),
+    );
+    for kind in registry.kinds() {
+        let rows = kind.ranges().flatten("planner");
+        if !rows.is_empty() {
+            section(&format!("`[[planner]] kind = \"{}\"`", kind.kind()), rows);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(text: &str) -> OutOfRange {
+        check(text, &Registry::builtin()).expect_err("out of range")
+    }
+
+    #[test]
+    fn faults_point_at_the_value_and_name_the_dotted_key() {
+        let text = "name = \"x\"\n[execution]\npx_per_cell = 4294967296.0\n";
+        let e = err(text);
+        assert_eq!(e.field, "execution.px_per_cell");
+        assert_eq!(&text[e.span.clone()], "4294967296.0");
+        assert!(e.message.contains("1 <= value <= 100"), "{}", e.message);
+        let e = err("[execution.avoid]\nhorizon_s = 1e300\n");
+        assert_eq!(e.field, "execution.avoid.horizon_s");
+        let e = err("[[planner]]\nkind = \"doql\"\n[planner.ql]\nalpha = 1.5\n");
+        assert_eq!(e.field, "planner.ql.alpha");
+        let e = err("[[planner]]\nkind = \"ql\"\ngamma = -1\n");
+        assert_eq!(e.field, "planner.gamma");
+        let e = err("[[dynamic_obstacle]]\npath = [[1, 1]]\nspeed = 1e18\n");
+        assert_eq!(e.field, "dynamic_obstacle.speed");
+        assert_eq!(err("inflate_cells = 4294967297\n").field, "inflate_cells");
+        assert_eq!(err("runs = 4294967295\n").field, "runs");
+    }
+
+    #[test]
+    fn values_in_range_and_unknown_kinds_pass() {
+        let ok = "runs = 3\n[execution]\npacing = 0\n[[planner]]\nkind = \"nope\"\nalpha = 9\n";
+        assert_eq!(check(ok, &Registry::builtin()), Ok(()));
+        assert_eq!(check("not = [toml", &Registry::builtin()), Ok(()));
+    }
+
+    /// Every numeric key of every parameter struct has a range, and every default is in it.
+    #[test]
+    fn every_numeric_key_has_a_range_that_holds_its_default() {
+        fn leaves(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, f64)>) {
+            match v {
+                serde_json::Value::Number(n) => out.push((prefix.to_string(), n.as_f64().unwrap())),
+                serde_json::Value::Object(m) => {
+                    for (k, v) in m {
+                        leaves(&format!("{prefix}.{k}"), v, out);
+                    }
+                }
+                _ => {}
+            }
+        }
+        let check_struct = |value: serde_json::Value, table: &RangeTable, name: &str| {
+            let mut found = Vec::new();
+            leaves(name, &value, &mut found);
+            let known = table.flatten(name);
+            let missing: Vec<&String> = found
+                .iter()
+                .filter(|(key, _)| !known.iter().any(|(k, _)| k == key))
+                .map(|(key, _)| key)
+                .collect();
+            assert!(missing.is_empty(), "keys without a range: {missing:?}");
+            for (key, default) in found {
+                let (_, r) = known.iter().find(|(k, _)| *k == key).unwrap();
+                assert!(
+                    r.accepts(default),
+                    "{key}: default {default} outside {}",
+                    r.describe()
+                );
+            }
+        };
+        fn json<T: serde::Serialize>(v: &T) -> serde_json::Value {
+            serde_json::to_value(v).unwrap()
+        }
+        check_struct(
+            json(&ExecutionParams::default()),
+            &ExecutionParams::RANGES,
+            "execution",
+        );
+        check_struct(
+            json(&MicrobitSpec::default()),
+            &MicrobitSpec::RANGES,
+            "robot",
+        );
+        check_struct(
+            json(&TrackingSpec::default()),
+            &TrackingSpec::RANGES,
+            "tracking",
+        );
+        let reg = Registry::builtin();
+        for kind in reg.kinds() {
+            let config = kind.configure(toml::Table::new()).unwrap();
+            check_struct(config.params(), kind.ranges(), "planner");
+        }
+    }
+
+    #[test]
+    fn ranges_doc_is_up_to_date() {
+        let want = reference(&Registry::builtin());
+        let path = crate::repo_file("docs/ranges.md");
+        if std::env::var_os("AMRLAB_BLESS").is_some() {
+            std::fs::write(&path, &want).unwrap();
+        }
+        let have = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            have == want,
+            "docs/ranges.md is out of date; run `AMRLAB_BLESS=1 cargo test --lib ranges_doc`"
+        );
+    }
+}

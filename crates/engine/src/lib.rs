@@ -1,0 +1,42 @@
+//! amrlab's engine: Q-learning path-planning experiments for mobile robots (Low, Ong &
+//! Low) without any screen. The console and the command line (the `amrlab` crate) sit on
+//! top; nothing here draws or parses arguments.
+
+pub mod control;
+pub mod exec;
+pub mod experiment;
+pub mod files;
+pub mod grid;
+pub mod link;
+pub mod optim;
+pub mod plan;
+pub mod ranges;
+pub mod robot;
+pub mod vision;
+
+/// The portable seeded generator every run uses: identical streams on every machine.
+pub type Rng = rand_chacha::ChaCha8Rng;
+
+/// CPU time of the calling thread, in seconds. Planning time is CPU time so that parallel
+/// runs on a loaded machine do not inflate each other.
+pub fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes only into the timespec we pass it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return 0.0;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// A file of the repository (maps, experiments, test data, docs) for the unit tests, which
+/// cargo runs from this crate's folder, two below the repository's root.
+#[cfg(test)]
+pub(crate) fn repo_file(relative: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(relative)
+}

@@ -1,0 +1,273 @@
+//! The execution level through the runner: planner rows in any order give each planner
+//! the same results; every run is executed; a planner kind of this test crate runs through
+//! the registry without touching experiment/, tui/ or cli/; a cancelled run returns what
+//! finished.
+
+use amrlab_engine::Rng;
+use amrlab_engine::experiment::report::json;
+use amrlab_engine::experiment::results::Results;
+use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};
+use amrlab_engine::experiment::spec;
+use amrlab_engine::grid::Cell;
+use amrlab_engine::plan::registry::{Registry, kind};
+use amrlab_engine::plan::{Episode, GridWorld, Plan, Planner, PlannerParams};
+use serde_json::Value;
+use std::ops::ControlFlow;
+use std::path::Path;
+
+fn opts() -> RunOptions {
+    RunOptions {
+        threads: 2,
+        ..RunOptions::default()
+    }
+}
+
+/// `value` with every key containing "time" removed (CPU and wall timings).
+fn without_times(value: &Value) -> Value {
+    match value {
+        Value::Object(m) => Value::Object(
+            m.iter()
+                .filter(|(k, _)| !k.contains("time"))
+                .map(|(k, v)| (k.clone(), without_times(v)))
+                .collect(),
+        ),
+        Value::Array(a) => Value::Array(a.iter().map(without_times).collect()),
+        other => other.clone(),
+    }
+}
+
+fn planner_json(res: &Results, name: &str) -> Value {
+    let all: Value = serde_json::from_str(&json::to_string(res)).expect("JSON");
+    let p = all["planners"]
+        .as_array()
+        .expect("planners")
+        .iter()
+        .find(|p| p["name"] == name)
+        .expect("the planner")
+        .clone();
+    without_times(&p)
+}
+
+#[test]
+fn swapping_planner_rows_changes_no_planners_results() {
+    let file = Path::new("experiments/paper-dynamic.toml");
+    let text = std::fs::read_to_string(file).expect("paper-dynamic");
+    let ql = "[[planner]]\nname = \"QL\"\nkind = \"ql\"\n\n";
+    let doql = "[[planner]]\nname = \"DOQL\"\nkind = \"doql\"\n\n";
+    assert!(
+        text.contains(&format!("{ql}{doql}")),
+        "the rows as expected"
+    );
+    let swapped = text.replace(&format!("{ql}{doql}"), &format!("{doql}{ql}"));
+    let mut a = spec::parse(file, &text).expect("parses");
+    let mut b = spec::parse(file, &swapped).expect("parses swapped");
+    a.runs = 4;
+    b.runs = 4;
+    assert_eq!(b.planners[0].name, "DOQL");
+    let (ra, rb) = (run(&a, &opts(), &Quiet), run(&b, &opts(), &Quiet));
+    for name in ["QL", "DOQL"] {
+        assert_eq!(planner_json(&ra, name), planner_json(&rb, name), "{name}");
+    }
+    // The rows differ by what the planners do online, not by their streams alone.
+    let modes = |res: &Results, name: &str| -> u32 {
+        res.planners
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| {
+                p.runs
+                    .iter()
+                    .map(|r| r.execution.as_ref().expect("executed").decisions.distortion)
+                    .sum()
+            })
+            .expect("planner")
+    };
+    assert_eq!(modes(&ra, "QL"), 0);
+    assert!(modes(&ra, "DOQL") > 0, "DOQL never distorted");
+}
+
+/// The execution record of every run of `name`, timings removed.
+fn executions(res: &Results, name: &str) -> Vec<Value> {
+    planner_json(res, name)["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| r["execution"].clone())
+        .collect()
+}
+
+#[test]
+fn doql_without_its_distortion_drives_differently() {
+    // The ablation of DOQL's distortion mode: kappa = 0 leaves the learned values as
+    // they are, so the same runs must drive other ways (or the mode did nothing).
+    let file = Path::new("experiments/paper-dynamic.toml");
+    let text = std::fs::read_to_string(file).expect("paper-dynamic");
+    let doql = "[[planner]]\nname = \"DOQL\"\nkind = \"doql\"\n";
+    assert!(text.contains(doql), "the DOQL row as expected");
+    let flat = text.replace(doql, &format!("{doql}kappa = 0.0\n"));
+    let mut a = spec::parse(file, &text).expect("parses");
+    let mut b = spec::parse(file, &flat).expect("parses without distortion");
+    a.runs = 4;
+    b.runs = 4;
+    let (ra, rb) = (run(&a, &opts(), &Quiet), run(&b, &opts(), &Quiet));
+    let (with, without) = (executions(&ra, "DOQL"), executions(&rb, "DOQL"));
+    assert_eq!(with.len(), 4);
+    let changed = with.iter().zip(&without).filter(|(x, y)| x != y).count();
+    assert!(changed > 0, "kappa = 0 changed no execution");
+    // QL's rows saw no change at all: nothing but DOQL's parameter moved.
+    assert_eq!(executions(&ra, "QL"), executions(&rb, "QL"));
+}
+
+#[test]
+fn every_run_is_executed_and_a_run_without_a_plan_fails_as_no_plan() {
+    // QL with too few episodes fails to plan in some runs.
+    let file = Path::new("experiments/paper-static.toml");
+    let text = std::fs::read_to_string(file).expect("paper-static");
+    let text = text.replacen("kind = \"ql\"\n", "kind = \"ql\"\nmax_episodes = 40\n", 1);
+    let mut exp = spec::parse(file, &text).expect("parses");
+    exp.runs = 6;
+    let res = run(&exp, &opts(), &Quiet);
+    let ql = &res.planners[0];
+    assert_eq!(ql.name, "QL");
+    let failed = ql.runs.iter().filter(|r| !r.planning.success).count();
+    assert!(failed > 0, "QL planned every run with 40 episodes");
+    let summary = &ql.execution.as_ref().expect("executed").summary;
+    assert_eq!(summary.executed, 6);
+    assert_eq!(summary.drove as usize, 6 - failed);
+    for r in ql.runs.iter().filter(|r| !r.planning.success) {
+        let why = r
+            .execution
+            .as_ref()
+            .unwrap()
+            .failure
+            .as_ref()
+            .unwrap()
+            .to_string();
+        assert!(why.starts_with("no plan: "), "{why}");
+    }
+    let ok = ql
+        .runs
+        .iter()
+        .filter(|r| r.execution.as_ref().unwrap().success)
+        .count();
+    assert!((summary.success_rate - ok as f64 / 6.0).abs() < 1e-12);
+}
+
+/// A planner of this crate: straight toward the goal along the row, then the column.
+#[derive(Debug, Clone, PartialEq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+struct LParams {
+    column_first: bool,
+}
+
+struct LPlanner(LParams);
+
+impl Planner for LPlanner {
+    fn learn(
+        &mut self,
+        w: &GridWorld,
+        _: &mut Rng,
+        _: &mut dyn FnMut(Episode) -> ControlFlow<()>,
+    ) -> Plan {
+        let (s, g) = (w.start, w.goal);
+        let step = |a: i32, b: i32| if b >= a { 1 } else { -1 };
+        let mut path = vec![s];
+        let mut c = s;
+        let mut column = self.0.column_first;
+        for _ in 0..2 {
+            if column {
+                while c.y != g.y {
+                    c = Cell::new(c.x, c.y + step(c.y, g.y));
+                    path.push(c);
+                }
+            } else {
+                while c.x != g.x {
+                    c = Cell::new(c.x + step(c.x, g.x), c.y);
+                    path.push(c);
+                }
+            }
+            column = !column;
+        }
+        let success = c == g && path.iter().all(|&p| w.grid.is_free(p));
+        Plan {
+            path,
+            success,
+            episodes: 0,
+            failure: (!success).then(|| "the L route crosses an obstacle".into()),
+        }
+    }
+}
+
+impl PlannerParams for LParams {
+    fn build(&self, _trace: bool) -> Box<dyn Planner> {
+        Box::new(LPlanner(self.clone()))
+    }
+}
+
+#[test]
+fn a_planner_of_another_crate_runs_through_the_registry() {
+    let registry =
+        Registry::builtin().with(kind::<LParams>("lroute", "L", "row then column, or back"));
+    let dir = std::env::temp_dir().join(format!("amrlab-registry-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("open.map"), "type octile\nheight 8\nwidth 12\nmap\n............\n............\n............\n............\n............\n............\n............\n............\n").unwrap();
+    let toml = "name = \"l\"\nmap = \"open.map\"\nstart = [1, 1]\ngoal = [10, 6]\nruns = 2\n\n\
+                [[planner]]\nkind = \"lroute\"\ncolumn_first = true\n\n\
+                [[planner]]\nkind = \"astar\"\n\n[execution]\n";
+    let file = dir.join("l.toml");
+    let exp = spec::parse_with(&registry, &file, toml).expect("the registry knows lroute");
+    assert_eq!(exp.planners[0].name, "L");
+    let res = run(&exp, &opts(), &Quiet);
+    let l = &res.planners[0];
+    assert_eq!(l.kind, "lroute");
+    assert_eq!(l.params["column_first"], true);
+    assert_eq!(l.planning.success_rate, 1.0);
+    assert!(l.runs.iter().all(|r| r.execution.as_ref().unwrap().success));
+    // The built-in loader does not know it, and says what it knows.
+    let err = spec::parse(&file, toml).unwrap_err().to_string();
+    assert!(err.contains("unknown planner kind `lroute`"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_cancelled_run_returns_what_finished() {
+    let mut exp = spec::load(Path::new("experiments/paper-static.toml")).expect("loads");
+    exp.runs = 3;
+    let o = RunOptions {
+        threads: 1,
+        ..RunOptions::default()
+    };
+    o.cancel.cancel();
+    let res = run(&exp, &o, &Quiet);
+    assert!(!res.complete);
+    assert_eq!(res.records().count(), 0);
+}
+
+#[test]
+fn the_bounded_wait_takes_the_other_door_where_waiting_never_ends() {
+    // A patrol as fast as the robot runs lengthwise through the door on the short way.
+    let file = Path::new("experiments/generalisation/dyn-door.toml");
+    let mut exp = spec::load(file).expect("dyn-door");
+    exp.runs = 4;
+    let params = exp.execution.as_mut().expect("[execution]");
+    params.time_limit_s = 40.0;
+    let bounded = run(&exp, &opts(), &Quiet);
+    exp.execution.as_mut().unwrap().max_wait_s = 0.0;
+    let for_ever = run(&exp, &opts(), &Quiet);
+    let mut stuck = 0;
+    for (a, b) in bounded.planners.iter().zip(&for_ever.planners) {
+        for (ra, rb) in a.runs.iter().zip(&b.runs) {
+            let (ea, eb) = (
+                ra.execution.as_ref().unwrap(),
+                rb.execution.as_ref().unwrap(),
+            );
+            assert!(ea.success, "{} run {}: {:?}", a.name, ra.run, ea.failure);
+            match eb.failure.as_ref().map(ToString::to_string).as_deref() {
+                None => {}
+                Some("target not reached within the time limit") => stuck += 1,
+                Some(other) => panic!("{} run {}: {other}", b.name, rb.run),
+            }
+        }
+    }
+    // Without the bound, a robot whose patrol never leaves the door stands for ever.
+    assert!(stuck > 0, "no run deadlocked without the bounded wait");
+}

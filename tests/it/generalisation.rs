@@ -1,0 +1,165 @@
+//! The planners on maps nobody tuned them on: the static generalisation set
+//! (`maps/generalisation/`: designed start/goal pairs across each trap, then random ones,
+//! optimal lengths from an independent Dijkstra, tools/make_generalisation.py), every
+//! bundled map's scenario, and Moving AI's arena.
+
+use amrlab_engine::Rng;
+use amrlab_engine::experiment::scen::{ScenOptions, ScenPlanner, run_scenario};
+use amrlab_engine::grid::read_scen;
+use amrlab_engine::plan::dmmtql::{Dmmtql, DmmtqlParams};
+use amrlab_engine::plan::{GridWorld, Planner};
+use rand::SeedableRng;
+use std::path::{Path, PathBuf};
+
+fn generalisation_scenarios() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/generalisation");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .expect("maps/generalisation exists")
+        .map(|e| e.expect("a directory entry").path())
+        .filter(|p| p.to_string_lossy().ends_with(".map.scen"))
+        .collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn the_generalisation_set_has_ten_maps() {
+    let names: Vec<String> = generalisation_scenarios()
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 10, "{names:?}");
+    for name in [
+        "u-trap",
+        "cul-de-sacs",
+        "bug-trap",
+        "pockets",
+        "comb",
+        "spiral",
+        "rooms",
+    ] {
+        assert!(names.iter().any(|n| n.starts_with(name)), "{name}");
+    }
+}
+
+#[test]
+fn dmmtql_solves_every_problem_near_the_optimum() {
+    let mut scens = generalisation_scenarios();
+    scens.extend(
+        [
+            "maps/static-37x29.map.scen",
+            "maps/dynamic-37x29.map.scen",
+            "maps/fig1-20x20.map.scen",
+            "maps/movingai/arena.map.scen",
+        ]
+        .map(PathBuf::from),
+    );
+    for scen in &scens {
+        let r = run_scenario(
+            scen,
+            &ScenOptions::new(ScenPlanner::of("dmmtql").unwrap()),
+            &mut |_, _| {},
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(r.solved, r.problems, "{}: {}", scen.display(), r.table());
+        let ratio = r.mean_length_ratio.expect("solved problems have a ratio");
+        assert!(
+            (1.0 - 1e-6..=1.05).contains(&ratio),
+            "{}: mean ratio {ratio}",
+            scen.display()
+        );
+    }
+}
+
+/// With alpha = 0 the table never learns and its greedy roll-out is the distance
+/// metric's walk: on the first (designed) problem of each trap map it must fail or be
+/// longer than with learning, on at least three quarters of the maps.
+#[test]
+fn without_learning_the_plan_is_worse_on_most_trap_maps() {
+    let mut worse = 0;
+    let scens = generalisation_scenarios();
+    for scen in &scens {
+        let s = read_scen(scen).unwrap();
+        let grid = s.load_map().unwrap();
+        let p = &s.problems[0];
+        let world = GridWorld::new(grid, p.start, p.goal);
+        let run = |alpha: f64| {
+            let params = DmmtqlParams {
+                alpha,
+                ..DmmtqlParams::default()
+            };
+            Dmmtql::new(params).learn(
+                &world,
+                &mut Rng::seed_from_u64(1),
+                &mut amrlab_engine::plan::keep_learning,
+            )
+        };
+        let (learned, inert) = (run(1.0), run(0.0));
+        assert!(learned.success, "{}", scen.display());
+        if !inert.success || inert.length() > learned.length() + 1e-9 {
+            worse += 1;
+        }
+    }
+    assert!(
+        4 * worse >= 3 * scens.len(),
+        "worse on {worse} of {}",
+        scens.len()
+    );
+}
+
+#[test]
+fn bundled_scenarios_agree_with_astar() {
+    let mut scens: Vec<PathBuf> = [
+        "maps/static-37x29.map.scen",
+        "maps/dynamic-37x29.map.scen",
+        "maps/fig1-20x20.map.scen",
+    ]
+    .map(PathBuf::from)
+    .to_vec();
+    scens.extend(generalisation_scenarios());
+    for scen in &scens {
+        let r = run_scenario(
+            scen,
+            &ScenOptions::new(ScenPlanner::astar()),
+            &mut |_, _| {},
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            (r.solved, r.mismatches),
+            (r.problems, 0),
+            "{}",
+            scen.display()
+        );
+    }
+}
+
+#[test]
+fn every_static_generalisation_experiment_loads_on_its_first_problem() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/generalisation");
+    let scens = generalisation_scenarios();
+    for scen in &scens {
+        let name = scen.file_name().unwrap().to_string_lossy();
+        let name = name.trim_end_matches(".map.scen");
+        let file = dir.join(format!("static-{name}.toml"));
+        let e = amrlab_engine::experiment::spec::load(&file).unwrap_or_else(|e| panic!("{e}"));
+        let first = &read_scen(scen).unwrap().problems[0];
+        assert_eq!(
+            (e.world.start, e.world.goal),
+            (first.start, first.goal),
+            "{name}"
+        );
+        let names: Vec<&str> = e.planners.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "QL",
+                "DMMTQL",
+                "DMMTQL alpha 0",
+                "DMMTQL no metric",
+                "DMMTQL no target",
+                "A*"
+            ],
+            "{name}"
+        );
+    }
+}

@@ -12,6 +12,7 @@ pub mod optim;
 pub mod plan;
 pub mod ranges;
 pub mod robot;
+pub mod text;
 pub mod vision;
 
 /// The portable seeded generator every run uses: identical streams on every machine.

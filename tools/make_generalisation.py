@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
-"""Write the static generalisation maps (maps/generalisation/*.map) and their scenarios.
+"""Write generalisation maps (maps/generalisation/*.map) and their scenarios.
 
-Each map is a layout that a distance-guided planner finds hard: U-traps, cul-de-sacs, a
-bug trap, pockets, a comb, a spiral, a zigzag, rooms, a maze, an open field. Every
-scenario lists designed start/goal pairs that cross the trap first, then random pairs;
+The static maps are layouts that a distance-guided planner finds hard: U-traps,
+cul-de-sacs, a bug trap, pockets, a comb, a spiral, a zigzag, rooms, a maze, an open
+field. The dynamic ones (`dyn-*`) are the rooms, corridors and aisles that the patrols of
+experiments/generalisation/dyn-*.toml drive in; their first designed pair is the
+experiment's start and goal. Every scenario lists designed start/goal pairs first (across
+the trap, or the experiment's), then random pairs;
 optimal lengths come from the Dijkstra of tools/make_scen.py (octile, no corner
 cutting), independent of amrlab's A*. Deterministic: `tools/make_generalisation.py`
 rewrites the same files.
@@ -180,9 +183,53 @@ def open_field():
     return m, [((2, 2), (45, 45)), ((2, 45), (45, 2)), ((2, 24), (45, 24)), ((24, 2), (24, 45))]
 
 
+def corridor_pockets():
+    m = Map(42, 20)
+    # A 3-cell corridor (rows 8-10): a robot and a patrol on its centre row cannot pass
+    # (0.10 m apart at most, the sum of their radii), so the robot must duck into a 3 x 3
+    # side pocket, alternately north and south, whose far rows are 3 and 4 cells (0.15 and
+    # 0.20 m at 0.05 m a cell) off the centre row.
+    m.block(0, 0, 41, 19)
+    m.clear(0, 8, 41, 10)
+    for k, x in enumerate((8, 16, 24, 32)):
+        if k % 2 == 0:
+            m.clear(x, 5, x + 2, 7)
+        else:
+            m.clear(x, 11, x + 2, 13)
+    return m, [((1, 9), (40, 9)), ((40, 9), (1, 9)), ((9, 6), (33, 12))]
+
+
+def door_sweep():
+    m = Map(36, 24)
+    # Two rooms joined by one 3-cell door (rows 11-13 of the wall at column 18); no other
+    # way round, and a diagonal patrol line through the door's middle cell.
+    m.block(18, 0, 18, 23)
+    m.clear(18, 11, 18, 13)
+    return m, [((3, 12), (33, 12)), ((33, 12), (3, 12)), ((3, 3), (33, 21))]
+
+
+def open_room():
+    m = Map(40, 24)
+    # One open room: what is hard is the traffic of five patrols, not the walls.
+    return m, [((2, 12), (37, 12)), ((37, 12), (2, 12)), ((2, 2), (37, 21))]
+
+
+def warehouse():
+    m = Map(43, 28)
+    # Shelf blocks 7 x 2 in a 4 x 5 array: five main aisles (3 cells, east-west) and five
+    # cross aisles (3 cells, north-south, the outer two along the walls).
+    for i in range(4):
+        for j in range(5):
+            x, y = 3 + 10 * i, 3 + 5 * j
+            m.block(x, y, x + 6, y + 1)
+    return m, [((1, 1), (41, 26)), ((41, 26), (1, 1)), ((41, 1), (1, 26))]
+
+
 MAPS = [('u-trap', u_trap), ('cul-de-sacs', cul_de_sacs), ('bug-trap', bug_trap),
         ('pockets', pockets), ('comb', comb), ('spiral', spiral), ('zigzag', zigzag),
-        ('rooms', rooms), ('maze', maze), ('open-field', open_field)]
+        ('rooms', rooms), ('maze', maze), ('open-field', open_field),
+        ('dyn-corridor-pockets-42x20', corridor_pockets), ('dyn-door-sweep-36x24', door_sweep),
+        ('dyn-open-40x24', open_room), ('dyn-warehouse-43x28', warehouse)]
 RANDOM_PAIRS = 4
 
 

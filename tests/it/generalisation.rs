@@ -11,23 +11,37 @@ use amrlab_engine::plan::{GridWorld, Planner};
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 
+/// Every scenario of `maps/generalisation/`, the dynamic layouts' (`dyn-*`) included.
 fn generalisation_scenarios() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("maps/generalisation");
+    sorted_files("maps/generalisation", ".map.scen")
+}
+
+/// The static maps' scenarios: the traps.
+fn static_scenarios() -> Vec<PathBuf> {
+    generalisation_scenarios()
+        .into_iter()
+        .filter(|p| !file_name(p).starts_with("dyn-"))
+        .collect()
+}
+
+fn sorted_files(dir: &str, suffix: &str) -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .expect("maps/generalisation exists")
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .map(|e| e.expect("a directory entry").path())
-        .filter(|p| p.to_string_lossy().ends_with(".map.scen"))
+        .filter(|p| file_name(p).ends_with(suffix))
         .collect();
     files.sort();
     files
 }
 
+fn file_name(p: &Path) -> String {
+    p.file_name().unwrap().to_string_lossy().into_owned()
+}
+
 #[test]
 fn the_generalisation_set_has_ten_maps() {
-    let names: Vec<String> = generalisation_scenarios()
-        .iter()
-        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
-        .collect();
+    let names: Vec<String> = static_scenarios().iter().map(|p| file_name(p)).collect();
     assert_eq!(names.len(), 10, "{names:?}");
     for name in [
         "u-trap",
@@ -44,7 +58,7 @@ fn the_generalisation_set_has_ten_maps() {
 
 #[test]
 fn dmmtql_solves_every_problem_near_the_optimum() {
-    let mut scens = generalisation_scenarios();
+    let mut scens = static_scenarios();
     scens.extend(
         [
             "maps/static-37x29.map.scen",
@@ -77,7 +91,7 @@ fn dmmtql_solves_every_problem_near_the_optimum() {
 #[test]
 fn without_learning_the_plan_is_worse_on_most_trap_maps() {
     let mut worse = 0;
-    let scens = generalisation_scenarios();
+    let scens = static_scenarios();
     for scen in &scens {
         let s = read_scen(scen).unwrap();
         let grid = s.load_map().unwrap();
@@ -136,7 +150,7 @@ fn bundled_scenarios_agree_with_astar() {
 #[test]
 fn every_static_generalisation_experiment_loads_on_its_first_problem() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/generalisation");
-    let scens = generalisation_scenarios();
+    let scens = static_scenarios();
     for scen in &scens {
         let name = scen.file_name().unwrap().to_string_lossy();
         let name = name.trim_end_matches(".map.scen");

@@ -1,11 +1,15 @@
 //! The planners on maps nobody tuned them on: the static generalisation set
 //! (`maps/generalisation/`: designed start/goal pairs across each trap, then random ones,
 //! optimal lengths from an independent Dijkstra, tools/make_generalisation.py), every
-//! bundled map's scenario, and Moving AI's arena.
+//! bundled map's scenario, and Moving AI's arena; and the dynamic layouts'
+//! experiments (`experiments/generalisation/dyn-*.toml`), each with a patrol on its route.
 
 use amrlab_engine::Rng;
+use amrlab_engine::exec::ExecutionParams;
 use amrlab_engine::experiment::scen::{ScenOptions, ScenPlanner, run_scenario};
-use amrlab_engine::grid::read_scen;
+use amrlab_engine::experiment::spec;
+use amrlab_engine::grid::{Cell, read_scen};
+use amrlab_engine::plan::astar::AStar;
 use amrlab_engine::plan::dmmtql::{Dmmtql, DmmtqlParams};
 use amrlab_engine::plan::{GridWorld, Planner};
 use rand::SeedableRng;
@@ -176,4 +180,68 @@ fn every_static_generalisation_experiment_loads_on_its_first_problem() {
             "{name}"
         );
     }
+}
+
+/// The nearest a patrol's track comes to `route`, in cells (Chebyshev).
+fn track_gap(track: &[Cell], route: &[Cell]) -> i32 {
+    track
+        .iter()
+        .flat_map(|t| route.iter().map(|r| t.chebyshev(*r)))
+        .min()
+        .unwrap_or(i32::MAX)
+}
+
+/// A dynamic layout is only a test of the execution level if a patrol meets the robot:
+/// one patrol's line at most two cells from the A* route, so a layout whose patrols all
+/// drive where the robot never goes fails here rather than passing every run.
+#[test]
+fn every_generalisation_experiment_loads_and_each_dynamic_one_has_a_patrol_on_its_route() {
+    let files = sorted_files("experiments/generalisation", ".toml");
+    let mut dynamic = 0;
+    for file in &files {
+        let e = spec::load(file).unwrap_or_else(|e| panic!("{e}"));
+        let name = file_name(file);
+        if !name.starts_with("dyn-") {
+            assert!(
+                e.obstacles.is_empty(),
+                "{name}: a static layout with patrols"
+            );
+            continue;
+        }
+        dynamic += 1;
+        assert!(!e.obstacles.is_empty(), "{name}: no patrol");
+        let planners: Vec<&str> = e.planners.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            (planners, e.planners[e.reference].name.as_str()),
+            (vec!["QL", "DOQL"], "DOQL"),
+            "{name}"
+        );
+        assert_eq!(e.cell_size_m, 0.05, "{name}");
+        assert_eq!(
+            e.execution,
+            Some(ExecutionParams::default()),
+            "{name}: [execution] with its defaults only"
+        );
+        let w = &e.world;
+        let (length, route) = AStar::new(w.grid.len())
+            .search(&w.transitions, &w.grid, w.start, w.goal)
+            .expect("load checked that the goal is reachable");
+        assert_eq!(length, e.optimal_length, "{name}");
+        let gaps: Vec<i32> = e
+            .obstacles
+            .iter()
+            .map(|o| track_gap(&o.track(), &route))
+            .collect();
+        assert!(
+            gaps.iter().any(|&g| g <= 2),
+            "{name}: every patrol more than two cells from the A* route (gaps {gaps:?})"
+        );
+        // A dynamic map with a scenario starts it with the experiment's problem.
+        let scen = e.map_path.with_extension("map.scen");
+        if scen.exists() {
+            let first = &read_scen(&scen).unwrap().problems[0];
+            assert_eq!((first.start, first.goal), (w.start, w.goal), "{name}");
+        }
+    }
+    assert!(dynamic >= 14, "{dynamic} dynamic layouts");
 }

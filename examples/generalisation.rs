@@ -1,114 +1,83 @@
-//! generalisation: the execution level's rules judged on the whole generalisation set
-//! (docs/algorithms.md, "Execution: what each rule buys").
+//! generalisation: the execution level judged on the whole generalisation set
+//! (docs/algorithms.md, "Execution: measured").
 //!
 //! Runs every experiment of `experiments/generalisation/` with dynamic obstacles (and
-//! paper-dynamic) over several seeds, for each variant of the rules (one rule switched off
-//! at a time), and prints one table per variant: planning and execution success over all
-//! runs per planner, and the execution failures by reason.
+//! paper-dynamic) over several seeds, for each variant (a controller, a prediction, a
+//! component switched off: each a few lines of TOML laid over the experiment file, the
+//! way a user would write them), and prints one table per variant: planning and execution
+//! success over all runs per planner, and the execution failures by reason.
 //!
 //! ```text
-//! cargo run --release --example generalisation -- [--seeds 1,2,3] [--runs N]
+//! cargo run --release --example generalisation -- [--seeds 1,2,3 | --seeds 1..12] [--runs N]
 //!     [--variant NAME]... [--doql 'key = value, ...'] [--failures] [--list] [EXP.toml ...]
 //! ```
 //!
 //! `--failures` also lists every failed execution (experiment, seed, planner, run, time,
 //! reason), to trace one with `amrlab run ... --trace`.
 
-use amrlab_engine::exec::ExecutionParams;
 use amrlab_engine::experiment::results::Results;
 use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};
 use amrlab_engine::experiment::spec;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-const USAGE: &str = "usage: generalisation [--seeds 1,2,3] [--runs N] [--variant NAME]... \
-[--doql 'key = value, ...'] [--failures] [--list] [EXP.toml ...]
+const USAGE: &str = "usage: generalisation [--seeds 1,2,3 | --seeds A..B] [--runs N] [--variant NAME]... \
+[--doql 'key = value, ...'] [--exec 'key = value, ...'] [--overlay TOML] [--failures] [--list] [EXP.toml ...]
   (run from the repository root; without files: experiments/generalisation/dyn-*.toml and
   experiments/paper-dynamic.toml; without --variant: every variant, see --list)";
 
-type Tweak = fn(&mut ExecutionParams);
-
-/// The rule variants: (name, what it switches off, the change).
-const VARIANTS: &[(&str, &str, Tweak)] = &[
-    ("all", "every rule as shipped", |_| {}),
-    ("no-lines", "patrols predicted at constant velocity", |p| {
-        p.avoid.predict_along_lines = false
-    }),
-    ("no-smooth", "zigzag smoothing off", |p| {
-        p.smooth_zigzags = false
-    }),
-    ("no-guard", "command guard off", |p| p.guard_s = 0.0),
-    ("guard-0.3s", "command guard horizon 0.3 s (not 0.1)", |p| {
-        p.guard_s = 0.3
-    }),
+/// The variants: (name, what it is, TOML tables laid over the experiment, keys written
+/// into DOQL's `[[planner]]` table).
+const VARIANTS: &[(&str, &str, &str, &str)] = &[
     (
-        "guard-0.05s",
-        "command guard horizon 0.05 s, one tick",
-        |p| p.guard_s = 0.05,
-    ),
-    ("static-guard", "command guard for static cells only", |p| {
-        p.guard_patrols = false
-    }),
-    (
-        "guard-entry",
-        "guard refuses entering rho only, not closer",
-        |p| p.guard_closer = false,
+        "cone",
+        "the defaults: cone controller, observed prediction",
+        "",
+        "",
     ),
     (
-        "no-touch",
-        "nothing clear: rank by rho's conflict only",
-        |p| p.avoid.touch_fallback = false,
+        "cone-lines",
+        "cone controller, prediction along the patrols' known lines",
+        "[execution.prediction]\nkind = \"lines\"\n",
+        "",
     ),
-    ("rho-only", "no-touch and guard-entry together", |p| {
-        p.avoid.touch_fallback = false;
-        p.guard_closer = false
-    }),
-    ("no-rejoin", "rejoin aim off", |p| {
-        p.rejoin_lookahead_m = 0.0
-    }),
-    ("no-avoid", "collision-cone avoidance off", |p| {
-        p.avoid.enabled = false
-    }),
     (
-        "no-footprint",
-        "planner sees patrol centre cells only",
-        |p| p.footprint = false,
+        "dwa",
+        "dynamic-window controller, observed prediction",
+        "[execution.controller]\nkind = \"dwa\"\n",
+        "",
     ),
-    ("no-wait-bound", "wait for ever", |p| p.max_wait_s = 0.0),
-    ("still-wait", "the wait counts standing still only", |p| {
-        p.wait_without_progress = false
-    }),
-    ("no-veto", "planner route changes never refused", |p| {
-        p.veto_s = 0.0
-    }),
-    ("margin-5cm", "safety margin 0.05 m", |p| {
-        p.avoid.safety_margin_m = 0.05
-    }),
-    ("horizon-3s", "prediction horizon 3 s", |p| {
-        p.avoid.horizon_s = 3.0
-    }),
-    ("horizon-1s", "prediction horizon 1 s", |p| {
-        p.avoid.horizon_s = 1.0
-    }),
+    (
+        "dwa-lines",
+        "dynamic-window controller, prediction along the known lines",
+        "[execution.controller]\nkind = \"dwa\"\n[execution.prediction]\nkind = \"lines\"\n",
+        "",
+    ),
+    (
+        "no-avoid",
+        "the cone's avoidance off (range_m = 0)",
+        "[execution.controller]\nrange_m = 0\n",
+        "",
+    ),
+    (
+        "no-recovery",
+        "recovery off (wait for ever, never back off)",
+        "[execution.recovery]\nmax_wait_s = 0\nbackoff_cells = 0\n",
+        "",
+    ),
+    (
+        "no-smooth",
+        "the route drawn through every cell centre (follow.smooth_m = 0)",
+        "[execution.follow]\nsmooth_m = 0\n",
+        "",
+    ),
+    (
+        "kappa-0",
+        "DOQL's distortion off (kappa = 0)",
+        "",
+        "kappa = 0",
+    ),
 ];
-
-/// Variants of DOQL's own parameters: (name, what it switches off, keys written into its
-/// `[[planner]]` table, as `--doql` writes them).
-const DOQL_VARIANTS: &[(&str, &str, &str)] = &[(
-    "hazard-straight",
-    "DOQL judges a move straight on past its cell",
-    "hazard_along_route = false",
-)];
-
-/// Every variant: (name, what, the execution change, DOQL's keys).
-fn every_variant() -> Vec<(&'static str, &'static str, Tweak, &'static str)> {
-    let keep: Tweak = |_| {};
-    VARIANTS
-        .iter()
-        .map(|&(n, w, t)| (n, w, t, ""))
-        .chain(DOQL_VARIANTS.iter().map(|&(n, w, k)| (n, w, keep, k)))
-        .collect()
-}
 
 struct Row {
     plan_ok: u32,
@@ -140,25 +109,45 @@ fn main() {
     let mut runs: Option<u32> = None;
     let mut variants: Vec<String> = Vec::new();
     let mut doql: Option<String> = None;
+    let mut overlay_extra = String::new();
+    let mut exec_keys = String::new();
     let mut failures = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seeds" => {
-                seeds = args
-                    .next()
-                    .expect("--seeds 1,2,3")
-                    .split(',')
-                    .map(|s| s.parse().expect("a seed"))
-                    .collect()
+                let v = args.next().expect("--seeds 1,2,3 or A..B");
+                seeds = match v.split_once("..") {
+                    Some((a, b)) => {
+                        let (a, b): (u64, u64) =
+                            (a.parse().expect("a seed"), b.parse().expect("a seed"));
+                        (a..=b).collect()
+                    }
+                    None => v.split(',').map(|s| s.parse().expect("a seed")).collect(),
+                }
             }
             "--runs" => runs = args.next().and_then(|v| v.parse().ok()),
             "--variant" => variants.push(args.next().expect("--variant NAME")),
             "--doql" => doql = Some(args.next().expect("--doql 'key = value, ...'")),
+            // Keys written into every experiment's `[execution]` table.
+            "--exec" => {
+                exec_keys.push_str(
+                    &args
+                        .next()
+                        .expect("--exec 'key = value'")
+                        .replace(',', "\n"),
+                );
+                exec_keys.push('\n');
+            }
+            // More TOML laid over every experiment, after the variant's (`\n` for a new line).
+            "--overlay" => {
+                overlay_extra.push_str(&args.next().expect("--overlay TOML").replace("\\n", "\n"));
+                overlay_extra.push('\n');
+            }
             "--failures" => failures = true,
             "--list" => {
-                for (n, what, _, _) in every_variant() {
-                    println!("{n:<14} {what}");
+                for (n, what, _, _) in VARIANTS {
+                    println!("{n:<12} {what}");
                 }
                 return;
             }
@@ -186,22 +175,21 @@ fn main() {
         v.push("experiments/paper-dynamic.toml".into());
         files = v;
     }
-    let all = every_variant();
     if let Some(v) = variants
         .iter()
-        .find(|v| !all.iter().any(|(n, _, _, _)| n == v))
+        .find(|v| !VARIANTS.iter().any(|(n, _, _, _)| n == v))
     {
         eprintln!("unknown variant {v}; --list names them");
         std::process::exit(2);
     }
-    let chosen: Vec<_> = all
-        .into_iter()
+    let chosen: Vec<_> = VARIANTS
+        .iter()
         .filter(|(n, _, _, _)| variants.is_empty() || variants.iter().any(|v| v == n))
         .collect();
-    for (vname, what, tweak, keys) in chosen {
+    for &&(vname, what, overlay, keys) in &chosen {
         println!("== variant {vname}: {what}; seeds {seeds:?}");
         println!(
-            "{:<18} {:>9} {:>9} {:>9} {:>9}  failures (QL | DOQL)",
+            "{:<22} {:>9} {:>9} {:>9} {:>9}  failures (QL | DOQL)",
             "experiment", "QL plan", "DOQL plan", "QL exec", "DOQL exec"
         );
         // DOQL's own parameters: the variant's, then --doql's.
@@ -213,24 +201,23 @@ fn main() {
         for file in &files {
             let mut rows: BTreeMap<String, Row> = BTreeMap::new();
             for &seed in &seeds {
-                let mut exp = if extra.is_empty() {
-                    spec::load(file)
-                } else {
-                    // Written into DOQL's [[planner]] table.
-                    let text = std::fs::read_to_string(file).expect("readable");
-                    let text = text.replace(
+                let mut text = std::fs::read_to_string(file).expect("readable");
+                if !extra.is_empty() {
+                    text = text.replace(
                         "kind = \"doql\"\n",
                         &format!("kind = \"doql\"\n{}\n", extra.join("\n").replace(',', "\n")),
                     );
-                    spec::parse(file, &text)
                 }
-                .unwrap_or_else(|e| panic!("{e}"));
+                if !exec_keys.is_empty() {
+                    text = text.replace("[execution]\n", &format!("[execution]\n{exec_keys}"));
+                }
+                text.push('\n');
+                text.push_str(overlay);
+                text.push_str(&overlay_extra);
+                let mut exp = spec::parse(file, &text).unwrap_or_else(|e| panic!("{e}"));
                 exp.seed = seed;
                 if let Some(r) = runs {
                     exp.runs = r;
-                }
-                if let Some(p) = exp.execution.as_mut() {
-                    tweak(p);
                 }
                 let res: Results = run(&exp, &RunOptions::default(), &Quiet);
                 if failures {
@@ -287,7 +274,7 @@ fn print_row(name: &str, rows: &BTreeMap<String, Row>, prefix: &str) {
     };
     let (ql, doql) = (get("QL"), get("DOQL"));
     println!(
-        "{:<18} {:>9} {:>9} {:>9} {:>9}  {} | {}",
+        "{:<22} {:>9} {:>9} {:>9} {:>9}  {} | {}",
         name,
         rate(ql, |r| r.plan_ok),
         rate(doql, |r| r.plan_ok),

@@ -47,15 +47,19 @@ const EXPERIMENTS: &[(&str, &str, &[&str])] = &[
     (
         "px-per-cell-2pow32",
         ":11:15:",
-        &["`execution.px_per_cell`", "1 <= value <= 100"],
+        &["`execution.follow.px_per_cell`", "1 <= value <= 100"],
     ),
-    ("px-per-cell-1e6", ":11:15:", &["`execution.px_per_cell`"]),
+    (
+        "px-per-cell-1e6",
+        ":11:15:",
+        &["`execution.follow.px_per_cell`"],
+    ),
     (
         "pacing-1e-300",
         ":11:10:",
-        &["`execution.pacing`", "0 or 0.01 <= value <= 1000"],
+        &["`robot.pacing`", "0 or 0.01 <= value <= 1000"],
     ),
-    ("pacing-1e-9", ":11:10:", &["`execution.pacing`"]),
+    ("pacing-1e-9", ":11:10:", &["`robot.pacing`"]),
     (
         "control-rate-1e-300",
         ":11:19:",
@@ -69,7 +73,7 @@ const EXPERIMENTS: &[(&str, &str, &[&str])] = &[
     (
         "horizon-1e300",
         ":11:13:",
-        &["`execution.avoid.horizon_s`", "0 < value <= 60"],
+        &["`execution.prediction.horizon_s`", "0 < value <= 60"],
     ),
     (
         "speed-1e18",
@@ -274,7 +278,7 @@ fn an_out_folder_that_cannot_be_made_fails_before_the_first_run() {
 mod runner_panic {
     use amrlab::tui::TuiError;
     use amrlab_engine::experiment::spec;
-    use amrlab_engine::plan::registry::{Registry, kind};
+    use amrlab_engine::plan::registry::kind;
     use amrlab_engine::plan::{Episode, GridWorld, Plan, Planner, PlannerParams};
     use std::ops::ControlFlow;
 
@@ -305,7 +309,8 @@ mod runner_panic {
     /// last screen as if the run had ended.
     #[test]
     fn the_scripted_console_fails_when_the_runner_panics() {
-        let reg = Registry::builtin().with(kind::<BoomParams>("boom", "Boom", "panics"));
+        let reg = amrlab_engine::experiment::kinds::Kinds::builtin()
+            .with_planner(kind::<BoomParams>("boom", "Boom", "panics"));
         let text = "name = \"b\"\nmap = \"../../../../maps/fig1-20x20.map\"\nstart = [1, 18]\ngoal = [18, 1]\n[[planner]]\nkind = \"boom\"\n";
         let file = std::path::Path::new("tests/fuzz/corpus/experiment/boom.toml");
         let exp = spec::parse_with(&reg, file, text).unwrap();
@@ -342,7 +347,7 @@ fn experiments_over_budget_are_refused_with_the_figure() {
         "images.toml",
         &m512,
         511,
-        "[[planner]]\nkind = \"astar\"\n[execution]\npx_per_cell = 100\n",
+        "[[planner]]\nkind = \"astar\"\n[execution.follow]\npx_per_cell = 100\n",
     );
     // 5.3 GB for one job: `check` passes, two jobs at once do not.
     let (code, stderr) = limited(&["check", &images]);
@@ -366,12 +371,12 @@ fn experiments_over_budget_are_refused_with_the_figure() {
         "huge.toml",
         &m1024,
         1023,
-        "[[planner]]\nkind = \"astar\"\n[execution]\npx_per_cell = 100\n",
+        "[[planner]]\nkind = \"astar\"\n[execution.follow]\npx_per_cell = 100\n",
     );
     refused(
         &["check", &huge],
         &[
-            ":7:1: field `execution`",
+            ":7:2: field `execution`",
             "would need 21.1 GB (1 job at once",
         ],
     );

@@ -4,12 +4,13 @@
 //! finished.
 
 use amrlab_engine::Rng;
+use amrlab_engine::exec::{ExecutionOutcome, FailureReason};
 use amrlab_engine::experiment::report::json;
 use amrlab_engine::experiment::results::Results;
 use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};
 use amrlab_engine::experiment::spec;
 use amrlab_engine::grid::Cell;
-use amrlab_engine::plan::registry::{Registry, kind};
+use amrlab_engine::plan::registry::kind;
 use amrlab_engine::plan::{Episode, GridWorld, Plan, Planner, PlannerParams};
 use serde_json::Value;
 use std::ops::ControlFlow;
@@ -205,8 +206,8 @@ impl PlannerParams for LParams {
 
 #[test]
 fn a_planner_of_another_crate_runs_through_the_registry() {
-    let registry =
-        Registry::builtin().with(kind::<LParams>("lroute", "L", "row then column, or back"));
+    let registry = amrlab_engine::experiment::kinds::Kinds::builtin()
+        .with_planner(kind::<LParams>("lroute", "L", "row then column, or back"));
     let dir = std::env::temp_dir().join(format!("amrlab-registry-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("open.map"), "type octile\nheight 8\nwidth 12\nmap\n............\n............\n............\n............\n............\n............\n............\n............\n").unwrap();
@@ -243,31 +244,38 @@ fn a_cancelled_run_returns_what_finished() {
 }
 
 #[test]
-fn the_bounded_wait_takes_the_other_door_where_waiting_never_ends() {
-    // A patrol as fast as the robot runs lengthwise through the door on the short way.
-    let file = Path::new("experiments/generalisation/dyn-door.toml");
-    let mut exp = spec::load(file).expect("dyn-door");
-    exp.runs = 4;
-    let params = exp.execution.as_mut().expect("[execution]");
-    params.time_limit_s = 40.0;
-    let bounded = run(&exp, &opts(), &Quiet);
-    exp.execution.as_mut().unwrap().max_wait_s = 0.0;
-    let for_ever = run(&exp, &opts(), &Quiet);
-    let mut stuck = 0;
-    for (a, b) in bounded.planners.iter().zip(&for_ever.planners) {
-        for (ra, rb) in a.runs.iter().zip(&b.runs) {
-            let (ea, eb) = (
-                ra.execution.as_ref().unwrap(),
-                rb.execution.as_ref().unwrap(),
-            );
-            assert!(ea.success, "{} run {}: {:?}", a.name, ra.run, ea.failure);
-            match eb.failure.as_ref().map(ToString::to_string).as_deref() {
-                None => {}
-                Some("target not reached within the time limit") => stuck += 1,
-                Some(other) => panic!("{} run {}: {other}", b.name, rb.run),
-            }
-        }
+fn recovery_replans_where_waiting_would_never_end() {
+    // A car stands in the near door of two for good: waiting for it never ends; the
+    // bounded wait replans round by the other door.
+    let text = "name = \"stand\"\nmap = \"../../maps/generalisation/dyn-two-doors-21x13.map\"\n\
+                start = [1, 5]\ngoal = [19, 5]\nruns = 2\n\
+                [[planner]]\nkind = \"astar\"\n\
+                [[dynamic_obstacle]]\npath = [[10, 2]]\nspeed = 0\n\
+                [execution]\ntime_limit_s = 40\n";
+    let file = Path::new("experiments/generalisation/stand.toml");
+    let with = spec::parse(file, text).expect("loads");
+    let without = spec::parse(
+        file,
+        &format!("{text}[execution.recovery]\nmax_wait_s = 0\nbackoff_cells = 0\n"),
+    )
+    .expect("loads");
+    let outcomes = |exp: &amrlab_engine::experiment::spec::Experiment| -> Vec<ExecutionOutcome> {
+        run(exp, &opts(), &Quiet)
+            .planners
+            .iter()
+            .flat_map(|p| p.runs.iter().map(|r| r.execution.clone().unwrap()))
+            .collect()
+    };
+    for e in outcomes(&without) {
+        assert_eq!(e.failure, Some(FailureReason::TimeLimit), "{:?}", e.failure);
+        assert_eq!((e.recovery.replans, e.recovery.backoffs), (0, 0));
     }
-    // Without the bound, a robot whose patrol never leaves the door stands for ever.
-    assert!(stuck > 0, "no run deadlocked without the bounded wait");
+    for e in outcomes(&with) {
+        assert!(e.success, "{:?}", e.failure);
+        assert!(
+            e.recovery.waits >= 1 && e.recovery.replans >= 1,
+            "{:?}",
+            e.recovery
+        );
+    }
 }

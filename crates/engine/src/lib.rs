@@ -10,6 +10,7 @@ pub mod grid;
 pub mod link;
 pub mod optim;
 pub mod plan;
+pub mod predict;
 pub mod ranges;
 pub mod robot;
 pub mod text;

@@ -1,5 +1,17 @@
-//! The collision cone of seed sec. 4.5 (Eq. 15-21): the geometry of one obstacle against
-//! the AMR, and the heading and speed changes Eq. 21 gives for getting out of its cone.
+//! The collision cone of seed sec. 4.5 (Eq. 15-21, after the seed's ref. [55]): the
+//! geometry of one obstacle against the AMR.
+//!
+//! R is the AMR, O an obstacle. The obstacle's radius is enlarged by the AMR's (rho =
+//! r_O + r_R, plus a safety margin, CHOICE). theta is the direction of the line of sight
+//! R->O, d its length; mu = asin(rho / d) (CHOICE: the half-angle of the cone of tangents;
+//! pi/2 once d <= rho). The relative velocity is dv = v_R - v_O (Eq. 15 gives its
+//! components along and across the line of sight) and gamma = |angle(dv) - theta| (Eq.
+//! 16). A collision is ahead when gamma < mu while closing; the AMR is safe while
+//! gamma > mu. Eq. 21: a change of speed dv_a and heading d_alpha changes the
+//! relative-velocity angle by `(-dv_a sin phi - v_a d_alpha cos phi) / |dv|`, phi as in
+//! Eq. 20. Angles follow the world frame (from +x toward +y, clockwise on the screen): the
+//! equations hold in any consistently oriented frame, so a positive heading change is a
+//! right turn here.
 
 use crate::robot::kinematics::wrap_angle;
 use nalgebra::Vector2;
@@ -92,79 +104,6 @@ pub fn eq21_delta_gamma(dv_mps: f64, v_a: f64, phi: f64, dv_a: f64, d_alpha: f64
     (-dv_a * phi.sin() - v_a * d_alpha * phi.cos()) / dv_mps
 }
 
-/// The AMR at `p` heading `alpha` at `v_a`, one obstacle `o` with enlarged radius `rho`.
-#[derive(Debug, Clone, Copy)]
-pub struct Encounter {
-    pub p: Vector2<f64>,
-    pub alpha: f64,
-    pub v_a: f64,
-    pub o: Motion,
-    pub rho: f64,
-}
-
-impl Encounter {
-    fn velocity(h: f64, v: f64) -> Vector2<f64> {
-        Vector2::new(v * h.cos(), v * h.sin())
-    }
-
-    fn cone_at(&self, h: f64, v: f64) -> Cone {
-        Cone::new(self.p, Self::velocity(h, v), self.o.p, self.o.v, self.rho)
-    }
-
-    /// Eq. 20-21 at heading h: the heading change that moves the signed angle of dv by
-    /// `need` (None when Eq. 21 is singular).
-    fn eq21_turn(&self, h: f64, need: f64) -> Option<f64> {
-        let (v_b, beta) = (self.o.v.norm(), self.o.v.y.atan2(self.o.v.x));
-        let phi = eq20_phi(self.v_a, h, v_b, beta);
-        let dv = (Self::velocity(h, self.v_a) - self.o.v).norm();
-        (phi.cos().abs() > 1e-6 && dv > 1e-9).then(|| -need * dv / (self.v_a * phi.cos()))
-    }
-
-    /// The heading changes (speed kept, dv_a = 0) that Eq. 21 needs to bring gamma to
-    /// `mu + margin` on either side of the cone, each refined by `newton_steps` more
-    /// applications of Eq. 21 at the new heading (Eq. 21 is a linearisation).
-    pub fn turns(&self, margin: f64, newton_steps: u32) -> Vec<f64> {
-        let now = self.cone_at(self.alpha, self.v_a);
-        let mut out = Vec::with_capacity(2);
-        for side in [1.0, -1.0] {
-            let target = |c: &Cone| side * (c.mu_rad + margin);
-            let Some(mut t) = self.eq21_turn(self.alpha, target(&now) - now.delta_rad) else {
-                continue;
-            };
-            for _ in 0..newton_steps {
-                let c = self.cone_at(self.alpha + t, self.v_a);
-                match self.eq21_turn(self.alpha + t, wrap_angle(target(&c) - c.delta_rad)) {
-                    Some(dt) if dt.is_finite() => t += dt,
-                    _ => break,
-                }
-            }
-            let t = wrap_angle(t);
-            if t.is_finite() {
-                out.push(t);
-            }
-        }
-        out
-    }
-
-    /// The speed (heading kept, d_alpha = 0) at which Eq. 21 brings gamma to `mu +
-    /// margin`, when that is a slow-down (None otherwise, or when Eq. 21 is singular).
-    pub fn slow_down(&self, margin: f64) -> Option<f64> {
-        let (v_b, beta) = (self.o.v.norm(), self.o.v.y.atan2(self.o.v.x));
-        let phi = eq20_phi(self.v_a, self.alpha, v_b, beta);
-        let dv = (Self::velocity(self.alpha, self.v_a) - self.o.v).norm();
-        if phi.sin().abs() <= 1e-6 {
-            return None;
-        }
-        let c = self.cone_at(self.alpha, self.v_a);
-        [1.0, -1.0]
-            .iter()
-            .map(|side| -(side * (c.mu_rad + margin) - c.delta_rad) * dv / phi.sin())
-            .filter(|dva| *dva < 0.0 && dva.is_finite())
-            .map(|dva| (self.v_a + dva).max(0.0))
-            .max_by(f64::total_cmp)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -237,42 +176,5 @@ mod tests {
         let num_speed = (angle(v_a + h, alpha) - angle(v_a, alpha)) / h;
         assert!((eq21_delta_gamma(dv, v_a, phi, 0.0, 1.0) - num_alpha).abs() < 1e-5);
         assert!((eq21_delta_gamma(dv, v_a, phi, 1.0, 0.0) - num_speed).abs() < 1e-5);
-    }
-
-    #[test]
-    fn eq21_turns_leave_the_cone_on_either_side() {
-        // Head-on, the obstacle slightly to the right (+y).
-        let e = Encounter {
-            p: Vector2::zeros(),
-            alpha: 0.0,
-            v_a: 0.4,
-            o: Motion {
-                p: Vector2::new(1.0, 0.02),
-                v: Vector2::new(-0.3, 0.0),
-            },
-            rho: 0.13,
-        };
-        let turns = e.turns(0.1, 2);
-        assert_eq!(turns.len(), 2);
-        assert!(turns.iter().any(|t| *t < 0.0) && turns.iter().any(|t| *t > 0.0));
-        for t in turns {
-            let after = e.cone_at(t, 0.4);
-            assert!(after.gamma_rad > after.mu_rad, "{t}: {after:?}");
-        }
-        // A crossing obstacle ahead: Eq. 21's slow-down lets it pass in front.
-        let crossing = Encounter {
-            o: Motion {
-                p: Vector2::new(0.5, -0.4),
-                v: Vector2::new(0.0, 0.3),
-            },
-            ..e
-        };
-        let v = crossing.slow_down(0.1).expect("a slow-down");
-        assert!(v < 0.4);
-        let after = crossing.cone_at(0.0, v);
-        assert!(
-            !after.threat() || after.gamma_rad >= after.mu_rad - 1e-6,
-            "{after:?}"
-        );
     }
 }

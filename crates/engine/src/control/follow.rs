@@ -6,9 +6,10 @@
 //! right, which is clockwise in the y-down world frame: the loop closes with this sign.
 //!
 //! CHOICES (listed in docs/algorithms.md):
-//! - No sensor detects (the robot has left the line by more than the ring radius): the
-//!   last error is kept, so the robot keeps turning toward where it last saw the line (a
-//!   search turn); before any detection the error is 0.
+//! - No sensor detects (the robot has left the line by more than the ring radius, e.g.
+//!   after avoiding an obstacle): it aims at the route's point `rejoin_lookahead_m` ahead
+//!   of its nearest point (the rejoin); with the rejoin off (0) the last error is kept, a
+//!   search turn toward where it last saw the line. Before any detection the error is 0.
 //! - End of path: the image line is extended past the target by `end_extension_px`
 //!   (default: the ring radius), so that the ring keeps seeing a line ahead while the robot
 //!   enters the target area instead of turning toward the line behind it.
@@ -16,8 +17,109 @@
 //!   cell's centre; the executor then stops the motors.
 
 use super::pid::{Pid, PidGains, motor_commands};
-use super::sensors::{PATH, Raster, read_ring, ring_error};
+use super::route::Route;
+use super::sensors::{PATH, RING_STEP_RAD, Raster, read_ring, ring_error};
+use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
+use crate::robot::kinematics::wrap_angle;
+
+/// `[execution.follow]`: the AMR's line follower (seed sec. 4.4, Table 3) and the image it
+/// reads. SEED = the paper's value, CHOICE = ours.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FollowParams {
+    /// SEED Table 3: Kp 20, Ki 0, Kd 3, motor initial 100.
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    pub motor_initial: f64,
+    /// Image pixels per grid cell of the "final image" (CHOICE 10).
+    pub px_per_cell: f64,
+    /// Width of the drawn route line, px (CHOICE 4).
+    pub line_width_px: f64,
+    /// Radius of the 24-sensor ring, px (CHOICE 10, one cell).
+    pub ring_radius_px: f64,
+    /// The line continues this far past the target, px; negative = the ring radius
+    /// (CHOICE -1).
+    pub end_extension_px: f64,
+    /// With no sensor on the line, aim at the route's point this far ahead of the nearest
+    /// one, m; 0 = keep the last error (CHOICE 0.1).
+    pub rejoin_lookahead_m: f64,
+    /// The route is drawn as straight segments that keep this clearance from blocked cells
+    /// and the map's edge (string pulling, `control::route::smooth`), m; 0 = through every
+    /// cell centre (CHOICE 0.02: the follower swings about 1-2 cm about its line).
+    pub smooth_m: f64,
+}
+
+impl Default for FollowParams {
+    fn default() -> Self {
+        FollowParams {
+            kp: PidGains::AMR.kp,
+            ki: PidGains::AMR.ki,
+            kd: PidGains::AMR.kd,
+            motor_initial: PidGains::AMR.motor_initial,
+            px_per_cell: 10.0,
+            line_width_px: 4.0,
+            ring_radius_px: 10.0,
+            end_extension_px: -1.0,
+            rejoin_lookahead_m: 0.1,
+            smooth_m: 0.02,
+        }
+    }
+}
+
+impl FollowParams {
+    pub const RANGES: RangeTable = RangeTable {
+        keys: &[
+            KeyRange::real("kp", 0.0, 10_000.0, "PID gain"),
+            KeyRange::real("ki", 0.0, 10_000.0, "PID gain"),
+            KeyRange::real("kd", 0.0, 10_000.0, "PID gain"),
+            KeyRange::above("motor_initial", 0.0, 255.0, "motor units"),
+            KeyRange::real("px_per_cell", 1.0, 100.0, "image px per cell"),
+            KeyRange::above("line_width_px", 0.0, 100.0, "px"),
+            KeyRange::above("ring_radius_px", 0.0, 100.0, "px"),
+            KeyRange::real(
+                "end_extension_px",
+                -1000.0,
+                1000.0,
+                "px; negative = the ring radius",
+            ),
+            KeyRange::real("rejoin_lookahead_m", 0.0, 100.0, "m; 0 = off"),
+            KeyRange::real("smooth_m", 0.0, 10.0, "m; 0 = off"),
+        ],
+        tables: &[],
+    };
+
+    pub fn gains(&self) -> PidGains {
+        PidGains {
+            kp: self.kp,
+            ki: self.ki,
+            kd: self.kd,
+            motor_initial: self.motor_initial,
+        }
+    }
+
+    /// The route line's extension past the target, px.
+    pub fn end_extension(&self) -> f64 {
+        if self.end_extension_px < 0.0 {
+            self.ring_radius_px
+        } else {
+            self.end_extension_px
+        }
+    }
+
+    /// An empty route drawn as this follower reads it.
+    pub fn route(&self, grid: &crate::grid::Grid, cell_size_m: f64) -> Route {
+        Route::new(
+            grid,
+            cell_size_m,
+            self.px_per_cell,
+            self.line_width_px,
+            self.end_extension(),
+            self.smooth_m,
+        )
+    }
+}
 
 /// The follower's output for one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,9 +191,23 @@ impl Follower {
         }
     }
 
-    /// Replace the error kept for a lost line (the executor's rejoin aims it).
-    pub fn set_last_error(&mut self, error: f64) {
-        self.last_error = error;
+    /// The error to steer by along `route` (Eq. 8-9), with the rejoin when the ring sees
+    /// no line: (measured, used), in sensor steps (15 degrees, positive = right).
+    pub fn route_error(
+        &mut self,
+        route: &Route,
+        pose: Pose,
+        rejoin_lookahead_m: f64,
+    ) -> (Option<f64>, f64) {
+        let (measured, error) = self.error(route.raster(), pose);
+        if measured.is_some() || rejoin_lookahead_m <= 0.0 {
+            return (measured, error);
+        }
+        let aim = route.point_at(route.progress() + rejoin_lookahead_m);
+        let bearing = (aim.1 - pose.y_m).atan2(aim.0 - pose.x_m);
+        let e = (wrap_angle(bearing - pose.heading_rad) / RING_STEP_RAD).clamp(-11.0, 12.0);
+        self.last_error = e;
+        (None, e)
     }
 
     /// A mode switch: restart the PID memory at `error` so D does not kick.

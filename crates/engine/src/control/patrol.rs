@@ -128,7 +128,6 @@ impl Patroller {
 mod tests {
     use super::*;
     use crate::grid::{Cell, Grid};
-    use crate::robot::kinematics::DriveParams;
     use crate::robot::sim::{SimBackend, SimParams, SimRobot};
     use crate::robot::{Backend, MotorCommand};
 
@@ -145,7 +144,6 @@ mod tests {
         let mut sim = SimBackend::new(
             Grid::new(16, 8),
             0.05,
-            DriveParams::default(),
             SimParams::default(),
             vec![SimRobot::new(start, 0.04)],
             1,

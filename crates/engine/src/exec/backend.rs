@@ -13,6 +13,9 @@ use super::params::ExecutionParams;
 use super::world::{ExecWorld, sim_backend_at};
 use crate::link::camera::TrackingSpec;
 use crate::link::{CameraPoses, MicrobitBackend, MicrobitOptions, PortChoice, Rgb};
+use crate::ranges::RangeTable;
+use crate::robot::kinematics::DriveParams;
+use crate::robot::sim::SimParams;
 use crate::robot::{Backend, BackendError, Pose};
 use std::path::PathBuf;
 
@@ -50,12 +53,11 @@ pub trait RobotBackend {
     fn emergency_stop(&self) {}
 }
 
-/// `[robot] backend = "sim"`: simulated Tiny:bits (`robot::sim`).
-#[derive(Debug, Clone, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SimSpec {}
+/// `[robot] backend = "sim"`: simulated Tiny:bits (`robot::sim`), with the simulator's
+/// noise and the cars' drive train.
+pub type SimSpec = SimParams;
 
-impl RobotBackend for SimSpec {
+impl RobotBackend for SimParams {
     fn label(&self) -> String {
         "sim".into()
     }
@@ -64,7 +66,9 @@ impl RobotBackend for SimSpec {
     }
     fn open(&self, run: &RunSetup<'_>) -> Result<Opened, BackendError> {
         Ok(Opened {
-            backend: Box::new(sim_backend_at(run.world, run.params, run.seed, run.start)),
+            backend: Box::new(sim_backend_at(
+                run.world, run.params, self, run.seed, run.start,
+            )),
             warnings: Vec::new(),
         })
     }
@@ -87,6 +91,8 @@ pub struct MicrobitSpec {
     /// The micro:bit radio band, 0..=83 (2400 + band MHz); the relay is told at start
     /// (default 76, outside Wi-Fi channels 1, 6 and 11: docs/protocol.md).
     pub radio_band: u8,
+    /// The cars' drive train (`[robot.drive]`).
+    pub drive: DriveParams,
 }
 
 impl Default for MicrobitSpec {
@@ -97,6 +103,7 @@ impl Default for MicrobitSpec {
             radio_group: None,
             lockstep: false,
             radio_band: crate::link::DEFAULT_RADIO_BAND,
+            drive: DriveParams::default(),
         }
     }
 }
@@ -109,7 +116,7 @@ impl MicrobitSpec {
             crate::ranges::KeyRange::whole("radio_group", 0, 255, ""),
             crate::ranges::KeyRange::whole("radio_band", 0, 83, "2400 + band MHz"),
         ],
-        tables: &[],
+        tables: &[("drive", &DriveParams::RANGES)],
     };
 
     pub fn options(&self) -> MicrobitOptions {
@@ -164,7 +171,7 @@ impl RobotBackend for MicrobitSpec {
         let mut b = MicrobitBackend::open(o)?;
         let mut warnings = Vec::new();
         if run.tracking.is_camera() {
-            let camera = CameraPoses::open(run.tracking, &run.params.drive, self.lockstep)?;
+            let camera = CameraPoses::open(run.tracking, &self.drive, self.lockstep)?;
             b = b.with_pose_source(Box::new(camera));
             // Each car shows its own two colours, so the tracker tells them and their
             // heading apart.
@@ -199,19 +206,55 @@ impl RobotBackend for MicrobitSpec {
     }
 }
 
-/// The `[robot]` table.
-#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+/// The `[robot]` table: `backend` (default `"sim"`) and that backend's own keys.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 #[serde(tag = "backend", rename_all = "lowercase")]
 pub enum RobotSpec {
     Sim(SimSpec),
     Microbit(MicrobitSpec),
 }
 
-impl Default for RobotSpec {
-    fn default() -> Self {
-        RobotSpec::Sim(SimSpec {})
+impl<'de> serde::Deserialize<'de> for RobotSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut table = toml::Table::deserialize(d)?;
+        let backend = match table.remove("backend") {
+            None => "sim".to_string(),
+            Some(toml::Value::String(s)) => s,
+            Some(other) => {
+                return Err(D::Error::custom(format!(
+                    "`backend` must be a string, found {other}"
+                )));
+            }
+        };
+        let rest = toml::Value::Table(table);
+        match backend.as_str() {
+            "sim" => SimSpec::deserialize(rest).map(RobotSpec::Sim),
+            "microbit" => MicrobitSpec::deserialize(rest).map(RobotSpec::Microbit),
+            other => {
+                let known: Vec<&str> = BACKENDS.iter().map(|(b, _)| *b).collect();
+                return Err(D::Error::custom(format!(
+                    "unknown backend `{other}`; expected one of {}",
+                    known.join(", ")
+                )));
+            }
+        }
+        .map_err(|e| D::Error::custom(e.message()))
     }
 }
+
+impl Default for RobotSpec {
+    fn default() -> Self {
+        RobotSpec::Sim(SimSpec::default())
+    }
+}
+
+/// The backends a `[robot]` table can name, with the ranges of their keys: the one list
+/// of backends (`bounds` checks a table against its backend's row).
+pub const BACKENDS: &[(&str, &RangeTable)] = &[
+    ("sim", &SimParams::RANGES),
+    ("microbit", &MicrobitSpec::RANGES),
+];
 
 impl RobotSpec {
     /// The backend of this table.
@@ -222,12 +265,23 @@ impl RobotSpec {
         }
     }
 
+    /// The cars' drive train.
+    pub fn drive(&self) -> &DriveParams {
+        match self {
+            RobotSpec::Sim(s) => &s.drive,
+            RobotSpec::Microbit(m) => &m.drive,
+        }
+    }
+
     /// The micro:bit link on `port`, keeping the other link settings when the table
     /// already names the micro:bit.
     pub fn microbit_at(&self, port: Option<PathBuf>) -> RobotSpec {
         let mut m = match self {
             RobotSpec::Microbit(m) => m.clone(),
-            RobotSpec::Sim(_) => MicrobitSpec::default(),
+            RobotSpec::Sim(s) => MicrobitSpec {
+                drive: s.drive.clone(),
+                ..MicrobitSpec::default()
+            },
         };
         m.port = port;
         RobotSpec::Microbit(m)

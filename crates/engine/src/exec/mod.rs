@@ -16,7 +16,7 @@ mod online;
 pub mod outcome;
 pub mod params;
 mod patrols;
-mod progress;
+pub mod recovery;
 pub mod run;
 pub mod trace;
 pub mod world;
@@ -30,7 +30,8 @@ pub use crate::link::camera::{FramesSpec, PoseSourceKind, TrackingSpec};
 pub use backend::{MicrobitSpec, Opened, RobotBackend, RobotSpec, RunSetup, SimSpec};
 pub use outcome::{ExecutionOutcome, FailureReason, ModeCounts, TickRecord};
 pub use params::ExecutionParams;
-pub use run::{Drive, execute};
+pub use recovery::{RecoveryCounts, RecoveryParams, RecoveryState};
+pub use run::{Execution, execute};
 pub use trace::TraceWriter;
 pub use world::{
     ExecWorld, PatrolLine, patrol_pose_at_phase, sim_backend, sim_backend_at, start_pose,

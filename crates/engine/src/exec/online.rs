@@ -1,9 +1,9 @@
 //! The planner in the loop (CHOICE, docs/algorithms.md "Execution"): while the robot
 //! drives, its tracked pose is mapped to a cell, and at every cell crossing (and once a
 //! grid step while it stays in a cell) the planner's online decision is asked with the
-//! dynamic obstacles as it sees them: their cells, and their velocities in cells per grid
-//! step. A decision that leaves the route the controller is driving replaces it with the
-//! planner's route from the chosen cell; a wait holds the robot in its cell.
+//! tick's prediction of the obstacles. A decision that leaves the route the controller is
+//! driving replaces it with the planner's route from the chosen cell; a wait holds the
+//! robot in its cell.
 //!
 //! The pose maps to the nearest cell of the route it drives when it is within a cell of
 //! it, else to the cell under its centre: a line follower rounds corners and swings a few
@@ -12,11 +12,10 @@
 
 use super::outcome::ModeCounts;
 use crate::Rng;
-use crate::control::route::smooth_zigzags;
 use crate::grid::Cell;
-use crate::plan::{GridWorld, Mode, Plan, Planner, SeenObstacle, Situation, Step, TraceStep};
+use crate::plan::{GridWorld, Mode, Plan, Planner, Situation, Step, TraceStep};
+use crate::predict::Prediction;
 use crate::robot::Pose;
-use nalgebra::Vector2;
 
 /// What the controller must change after a decision.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,9 +37,8 @@ pub(crate) struct Online {
     /// One grid step, s.
     step_s: f64,
     cell_size_m: f64,
-    /// A patrol is shown to the planner as every cell within this of its centre, cells
-    /// (its disc enlarged by the AMR's: the C-space of seed sec. 4.2); 0 = its cell only.
-    footprint_cells: f64,
+    /// How near an obstacle's disc the AMR's centre may come, m.
+    reach_m: f64,
     last: Option<(Cell, f64)>,
     decisions: u32,
     /// The cells of the route the controller drives.
@@ -53,16 +51,9 @@ pub(crate) struct Online {
     pub counts: ModeCounts,
     /// CPU seconds spent in the planner's decisions.
     pub cpu_s: f64,
-    seen: Vec<SeenObstacle>,
-    /// Cells given up on (corridors waited at too long): every route goes around them.
+    /// Cells recovery routes around (an obstacle waited for too long), until the AMR gets
+    /// nearer the goal than it ever was.
     avoid: Vec<Cell>,
-    /// Drop the zigzags of new routes (`[execution] smooth_zigzags`).
-    smooth: bool,
-    /// The route before the last change, the next cell and whether it was held then (see
-    /// [`Self::reject`]).
-    before: Option<(Vec<Cell>, Cell, bool)>,
-    /// Route changes the safety layer refused.
-    pub vetoed: u32,
 }
 
 /// The cell of a position, m.
@@ -74,18 +65,12 @@ pub(crate) fn cell_of(x_m: f64, y_m: f64, cell_size_m: f64) -> Cell {
 }
 
 impl Online {
-    pub fn new(
-        step_s: f64,
-        cell_size_m: f64,
-        footprint_m: f64,
-        smooth: bool,
-        route: &[Cell],
-    ) -> Self {
+    pub fn new(step_s: f64, cell_size_m: f64, reach_m: f64, route: &[Cell]) -> Self {
         let start = route.first().copied().unwrap_or(Cell::new(0, 0));
         Online {
             step_s,
             cell_size_m,
-            footprint_cells: footprint_m / cell_size_m,
+            reach_m,
             last: None,
             decisions: 0,
             route: route.to_vec(),
@@ -95,11 +80,7 @@ impl Online {
             next: route.get(1).copied().unwrap_or(start),
             counts: ModeCounts::default(),
             cpu_s: 0.0,
-            seen: Vec::new(),
             avoid: Vec::new(),
-            smooth,
-            before: None,
-            vetoed: 0,
         }
     }
 
@@ -108,15 +89,9 @@ impl Online {
         self.holding
     }
 
-    /// Undo the last route change: the safety layer judged the new route worse than the
-    /// one driven (it meets a patrol sooner), so the AMR keeps to its route.
-    pub fn reject(&mut self) {
-        if let Some((route, next, holding)) = self.before.take() {
-            self.route = route;
-            self.next = next;
-            self.holding = holding;
-            self.vetoed += 1;
-        }
+    /// Forget the cells recovery routes around: the way round them worked.
+    pub fn clear_avoid(&mut self) {
+        self.avoid.clear();
     }
 
     /// The cell the AMR at `pose` decides from (see the module docs).
@@ -143,46 +118,19 @@ impl Online {
         }
     }
 
-    /// Ask the planner from the AMR's cell. `obstacles` are the patrols' poses and
-    /// velocities (m/s); `note` receives the planner's trace of this decision.
-    #[allow(clippy::too_many_arguments)]
+    /// Ask the planner from the AMR's cell, with the tick's prediction.
     pub fn decide(
         &mut self,
         planner: &mut dyn Planner,
-        world: &GridWorld,
-        plan: &Plan,
+        job: &super::run::Execution<'_>,
         pose: Pose,
-        obstacles: &[(Pose, Vector2<f64>)],
-        hazard: &dyn Fn(&[Cell], Cell) -> f64,
+        prediction: &Prediction,
         t_s: f64,
         rng: &mut Rng,
     ) -> Change {
-        let cs = self.cell_size_m;
+        let (world, plan) = (job.grid_world, job.plan);
         let at = self.cell(pose);
         self.last = Some((at, t_s));
-        let per_step = self.step_s / cs;
-        self.seen.clear();
-        let r = self.footprint_cells;
-        let reach = r.ceil() as i32;
-        for (p, v) in obstacles {
-            let centre = cell_of(p.x_m, p.y_m, cs);
-            let velocity = (v.x * per_step, v.y * per_step);
-            // The centre first: a planner that looks at one cell per obstacle sees it.
-            self.seen.push(SeenObstacle {
-                cell: centre,
-                velocity,
-            });
-            let (px, py) = (p.x_m / cs, p.y_m / cs);
-            for dy in -reach..=reach {
-                for dx in -reach..=reach {
-                    let c = Cell::new(centre.x + dx, centre.y + dy);
-                    let d = (f64::from(c.x) + 0.5 - px).hypot(f64::from(c.y) + 0.5 - py);
-                    if c != centre && d < r {
-                        self.seen.push(SeenObstacle { cell: c, velocity });
-                    }
-                }
-            }
-        }
         if !world.grid.is_free(at) {
             // Off the free cells (a backend that detects no contacts, between two checks):
             // nothing sensible to ask; the end checks catch it.
@@ -193,9 +141,11 @@ impl Online {
             plan,
             t: self.decisions,
             at,
-            seen: &self.seen,
+            prediction,
+            cell: self.cell_size_m,
+            step: self.step_s,
+            reach: self.reach_m,
             avoid: &self.avoid,
-            hazard: Some(&|route| hazard(route, at)),
         };
         let mut note = TraceStep::new(self.decisions, at, Mode::Normal);
         let t0 = crate::thread_cpu_s();
@@ -211,6 +161,13 @@ impl Online {
         self.mode = note.mode;
         self.distorted = note.distorted;
         self.counts.add(note.mode);
+        let chosen = match step {
+            Step::To(n) => n,
+            _ => at,
+        };
+        if note.table_step.is_some_and(|c| c != chosen) {
+            self.counts.overrides += 1;
+        }
         match step {
             Step::Stuck(why) => Change::Stuck(why),
             Step::Wait => {
@@ -223,7 +180,6 @@ impl Online {
                 }
             }
             Step::To(n) => {
-                let next_before = self.next;
                 self.next = n;
                 let was_holding = std::mem::replace(&mut self.holding, false);
                 match route {
@@ -231,11 +187,7 @@ impl Online {
                     Some(r) => {
                         let mut cells = vec![at];
                         cells.extend(r.unwrap_or_else(|| vec![n]));
-                        if self.smooth {
-                            cells = smooth_zigzags(&world.grid, &cells);
-                        }
-                        let old = std::mem::replace(&mut self.route, cells.clone());
-                        self.before = Some((old, next_before, was_holding));
+                        self.route = cells.clone();
                         Change::Route(cells)
                     }
                     None if was_holding => Change::Resume(self.rest_from(at)),
@@ -261,10 +213,7 @@ impl Online {
         avoid.extend(cells.iter().filter(|&&c| c != at));
         avoid.sort();
         avoid.dedup();
-        let mut route = planner.route_from(world, plan, at, &avoid)?;
-        if self.smooth {
-            route = smooth_zigzags(&world.grid, &route);
-        }
+        let route = planner.route_from(world, plan, at, &avoid)?;
         self.avoid = avoid;
         self.route = route.clone();
         self.holding = false;

@@ -1,7 +1,8 @@
 //! What an execution produces: its outcome (the one execution record that every report and
 //! the console read), why it failed, and one record per control tick for traces.
 
-use crate::control::amr::ControlMode;
+use super::recovery::{RecoveryCounts, RecoveryState};
+use crate::control::ControlMode;
 use crate::grid::Cell;
 use crate::plan::Mode;
 use crate::robot::{Collision, Contact, MotorCommand, Pose};
@@ -122,6 +123,10 @@ pub struct ModeCounts {
     pub distortion: u32,
     pub optimization: u32,
     pub wait: u32,
+    /// Decisions whose move differs from the learned table's undistorted greedy step (what
+    /// QL would have done): DOQL's distortion and optimization changing the route.
+    #[serde(default)]
+    pub overrides: u32,
 }
 
 impl ModeCounts {
@@ -168,14 +173,16 @@ pub struct ExecutionOutcome {
     pub collisions: Vec<Collision>,
     /// Control ticks run.
     pub ticks: u64,
-    /// Ticks in which the collision cone steered (turn or slow).
+    /// Ticks in which a predicted obstacle decided the controller's command (avoid or
+    /// stop).
     pub avoid_ticks: u64,
     /// The planner's online decisions, by mode.
     pub decisions: ModeCounts,
     /// CPU seconds the planner's online decisions took in all.
     pub decision_time_s: Option<f64>,
-    /// Route changes of the planner that the safety layer refused.
-    pub vetoed_routes: u32,
+    /// Recovery's waits, replans and back-offs.
+    #[serde(default)]
+    pub recovery: RecoveryCounts,
     /// Wall-clock seconds the execution took (simulated / wall = speed-up).
     pub wall_time_s: Option<f64>,
     /// Camera tracking over this execution (`[tracking] source = "camera"`); `None`
@@ -211,7 +218,7 @@ impl ExecutionOutcome {
             avoid_ticks: 0,
             decisions: ModeCounts::default(),
             decision_time_s: None,
-            vetoed_routes: 0,
+            recovery: RecoveryCounts::default(),
             wall_time_s: None,
             tracking: None,
             trajectory_m: Vec::new(),
@@ -253,6 +260,8 @@ pub struct TickRecord {
     pub mode: ControlMode,
     /// The planner's mode at its last online decision.
     pub plan_mode: Mode,
+    /// Recovery's state.
+    pub recovery: RecoveryState,
     /// The AMR's cell and the cell the planner chose from it.
     pub cell: Cell,
     pub next_cell: Cell,

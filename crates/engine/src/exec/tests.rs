@@ -3,16 +3,56 @@
 
 use super::*;
 use crate::Rng;
-use crate::control::amr::ControlMode;
+use crate::control::ControlMode;
+use crate::control::registry::{ControllerConfig, Registry as Controllers};
 use crate::grid::{Cell, Grid};
 use crate::plan::astar::AStarPlanner;
 use crate::plan::doql::{Doql, DoqlParams};
 use crate::plan::{Episode, GridWorld, Mode, Plan, Planner, Situation, Step, TraceStep};
+use crate::robot::kinematics::DriveParams;
+use crate::robot::sim::SimParams;
 use crate::robot::{
     Backend, BackendError, Collision, Contact, LinkStatus, MotorCommand, Observation, Pose,
 };
 use rand::SeedableRng;
 use std::ops::ControlFlow;
+use std::sync::Arc;
+
+/// The controller of `[execution.controller]` with these keys (`cone` unless `kind` says).
+fn controller(toml: &str) -> Arc<dyn ControllerConfig> {
+    let table: toml::Table = toml::from_str(toml).expect("toml");
+    let kind = table
+        .get("kind")
+        .and_then(|k| k.as_str())
+        .unwrap_or("cone")
+        .to_string();
+    let mut params = table.clone();
+    params.remove("kind");
+    Controllers::builtin()
+        .get(&kind)
+        .expect("a kind")
+        .configure(params)
+        .expect("its keys")
+}
+
+/// One execution's setup over `world` with `plan`.
+fn job<'a>(
+    world: ExecWorld<'a>,
+    grid_world: &'a GridWorld,
+    plan: &'a Plan,
+    params: &'a ExecutionParams,
+    drive: &'a DriveParams,
+    controller: &'a dyn ControllerConfig,
+) -> Execution<'a> {
+    Execution {
+        world,
+        grid_world,
+        plan,
+        params,
+        drive,
+        controller,
+    }
+}
 
 /// A 37x29 map (the seed's size) with three walls, 0.05 m cells (1.85 x 1.45 m).
 fn walls() -> Grid {
@@ -37,13 +77,17 @@ fn learned(world: &GridWorld, planner: &mut dyn Planner, seed: u64) -> Plan {
     )
 }
 
-/// Drive `planner`'s plan of `world` among `patrols` on a simulator.
-fn drive(
+/// Drive `planner`'s plan of `world` among `patrols` on a simulator with `sim`'s noise
+/// and the `cone` controller of `keys`.
+#[allow(clippy::too_many_arguments)]
+fn drive_with(
     world: &GridWorld,
     planner: &mut dyn Planner,
     patrols: &[PatrolLine],
     phases: &[Option<f64>],
     params: &ExecutionParams,
+    sim: &SimParams,
+    keys: &str,
     seed: u64,
 ) -> (ExecutionOutcome, Vec<TickRecord>) {
     let plan = learned(world, planner, seed);
@@ -52,13 +96,9 @@ fn drive(
         cell_size_m: 0.05,
         patrols,
     };
-    let d = Drive {
-        world: w,
-        grid_world: world,
-        plan: &plan,
-        params,
-    };
-    let mut sim = sim_backend(&d.start_route(), &w, params, seed, phases);
+    let c = controller(keys);
+    let d = job(w, world, &plan, params, &sim.drive, c.as_ref());
+    let mut sim = sim_backend(&d.start_route(), &w, params, sim, seed, phases);
     let mut ticks = Vec::new();
     let mut on_tick = |t: &TickRecord| ticks.push(t.clone());
     let out = execute(
@@ -72,6 +112,27 @@ fn drive(
     (out, ticks)
 }
 
+/// [`drive_with`] without noise, with the default controller.
+fn drive(
+    world: &GridWorld,
+    planner: &mut dyn Planner,
+    patrols: &[PatrolLine],
+    phases: &[Option<f64>],
+    params: &ExecutionParams,
+    seed: u64,
+) -> (ExecutionOutcome, Vec<TickRecord>) {
+    drive_with(
+        world,
+        planner,
+        patrols,
+        phases,
+        params,
+        &SimParams::default(),
+        "",
+        seed,
+    )
+}
+
 #[test]
 fn a_static_route_is_driven_to_the_target() {
     let world = GridWorld::new(walls(), Cell::new(3, 3), Cell::new(33, 24));
@@ -83,7 +144,12 @@ fn a_static_route_is_driven_to_the_target() {
     let distance = out.distance_m.expect("it drove");
     assert!((2.7..3.1).contains(&distance), "{distance}");
     assert!((out.distance_px.unwrap() - distance * 200.0).abs() < 1e-9);
-    assert!(out.max_deviation_m.unwrap() < 0.05, "{out:?}");
+    // The follower drives the route's straight lines (the smoother), within a cell of it.
+    assert!(
+        out.max_deviation_m.unwrap() < 0.06,
+        "{:?}",
+        out.max_deviation_m
+    );
     assert_eq!(out.ticks as usize, ticks.len() + 1);
     // Every decision of A* on its own route is the route's next cell.
     assert_eq!(out.decisions.total(), out.decisions.normal);
@@ -94,10 +160,10 @@ fn a_static_route_is_driven_to_the_target() {
 /// the AMR's row 14, as fast as the robot.
 fn crossing() -> (GridWorld, [PatrolLine; 2]) {
     let world = GridWorld::new(Grid::new(37, 29), Cell::new(2, 14), Cell::new(34, 14));
-    let speed = ExecutionParams::default().patrol_speed_mps(1.0);
+    let speed = ExecutionParams::default().patrol_speed_mps(&DriveParams::default(), Some(1.0));
     let lines = [14, 24].map(|x| PatrolLine {
         cells: vec![Cell::new(x, 2), Cell::new(x, 26)],
-        speed_mps: Some(speed),
+        speed_mps: speed,
     });
     (world, lines)
 }
@@ -105,26 +171,28 @@ fn crossing() -> (GridWorld, [PatrolLine; 2]) {
 #[test]
 fn patrols_crossing_the_route_hit_a_blind_robot_and_not_an_avoiding_one() {
     let (world, lines) = crossing();
-    let blind = ExecutionParams {
-        avoid: crate::control::avoid::AvoidParams {
-            enabled: false,
-            ..Default::default()
-        },
-        footprint: false,
-        ..ExecutionParams::default()
+    let params = ExecutionParams::default();
+    let sim = SimParams::default();
+    let blind = |p: &[Option<f64>]| {
+        drive_with(
+            &world,
+            &mut AStarPlanner,
+            &lines,
+            p,
+            &params,
+            &sim,
+            "range_m = 0",
+            1,
+        )
     };
     let phases: Vec<[Option<f64>; 2]> = (0..6)
         .flat_map(|a| (0..6).map(move |b| [Some(f64::from(a) / 6.0), Some(f64::from(b) / 6.0)]))
         .collect();
     let hit = phases
         .iter()
-        .find(|p| {
-            !drive(&world, &mut AStarPlanner, &lines, &p[..], &blind, 1)
-                .0
-                .success
-        })
+        .find(|p| !blind(&p[..]).0.success)
         .expect("some start phases make the blind robot collide");
-    let (out, _) = drive(&world, &mut AStarPlanner, &lines, &hit[..], &blind, 1);
+    let (out, _) = blind(&hit[..]);
     assert!(matches!(
         out.failure,
         Some(FailureReason::Collision(Collision {
@@ -178,16 +246,13 @@ fn a_run_without_a_plan_fails_without_driving() {
         failure: Some("the greedy policy loops".into()),
     };
     let params = ExecutionParams::default();
-    let d = Drive {
-        world: ExecWorld {
-            grid: &world.grid,
-            cell_size_m: 0.05,
-            patrols: &[],
-        },
-        grid_world: &world,
-        plan: &plan,
-        params: &params,
+    let (drive_train, c) = (DriveParams::default(), controller(""));
+    let w = ExecWorld {
+        grid: &world.grid,
+        cell_size_m: 0.05,
+        patrols: &[],
     };
+    let d = job(w, &world, &plan, &params, &drive_train, c.as_ref());
     let mut b = Counting::default();
     let out = execute(
         &d,
@@ -242,16 +307,13 @@ fn a_cancelled_run_stops_the_robots() {
     let world = GridWorld::new(walls(), Cell::new(3, 3), Cell::new(33, 24));
     let plan = learned(&world, &mut AStarPlanner, 1);
     let params = ExecutionParams::default();
-    let d = Drive {
-        world: ExecWorld {
-            grid: &world.grid,
-            cell_size_m: 0.05,
-            patrols: &[],
-        },
-        grid_world: &world,
-        plan: &plan,
-        params: &params,
+    let (drive_train, c) = (DriveParams::default(), controller(""));
+    let w = ExecWorld {
+        grid: &world.grid,
+        cell_size_m: 0.05,
+        patrols: &[],
     };
+    let d = job(w, &world, &plan, &params, &drive_train, c.as_ref());
     let mut b = Counting::default();
     let calls = std::cell::Cell::new(0);
     let out = execute(
@@ -312,7 +374,7 @@ fn the_planners_wait_holds_the_robot() {
 #[test]
 fn patrols_drive_at_their_speed_and_start_at_their_phase() {
     let (world, mut lines) = crossing();
-    lines[1].speed_mps = Some(0.15);
+    lines[1].speed_mps = 0.15;
     let params = ExecutionParams::default();
     let (_, ticks) = drive(
         &world,
@@ -328,7 +390,7 @@ fn patrols_drive_at_their_speed_and_start_at_their_phase() {
     };
     // Patrol 1 at the AMR's cruise speed (speed 1), patrol 2 at 0.15 m/s.
     assert!(
-        (speed(1) - params.amr_speed_mps()).abs() < 0.03,
+        (speed(1) - params.amr_speed_mps(&DriveParams::default())).abs() < 0.03,
         "{}",
         speed(1)
     );
@@ -346,19 +408,22 @@ fn patrols_drive_at_their_speed_and_start_at_their_phase() {
 #[test]
 fn the_same_seed_gives_the_same_execution() {
     let (world, lines) = crossing();
-    let params = ExecutionParams {
+    let params = ExecutionParams::default();
+    let sim = SimParams {
         wheel_noise_rel: 0.02,
         pose_noise_m: 0.0005,
-        ..ExecutionParams::default()
+        ..SimParams::default()
     };
     let run = |seed| {
         let mut doql = Doql::new(DoqlParams::default());
-        let (mut o, t) = drive(
+        let (mut o, t) = drive_with(
             &world,
             &mut doql,
             &lines,
             &[Some(0.3), Some(0.7)],
             &params,
+            &sim,
+            "",
             seed,
         );
         o.wall_time_s = None;
@@ -391,35 +456,42 @@ fn the_trace_has_one_row_per_tick_with_every_robot() {
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3);
     assert!(lines[0].starts_with(
-        "planner,run,tick,time_s,mode,plan_mode,cell_x,cell_y,next_x,next_y,deviation_m,r0_x_m"
+        "planner,run,tick,time_s,mode,plan_mode,recovery,cell_x,cell_y,next_x,next_y,deviation_m,r0_x_m"
     ));
-    assert_eq!(lines[0].split(',').count(), 11 + 3 * 6);
+    assert_eq!(lines[0].split(',').count(), 12 + 3 * 6);
     let f: Vec<&str> = lines[1].split(',').collect();
-    assert_eq!(f.len(), 11 + 3 * 6, "{}", lines[1]);
+    assert_eq!(f.len(), 12 + 3 * 6, "{}", lines[1]);
     assert_eq!(&f[..4], ["A*", "1", "0", "0.0000"]);
-    assert_eq!(&f[5..11], ["normal", "2", "14", "3", "14", "0.00000"]);
-    assert_eq!(&f[11..13], ["0.12500", "0.72500"]);
+    assert_eq!(
+        &f[5..12],
+        ["normal", "follow", "2", "14", "3", "14", "0.00000"]
+    );
+    assert_eq!(&f[12..14], ["0.12500", "0.72500"]);
     // Patrol 1 starts at the first cell of its line, facing down it, at cruise.
-    assert_eq!(&f[17..19], ["0.72500", "0.12500"]);
+    assert_eq!(&f[18..20], ["0.72500", "0.12500"]);
 }
 
 #[test]
-fn params_from_toml_with_ranges() {
+fn params_from_toml_by_role() {
     let p: ExecutionParams = toml::from_str("").unwrap();
     assert_eq!(p, ExecutionParams::default());
-    let p: ExecutionParams =
-        toml::from_str("amr_motor_initial = 120\n[avoid]\nmax_turn_rad = 0.5\n").unwrap();
-    assert_eq!(p.amr_gains().motor_initial, 120.0);
-    assert_eq!(p.avoid.max_turn_rad, 0.5);
+    let p: ExecutionParams = toml::from_str(
+        "[follow]\nmotor_initial = 120\n[controller]\nkind = \"dwa\"\nrollout_s = 0.5\n\
+         [prediction]\nkind = \"lines\"\n[recovery]\nmax_wait_s = 2\n",
+    )
+    .unwrap();
+    assert_eq!(p.follow.motor_initial, 120.0);
+    assert_eq!(p.controller.kind, "dwa");
+    assert_eq!(p.controller.params["rollout_s"].as_float(), Some(0.5));
+    assert_eq!(p.prediction.kind, crate::predict::PredictionKind::Lines);
+    assert_eq!(p.recovery.max_wait_s, 2.0);
     assert!(toml::from_str::<ExecutionParams>("speed = 1").is_err());
-    assert!(p.validate().is_ok());
-    let bad = ExecutionParams {
-        control_rate_hz: 0.0,
-        ..p
-    };
-    assert!(bad.validate().unwrap_err().contains("control_rate_hz"));
-    // One grid step is one cell at the AMR's cruise speed.
-    let d = ExecutionParams::default();
-    assert!((d.grid_step_s(0.05) * d.amr_speed_mps() - 0.05).abs() < 1e-12);
-    assert!((d.patrol_speed_mps(0.5) - 0.5 * d.amr_speed_mps()).abs() < 1e-12);
+    assert!(toml::from_str::<ExecutionParams>("[recovery]\npatience = 1").is_err());
+    // One grid step is one cell at the AMR's cruise speed; a patrol without a speed of its
+    // own drives at Table 4's motor initial: 0.625 of the AMR's at the defaults.
+    let (d, drive) = (ExecutionParams::default(), DriveParams::default());
+    assert!((d.grid_step_s(&drive, 0.05) * d.amr_speed_mps(&drive) - 0.05).abs() < 1e-12);
+    assert!((d.patrol_speed_mps(&drive, Some(0.5)) - 0.5 * d.amr_speed_mps(&drive)).abs() < 1e-12);
+    assert!((d.default_patrol_cells_per_step(&drive) - 0.625).abs() < 1e-12);
+    assert_eq!(d.patrol_speed_mps(&drive, None), drive.wheel_speed_mps(70));
 }

@@ -64,14 +64,22 @@ fn late_run(latency_s: f64, params: &ExecutionParams) -> (ExecutionOutcome, Vec<
         cell_size_m: 0.05,
         patrols: &[],
     };
-    let d = Drive {
+    let sim = crate::robot::sim::SimParams::default();
+    let c = crate::control::registry::Registry::builtin()
+        .get("cone")
+        .expect("the cone")
+        .configure(toml::Table::new())
+        .expect("defaults");
+    let d = Execution {
         world: w,
         grid_world: &world,
         plan: &plan,
         params,
+        drive: &sim.drive,
+        controller: c.as_ref(),
     };
     let mut b = Late {
-        sim: sim_backend(&d.start_route(), &w, params, 1, &[]),
+        sim: sim_backend(&d.start_route(), &w, params, &sim, 1, &[]),
         latency_s,
         seen: VecDeque::new(),
     };
@@ -102,8 +110,11 @@ fn straight_speed(ticks: &[TickRecord]) -> i16 {
 #[test]
 fn without_latency_handling_a_late_pose_drives_into_a_block() {
     let params = ExecutionParams {
-        predict_latency: false,
-        blind_cells: 0.0,
+        link: super::params::LinkParams {
+            predict_latency: false,
+            blind_cells: 0.0,
+            ..Default::default()
+        },
         ..ExecutionParams::default()
     };
     let (out, _) = late_run(0.1, &params);

@@ -1,5 +1,5 @@
 //! The execution trace as CSV (`amrlab run --trace FILE`): one row per control tick,
-//! `planner,run,tick,time_s,mode,plan_mode,cell_x,cell_y,next_x,next_y,deviation_m`, then
+//! `planner,run,tick,time_s,mode,plan_mode,recovery,cell_x,cell_y,next_x,next_y,deviation_m`, then
 //! per robot i `r{i}_x_m,r{i}_y_m,r{i}_heading_rad,r{i}_left,r{i}_right,r{i}_error`.
 //! An absent value (no detection, no command) is an empty field.
 
@@ -15,6 +15,7 @@ pub fn header(robots: usize) -> Vec<String> {
         "time_s",
         "mode",
         "plan_mode",
+        "recovery",
         "cell_x",
         "cell_y",
         "next_x",
@@ -40,6 +41,7 @@ pub fn row(planner: &str, run: u32, t: &TickRecord) -> Vec<String> {
         format!("{:.4}", t.time_s),
         t.mode.as_str().to_string(),
         t.plan_mode.as_str().to_string(),
+        t.recovery.as_str().to_string(),
         t.cell.x.to_string(),
         t.cell.y.to_string(),
         t.next_cell.x.to_string(),

@@ -4,17 +4,17 @@
 use super::params::ExecutionParams;
 use crate::grid::{Cell, Grid};
 use crate::robot::Pose;
-use crate::robot::sim::{SimBackend, SimRobot};
+use crate::robot::sim::{SimBackend, SimParams, SimRobot};
 use nalgebra::Vector2;
 
 /// A dynamic obstacle: a polyline of cells it drives back and forth (ping-pong at the end
-/// markers), and its cruise speed (m/s; `None` = the obstacle motor initial of Table 4,
-/// 70, which is 0.276 m/s). The experiment builds it from a `[[dynamic_obstacle]]`
-/// ([`ExecutionParams::patrol_speed_mps`]).
+/// markers), and its cruise speed, m/s. The experiment builds it from a
+/// `[[dynamic_obstacle]]` ([`ExecutionParams::patrol_speed_mps`]: without a `speed`, Table
+/// 4's motor initial 70, which is 0.276 m/s).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PatrolLine {
     pub cells: Vec<Cell>,
-    pub speed_mps: Option<f64>,
+    pub speed_mps: f64,
 }
 
 /// The world the path runs in.
@@ -104,7 +104,7 @@ pub fn start_poses(
     params: &ExecutionParams,
     phases: &[Option<f64>],
 ) -> Vec<Pose> {
-    let front_m = params.obstacle_sensor_front_px * world.cell_size_m / params.px_per_cell;
+    let front_m = params.patrol.sensor_front_px * world.cell_size_m / params.follow.px_per_cell;
     std::iter::once(start_pose(path, world.cell_size_m))
         .chain(world.patrols.iter().enumerate().map(
             |(k, p)| match phases.get(k).copied().flatten() {
@@ -121,12 +121,14 @@ pub fn sim_backend(
     path: &[Cell],
     world: &ExecWorld,
     params: &ExecutionParams,
+    sim: &SimParams,
     seed: u64,
     phases: &[Option<f64>],
 ) -> SimBackend {
     sim_backend_at(
         world,
         params,
+        sim,
         seed,
         &start_poses(path, world, params, phases),
     )
@@ -136,6 +138,7 @@ pub fn sim_backend(
 pub fn sim_backend_at(
     world: &ExecWorld,
     params: &ExecutionParams,
+    sim: &SimParams,
     seed: u64,
     poses: &[Pose],
 ) -> SimBackend {
@@ -154,8 +157,7 @@ pub fn sim_backend_at(
     SimBackend::new(
         world.grid.clone(),
         world.cell_size_m,
-        params.drive.clone(),
-        params.sim_params(),
+        sim.clone(),
         robots,
         seed,
     )

@@ -5,8 +5,10 @@
 //! kind's `ranges()`); the file-level keys are here. `docs/ranges.md` lists them all
 //! ([`reference`]).
 
-use crate::exec::{ExecutionParams, MicrobitSpec, TrackingSpec};
-use crate::plan::registry::Registry;
+use super::kinds::Kinds;
+use crate::control::registry::Registry as Controllers;
+use crate::exec::backend::BACKENDS;
+use crate::exec::{ExecutionParams, TrackingSpec};
 use crate::ranges::{KeyRange, RangeTable, excerpt};
 use std::ops::Range;
 use toml::Spanned;
@@ -24,7 +26,6 @@ pub const TOP: RangeTable = RangeTable {
     ],
     tables: &[
         ("execution", &ExecutionParams::RANGES),
-        ("robot", &MicrobitSpec::RANGES),
         ("tracking", &TrackingSpec::RANGES),
     ],
 };
@@ -47,7 +48,7 @@ pub(crate) struct OutOfRange {
 
 /// Check every numeric key of `text` that has a range. A file that does not parse as
 /// TOML passes here (the typed reading reports it).
-pub(crate) fn check(text: &str, registry: &Registry) -> Result<(), OutOfRange> {
+pub(crate) fn check(text: &str, kinds: &Kinds) -> Result<(), OutOfRange> {
     let Ok(doc) = DeTable::parse(text) else {
         return Ok(());
     };
@@ -55,7 +56,7 @@ pub(crate) fn check(text: &str, registry: &Registry) -> Result<(), OutOfRange> {
     walk(text, doc, &TOP, "")?;
     for (name, item) in array_tables(doc, "planner") {
         let kind = match item.get("kind").map(Spanned::get_ref) {
-            Some(DeValue::String(k)) => registry.get(k),
+            Some(DeValue::String(k)) => kinds.planners.get(k),
             _ => None,
         };
         if let Some(kind) = kind {
@@ -65,7 +66,35 @@ pub(crate) fn check(text: &str, registry: &Registry) -> Result<(), OutOfRange> {
     for (name, item) in array_tables(doc, "dynamic_obstacle") {
         walk(text, item, &OBSTACLE, name)?;
     }
+    // Tables whose keys depend on a kind: `[robot]` by its backend, `[execution.controller]`
+    // by its controller.
+    if let Some(robot) = table(doc, "robot") {
+        let backend = string(robot, "backend").unwrap_or("sim");
+        if let Some((_, ranges)) = BACKENDS.iter().find(|(b, _)| *b == backend) {
+            walk(text, robot, ranges, "robot")?;
+        }
+    }
+    if let Some(c) = table(doc, "execution").and_then(|e| table(e, "controller")) {
+        let kind = string(c, "kind").unwrap_or(Controllers::DEFAULT);
+        if let Some(k) = kinds.controllers.get(kind) {
+            walk(text, c, k.ranges(), "execution.controller")?;
+        }
+    }
     Ok(())
+}
+
+fn table<'a>(doc: &'a DeTable<'a>, key: &str) -> Option<&'a DeTable<'a>> {
+    match doc.get(key).map(Spanned::get_ref) {
+        Some(DeValue::Table(t)) => Some(t),
+        _ => None,
+    }
+}
+
+fn string<'a>(doc: &'a DeTable<'a>, key: &str) -> Option<&'a str> {
+    match doc.get(key).map(Spanned::get_ref) {
+        Some(DeValue::String(s)) => Some(s.as_ref()),
+        _ => None,
+    }
 }
 
 /// The tables of the array `key` (`[[planner]]`), each with its field prefix.
@@ -127,7 +156,7 @@ fn walk(text: &str, table: &DeTable, ranges: &RangeTable, prefix: &str) -> Resul
 }
 
 /// The reference of every range, as the Markdown of `docs/ranges.md`.
-pub fn reference(registry: &Registry) -> String {
+pub fn reference(kinds: &Kinds) -> String {
     let mut out = String::from(
         "# Valid ranges of the experiment keys\n\n\
          Generated from the range tables in the code (`cargo test --lib ranges_doc` checks\n\
@@ -151,7 +180,22 @@ pub fn reference(registry: &Registry) -> String {
         "`[[dynamic_obstacle]]`",
         OBSTACLE.flatten("dynamic_obstacle"),
     );
-    for kind in registry.kinds() {
+    for (backend, ranges) in BACKENDS {
+        section(
+            &format!("`[robot] backend = \"{backend}\"`"),
+            ranges.flatten("robot"),
+        );
+    }
+    for kind in kinds.controllers.kinds() {
+        let rows = kind.ranges().flatten("execution.controller");
+        if !rows.is_empty() {
+            section(
+                &format!("`[execution.controller] kind = \"{}\"`", kind.kind()),
+                rows,
+            );
+        }
+    }
+    for kind in kinds.planners.kinds() {
         let rows = kind.ranges().flatten("planner");
         if !rows.is_empty() {
             section(&format!("`[[planner]] kind = \"{}\"`", kind.kind()), rows);
@@ -165,18 +209,28 @@ mod tests {
     use super::*;
 
     fn err(text: &str) -> OutOfRange {
-        check(text, &Registry::builtin()).expect_err("out of range")
+        check(text, &Kinds::builtin()).expect_err("out of range")
     }
 
     #[test]
     fn faults_point_at_the_value_and_name_the_dotted_key() {
-        let text = "name = \"x\"\n[execution]\npx_per_cell = 4294967296.0\n";
+        let text = "name = \"x\"\n[execution.follow]\npx_per_cell = 4294967296.0\n";
         let e = err(text);
-        assert_eq!(e.field, "execution.px_per_cell");
+        assert_eq!(e.field, "execution.follow.px_per_cell");
         assert_eq!(&text[e.span.clone()], "4294967296.0");
         assert!(e.message.contains("1 <= value <= 100"), "{}", e.message);
-        let e = err("[execution.avoid]\nhorizon_s = 1e300\n");
-        assert_eq!(e.field, "execution.avoid.horizon_s");
+        let e = err("[execution.prediction]\nhorizon_s = 1e300\n");
+        assert_eq!(e.field, "execution.prediction.horizon_s");
+        let e = err("[execution.controller]\nmax_turn_rad = 9\n");
+        assert_eq!(e.field, "execution.controller.max_turn_rad");
+        let e = err("[execution.controller]\nkind = \"dwa\"\nrollout_s = 99\n");
+        assert_eq!(e.field, "execution.controller.rollout_s");
+        let e = err("[robot]\nwheel_noise_rel = 2\n");
+        assert_eq!(e.field, "robot.wheel_noise_rel");
+        let e = err("[robot]\nbackend = \"microbit\"\nradio_band = 99\n");
+        assert_eq!(e.field, "robot.radio_band");
+        let e = err("[robot.drive]\ndead_band = 300\n");
+        assert_eq!(e.field, "robot.drive.dead_band");
         let e = err("[[planner]]\nkind = \"doql\"\n[planner.ql]\nalpha = 1.5\n");
         assert_eq!(e.field, "planner.ql.alpha");
         let e = err("[[planner]]\nkind = \"ql\"\ngamma = -1\n");
@@ -189,9 +243,9 @@ mod tests {
 
     #[test]
     fn values_in_range_and_unknown_kinds_pass() {
-        let ok = "runs = 3\n[execution]\npacing = 0\n[[planner]]\nkind = \"nope\"\nalpha = 9\n";
-        assert_eq!(check(ok, &Registry::builtin()), Ok(()));
-        assert_eq!(check("not = [toml", &Registry::builtin()), Ok(()));
+        let ok = "runs = 3\n[robot]\npacing = 0\n[[planner]]\nkind = \"nope\"\nalpha = 9\n";
+        assert_eq!(check(ok, &Kinds::builtin()), Ok(()));
+        assert_eq!(check("not = [toml", &Kinds::builtin()), Ok(()));
     }
 
     /// Every numeric key of every parameter struct has a range, and every default is in it.
@@ -236,8 +290,13 @@ mod tests {
             "execution",
         );
         check_struct(
-            json(&MicrobitSpec::default()),
-            &MicrobitSpec::RANGES,
+            json(&crate::exec::MicrobitSpec::default()),
+            &crate::exec::MicrobitSpec::RANGES,
+            "robot",
+        );
+        check_struct(
+            json(&crate::exec::SimSpec::default()),
+            &crate::exec::SimSpec::RANGES,
             "robot",
         );
         check_struct(
@@ -245,16 +304,20 @@ mod tests {
             &TrackingSpec::RANGES,
             "tracking",
         );
-        let reg = Registry::builtin();
-        for kind in reg.kinds() {
+        let kinds = Kinds::builtin();
+        for kind in kinds.planners.kinds() {
             let config = kind.configure(toml::Table::new()).unwrap();
             check_struct(config.params(), kind.ranges(), "planner");
+        }
+        for kind in kinds.controllers.kinds() {
+            let config = kind.configure(toml::Table::new()).unwrap();
+            check_struct(config.params(), kind.ranges(), "execution.controller");
         }
     }
 
     #[test]
     fn ranges_doc_is_up_to_date() {
-        let want = reference(&Registry::builtin());
+        let want = reference(&Kinds::builtin());
         let path = crate::repo_file("docs/ranges.md");
         if std::env::var_os("AMRLAB_BLESS").is_some() {
             std::fs::write(&path, &want).unwrap();

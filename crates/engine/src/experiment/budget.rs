@@ -68,7 +68,7 @@ pub fn check(exp: &Experiment, threads: usize) -> Result<(), OverBudget> {
         }
     }
     let image_px = exp.execution.as_ref().map_or(0.0, |e| {
-        let ppc = e.px_per_cell;
+        let ppc = e.follow.px_per_cell;
         grid.width() as f64 * ppc * grid.height() as f64 * ppc
     });
     if let Some(e) = &exp.execution {

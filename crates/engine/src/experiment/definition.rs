@@ -2,6 +2,7 @@
 //! and what the budget, the runner and the reports read.
 
 use super::paper::Paper;
+use crate::control::registry::ControllerConfig;
 use crate::exec::{ExecWorld, ExecutionParams, PatrolLine, RobotSpec, TrackingSpec};
 use crate::plan::GridWorld;
 use crate::plan::dynamic::DynamicObstacle;
@@ -42,6 +43,9 @@ pub struct Experiment {
     pub obstacles: Vec<DynamicObstacle>,
     /// Execution on robots, when the file has an `[execution]` table.
     pub execution: Option<ExecutionParams>,
+    /// The AMR's local controller, its kind's parameters resolved (`[execution.controller]`;
+    /// the default kind without the table).
+    pub controller: Arc<dyn ControllerConfig>,
     /// Which robots execute: the `[robot]` table (default: simulated).
     pub robot: RobotSpec,
     /// Where the micro:bit backend's poses come from: the `[tracking]` table, its paths
@@ -55,11 +59,12 @@ impl Experiment {
     /// The dynamic obstacles as patrol lines for the continuous world (robots 1..), each
     /// at its `speed` (cells per grid step, see [`ExecutionParams::grid_step_s`]).
     pub fn patrol_lines(&self, params: &ExecutionParams) -> Vec<PatrolLine> {
+        let drive = self.robot.drive();
         self.obstacles
             .iter()
             .map(|o| PatrolLine {
                 cells: o.path.clone(),
-                speed_mps: Some(params.patrol_speed_mps(o.speed)),
+                speed_mps: params.patrol_speed_mps(drive, o.speed),
             })
             .collect()
     }

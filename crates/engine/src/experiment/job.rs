@@ -8,7 +8,7 @@ use super::seeds::{execution_seed, noise_seed, phase_seed, planner_seed};
 use super::spec::Experiment;
 use crate::Rng;
 use crate::exec::{
-    Drive, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord, execute,
+    Execution, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord, execute,
     start_poses,
 };
 use crate::grid::{path_length, path_turns};
@@ -232,16 +232,18 @@ impl ExecJob<'_> {
         }
         let patrols = exp.patrol_lines(self.params);
         let world = exp.exec_world(&patrols);
-        let drive = Drive {
+        let job = Execution {
             world,
             grid_world: &exp.world,
             plan: self.plan,
             params: self.params,
+            drive: exp.robot.drive(),
+            controller: exp.controller.as_ref(),
         };
-        if let Some(why) = drive.without_plan() {
+        if let Some(why) = job.without_plan() {
             return ExecutionOutcome::not_run(why);
         }
-        let route = drive.start_route();
+        let route = job.start_route();
         let start = start_poses(&route, &world, self.params, self.phases);
         let backend_kind = exp.robot.backend();
         let opened = backend_kind.open(&RunSetup {
@@ -288,7 +290,7 @@ impl ExecJob<'_> {
         };
         let cancel = &opts.cancel;
         let mut out = execute(
-            &drive,
+            &job,
             planner,
             rng,
             &mut LinkEvents {

@@ -5,6 +5,7 @@ pub mod budget;
 pub mod definition;
 pub mod events;
 mod job;
+pub mod kinds;
 pub mod metrics;
 pub mod paper;
 pub mod report;
@@ -34,5 +35,12 @@ pub fn emulated_world(exp: &spec::Experiment) -> SimBackend {
         )
         .map(|(_, p)| p)
         .unwrap_or_else(|| vec![exp.world.start]);
-    crate::exec::sim_backend(&route, &world, &params, exp.seed, &[])
+    let sim = match &exp.robot {
+        crate::exec::RobotSpec::Sim(s) => s.clone(),
+        other => crate::robot::sim::SimParams {
+            drive: other.drive().clone(),
+            ..Default::default()
+        },
+    };
+    crate::exec::sim_backend(&route, &world, &params, &sim, exp.seed, &[])
 }

@@ -3,7 +3,9 @@
 //! Every fault names the file, line and column, the field, what was found and what to do.
 //! Relative paths (the map) are resolved against the experiment file's folder.
 
+use super::kinds::Kinds;
 use super::paper::PaperFile;
+use crate::control::registry::ControllerConfig;
 use crate::exec::{ExecutionParams, RobotSpec, TrackingSpec};
 use crate::grid::{Cell, CornerRule, Grid, read_map};
 use crate::plan::GridWorld;
@@ -229,13 +231,13 @@ fn key_on_line(text: &str, line: usize) -> Option<String> {
     (!k.is_empty() && !k.starts_with('[')).then(|| k.to_string())
 }
 
-/// Read and check an experiment file, with amrlab's own planner kinds.
+/// Read and check an experiment file, with amrlab's own planner and controller kinds.
 pub fn load(file: &Path) -> Result<Experiment, SpecError> {
-    load_with(&Registry::builtin(), file)
+    load_with(&Kinds::builtin(), file)
 }
 
-/// [`load`] with the planner kinds of `registry`.
-pub fn load_with(registry: &Registry, file: &Path) -> Result<Experiment, SpecError> {
+/// [`load`] with the planner and controller kinds of `kinds`.
+pub fn load_with(kinds: &Kinds, file: &Path) -> Result<Experiment, SpecError> {
     let text =
         crate::files::read_text(file, crate::files::MAX_TEXT_BYTES).map_err(|e| SpecError {
             file: file.to_path_buf(),
@@ -244,16 +246,17 @@ pub fn load_with(registry: &Registry, file: &Path) -> Result<Experiment, SpecErr
             field: None,
             message: format!("cannot read the experiment file: {e}"),
         })?;
-    parse_with(registry, file, &text)
+    parse_with(kinds, file, &text)
 }
 
 /// Check the text of an experiment file; `file` names it in errors and anchors relative paths.
 pub fn parse(file: &Path, text: &str) -> Result<Experiment, SpecError> {
-    parse_with(&Registry::builtin(), file, text)
+    parse_with(&Kinds::builtin(), file, text)
 }
 
-/// [`parse`] with the planner kinds of `registry`.
-pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experiment, SpecError> {
+/// [`parse`] with the planner and controller kinds of `kinds`.
+pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, SpecError> {
+    let registry = &kinds.planners;
     let ctx = Ctx { file, text };
     let raw: ExperimentFile = toml::from_str(text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
@@ -280,7 +283,7 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
             ),
         }
     })?;
-    super::bounds::check(text, registry).map_err(|e| ctx.at(e.span, &e.field, e.message))?;
+    super::bounds::check(text, kinds).map_err(|e| ctx.at(e.span, &e.field, e.message))?;
 
     if raw.name.trim().is_empty() {
         return Err(ctx.at(0..0, "name", "the experiment needs a non-empty name"));
@@ -384,38 +387,9 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
             })?,
     };
 
-    let mut obstacles = Vec::new();
-    for (i, o) in raw.dynamic_obstacles.iter().enumerate() {
-        o.get_ref().validate(&world.grid).map_err(|why| {
-            ctx.at(
-                o.span(),
-                "dynamic_obstacle",
-                format!("obstacle {}: {why}", i + 1),
-            )
-        })?;
-        if o.get_ref().track().contains(&start)
-            && !o.get_ref().random_phase
-            && o.get_ref().cell_at(0) == start
-        {
-            return Err(ctx.at(
-                o.span(),
-                "dynamic_obstacle",
-                format!("obstacle {} starts on the robot's start cell", i + 1),
-            ));
-        }
-        obstacles.push(o.get_ref().clone());
-    }
-
     let execution_span = raw.execution.as_ref().map(Spanned::span);
-    let execution = match raw.execution {
-        Some(e) => {
-            e.get_ref()
-                .validate()
-                .map_err(|why| ctx.at(e.span(), "execution", why))?;
-            Some(e.into_inner())
-        }
-        None => None,
-    };
+    let execution = raw.execution.map(Spanned::into_inner);
+    let controller = controller_config(&ctx, kinds, execution.as_ref())?;
 
     let names: Vec<&str> = planners.iter().map(|p| p.name.as_str()).collect();
     let paper = match raw.paper {
@@ -436,6 +410,33 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         }
         None => RobotSpec::default(),
     };
+    let mut obstacles = Vec::new();
+    for (i, o) in raw.dynamic_obstacles.iter().enumerate() {
+        o.get_ref().validate(&world.grid).map_err(|why| {
+            ctx.at(
+                o.span(),
+                "dynamic_obstacle",
+                format!("obstacle {}: {why}", i + 1),
+            )
+        })?;
+        if o.get_ref().track().contains(&start)
+            && !o.get_ref().random_phase
+            && o.get_ref().cell_at(0) == start
+        {
+            return Err(ctx.at(
+                o.span(),
+                "dynamic_obstacle",
+                format!("obstacle {} starts on the robot's start cell", i + 1),
+            ));
+        }
+        let mut o = o.get_ref().clone();
+        // A patrol without a `speed` drives at Table 4's motor initial (`[execution.patrol]`).
+        let params = execution.clone().unwrap_or_default();
+        o.speed
+            .get_or_insert(params.default_patrol_cells_per_step(robot.drive()));
+        obstacles.push(o);
+    }
+
     let tracking = match raw.tracking {
         Some(t) => {
             let span = t.span();
@@ -478,6 +479,7 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         optimal_length,
         obstacles,
         execution,
+        controller,
         robot,
         tracking,
         paper,
@@ -493,6 +495,40 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         ctx.at(span, e.field, e.message)
     })?;
     Ok(exp)
+}
+
+/// The local controller of `[execution.controller]` through the controller registry (the
+/// default kind without the table).
+fn controller_config(
+    ctx: &Ctx,
+    kinds: &Kinds,
+    execution: Option<&crate::exec::ExecutionParams>,
+) -> Result<Arc<dyn ControllerConfig>, SpecError> {
+    let table = execution.map(|e| e.controller.clone()).unwrap_or_default();
+    let span = || {
+        let at = ctx.text.find("[execution.controller]").unwrap_or(0);
+        at..at + "[execution.controller]".len()
+    };
+    let Some(kind) = kinds.controllers.get(&table.kind) else {
+        let known: Vec<&str> = kinds.controllers.kinds().map(|k| k.kind()).collect();
+        return Err(ctx.at(
+            span(),
+            "execution.controller.kind",
+            format!(
+                "unknown controller kind `{}`; expected one of {}",
+                table.kind,
+                known.join(", ")
+            ),
+        ));
+    };
+    kind.configure(table.params.clone()).map_err(|msg| {
+        let msg = if msg.starts_with("unknown field") {
+            format!("{msg}; remove it or fix its spelling")
+        } else {
+            msg
+        };
+        ctx.at(ctx.key_span(&span(), &msg), "execution.controller", msg)
+    })
 }
 
 /// Where the budget's faults point.

@@ -11,11 +11,11 @@ pub mod registry;
 pub mod rejoin;
 pub mod trace;
 
-pub use dynamic::SeenObstacle;
 pub use trace::{Mode, TraceStep};
 
 use crate::Rng;
 use crate::grid::{Cell, Grid, Transitions, path_length, path_turns};
+use crate::predict::{self, Prediction};
 use std::ops::ControlFlow;
 
 /// What a planner sees: the static grid with its transition table, start and goal.
@@ -112,7 +112,10 @@ impl Plan {
 
 /// What a planner knows at one step of a run among moving obstacles: on the grid (one
 /// step a cell, `plan::dynamic`) or at execution level, where the robot's tracked pose is
-/// mapped to a cell at each cell crossing (`exec`).
+/// mapped to a cell at each cell crossing (`exec`). The obstacles come as the one
+/// [`Prediction`] of this step, in the prediction's units: cells and steps on the grid,
+/// metres and seconds at execution level ([`Situation::cell`], [`Situation::step`] say
+/// which).
 #[derive(Clone, Copy)]
 pub struct Situation<'a> {
     pub world: &'a GridWorld,
@@ -122,19 +125,56 @@ pub struct Situation<'a> {
     pub t: u32,
     /// The robot's cell now.
     pub at: Cell,
-    /// Every dynamic obstacle as seen now (cell, velocity in cells per step); each planner
-    /// applies its own detection range.
-    pub seen: &'a [SeenObstacle],
-    /// Cells the robot has given up on (a patrol's corridor it waited at too long, at
-    /// execution level): routes go around them. Empty on the grid.
+    /// What every dynamic obstacle will do over the horizon (each planner applies its own
+    /// detection range).
+    pub prediction: &'a Prediction,
+    /// The side of a cell in the prediction's length unit (1 on the grid).
+    pub cell: f64,
+    /// One grid step in the prediction's time unit (1 on the grid; at execution level the
+    /// time the robot needs to cross a cell at its cruise speed).
+    pub step: f64,
+    /// How near an obstacle's disc the robot's centre may come, in the prediction's length
+    /// unit (the robot's radius and a margin at execution level; 0 on the grid).
+    pub reach: f64,
+    /// Cells the robot is to keep out of (recovery's way around an obstacle it waited for
+    /// too long, at execution level): routes go around them. Empty on the grid.
     pub avoid: &'a [Cell],
-    /// At execution level, the collision cone's prediction: the time, s, until the robot
-    /// first comes within reach of a patrol on its known line (infinite = clear) driving
-    /// the given cells from where it is: a neighbouring cell alone = straight toward it
-    /// and on past it; the robot's own cell alone = staying; more cells = that route (the
-    /// step, then its route on, as the executor drives it) at the best of the speeds the
-    /// avoider can slow to along it. `None` on the grid.
-    pub hazard: Option<&'a Hazard<'a>>,
+}
+
+impl Situation<'_> {
+    /// The cells an obstacle's disc (enlarged by [`Situation::reach`]) covers within
+    /// `steps` grid steps from now, each with the earliest time, in steps.
+    pub fn cells_within_steps(&self, steps: f64) -> Vec<(Cell, f64)> {
+        self.prediction
+            .cells_reached(self.cell, self.reach, steps * self.step)
+            .into_iter()
+            .map(|(c, t)| (c, t / self.step))
+            .collect()
+    }
+
+    /// The cells obstacles occupy now.
+    pub fn occupied_now(&self) -> Vec<Cell> {
+        self.cells_within_steps(0.0)
+            .into_iter()
+            .map(|(c, _)| c)
+            .collect()
+    }
+
+    /// Obstacle `k`'s cell now.
+    pub fn obstacle_cell(&self, k: usize) -> Option<Cell> {
+        self.prediction
+            .obstacles()
+            .get(k)
+            .map(|o| predict::cells_within(o.p, 0.0, self.cell)[0])
+    }
+
+    /// Obstacle `k`'s velocity now, cells per step.
+    pub fn obstacle_velocity(&self, k: usize) -> (f64, f64) {
+        self.prediction.obstacles().get(k).map_or((0.0, 0.0), |o| {
+            let f = self.step / self.cell;
+            (o.v.x * f, o.v.y * f)
+        })
+    }
 }
 
 /// A planner kind's parameters, as its `[[planner]]` table holds them (serde, unknown
@@ -157,10 +197,6 @@ pub trait PlannerParams:
         &crate::ranges::RangeTable::EMPTY
     }
 }
-
-/// The collision cone's prediction for cells driven from where the robot is, s: see
-/// [`Situation::hazard`].
-pub type Hazard<'a> = dyn Fn(&[Cell]) -> f64 + 'a;
 
 /// An online decision: where the robot goes from its cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -240,7 +276,7 @@ pub fn follow_route(
 ) -> Step {
     let next = route.and_then(|r| r.get(1).copied());
     let (step, mode) = match next {
-        Some(n) if situation.seen.iter().any(|o| o.cell == n) => (Step::Wait, Mode::Wait),
+        Some(n) if situation.occupied_now().contains(&n) => (Step::Wait, Mode::Wait),
         Some(n) => (Step::To(n), Mode::Normal),
         None => (Step::Wait, Mode::Wait),
     };

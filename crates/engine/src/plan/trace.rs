@@ -61,6 +61,9 @@ pub struct TraceStep {
     /// virtual target on the route).
     pub virtual_target: Option<Cell>,
     pub optimisation: Option<OptimisationNote>,
+    /// The move the learned table gives here, undistorted (DOQL: what QL would do), when
+    /// the planner knows it; differing from where it went, the decision changed the route.
+    pub table_step: Option<Cell>,
     /// Dynamic obstacles' cells at `t` (empty in learning traces).
     pub obstacles: Vec<Cell>,
 }
@@ -74,6 +77,7 @@ impl TraceStep {
             distorted: Vec::new(),
             virtual_target: None,
             optimisation: None,
+            table_step: None,
             obstacles: Vec::new(),
         }
     }

@@ -23,10 +23,13 @@ use crate::grid::{Cell, Grid};
 use rand::{RngExt, SeedableRng};
 use std::time::{Duration, Instant};
 
-/// Simulator parameters (all have defaults; see the field docs for units).
+/// Simulator parameters, the `[robot]` table of `backend = "sim"` (all have defaults; see
+/// the field docs for units).
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimParams {
+    /// The simulated cars' drive train (`[robot.drive]`).
+    pub drive: DriveParams,
     /// Longest integration sub-step, s (default 0.005: 10 sub-steps of a 20 Hz tick).
     pub substep_s: f64,
     /// Standard deviation of the relative wheel-speed error, drawn per wheel per advance
@@ -44,9 +47,28 @@ pub struct SimParams {
     pub pacing: f64,
 }
 
+impl SimParams {
+    /// The valid range of every key of the simulator's `[robot]` table.
+    pub const RANGES: crate::ranges::RangeTable = {
+        use crate::ranges::KeyRange as K;
+        crate::ranges::RangeTable {
+            keys: &[
+                K::real("substep_s", 0.00001, 1.0, "s"),
+                K::real("wheel_noise_rel", 0.0, 1.0, "relative std"),
+                K::real("pose_noise_m", 0.0, 10.0, "m"),
+                K::real("heading_noise_rad", 0.0, std::f64::consts::PI, "rad"),
+                K::real("static_radius_m", 0.0, 10.0, "m"),
+                K::real("pacing", 0.01, 1000.0, "x real time; 0 = off").or_zero(),
+            ],
+            tables: &[("drive", &DriveParams::RANGES)],
+        }
+    };
+}
+
 impl Default for SimParams {
     fn default() -> Self {
         SimParams {
+            drive: DriveParams::default(),
             substep_s: 0.005,
             wheel_noise_rel: 0.0,
             pose_noise_m: 0.0,
@@ -87,7 +109,6 @@ impl SimRobot {
 pub struct SimBackend {
     grid: Grid,
     cell_size_m: f64,
-    drive: DriveParams,
     params: SimParams,
     robots: Vec<SimRobot>,
     time_s: f64,
@@ -112,7 +133,6 @@ impl SimBackend {
     pub fn new(
         grid: Grid,
         cell_size_m: f64,
-        drive: DriveParams,
         params: SimParams,
         robots: Vec<SimRobot>,
         seed: u64,
@@ -121,7 +141,6 @@ impl SimBackend {
         let mut sim = SimBackend {
             grid,
             cell_size_m,
-            drive,
             params,
             robots,
             time_s: 0.0,
@@ -289,13 +308,13 @@ impl Backend for SimBackend {
         let mut vel = Vec::with_capacity(self.robots.len());
         for i in 0..self.robots.len() {
             let (l, r) = (self.robots[i].left, self.robots[i].right);
-            let mut vl = self.drive.wheel_speed_mps(l);
-            let mut vr = self.drive.wheel_speed_mps(r);
+            let mut vl = self.params.drive.wheel_speed_mps(l);
+            let mut vr = self.params.drive.wheel_speed_mps(r);
             if wn > 0.0 {
                 vl *= 1.0 + wn * gaussian(&mut self.rng);
                 vr *= 1.0 + wn * gaussian(&mut self.rng);
             }
-            vel.push(self.drive.body_velocity(vl, vr));
+            vel.push(self.params.drive.body_velocity(vl, vr));
         }
         for k in 0..steps {
             for (robot, &(v, omega)) in self.robots.iter_mut().zip(&vel) {
@@ -373,14 +392,7 @@ mod tests {
 
     fn world(robots: Vec<SimRobot>) -> SimBackend {
         let grid = Grid::from_ascii(&["..........", "..........", ".....#....", ".........."]);
-        SimBackend::new(
-            grid,
-            0.05,
-            DriveParams::default(),
-            SimParams::default(),
-            robots,
-            7,
-        )
+        SimBackend::new(grid, 0.05, SimParams::default(), robots, 7)
     }
 
     fn pose(x: f64, y: f64, h: f64) -> Pose {
@@ -513,7 +525,6 @@ mod tests {
             let mut sim = SimBackend::new(
                 grid,
                 0.05,
-                DriveParams::default(),
                 params,
                 vec![SimRobot::new(pose(0.5, 0.5, 0.0), 0.04)],
                 seed,

@@ -5,36 +5,38 @@
 //! local minima that the distortion creates. DOQL is an online method: it decides at every
 //! cell, on the grid and while the robot drives (the seed's Table 12). Our reconstruction
 //! (docs/algorithms.md, DOQL), each a field of [`DoqlParams`]:
-//! - CHOICE normal: the greedy roll-out of the table QL learned on the static map.
-//! - CHOICE values: a move's value is the discounted return of the learned route,
-//!   `Q^(s, s') = gamma^(|s s'| + togo(s'))`, with `togo` the Eq. 5 length from s' along
-//!   the cheapest way onto the learned route and on along it ([`PlanField`]). This is what
-//!   the QL table converges to on the route (reward 1 at the target only), completed off
-//!   it, where the table is unlearned (zeros) and a distortion would otherwise push the
-//!   robot toward cells whose values mean nothing. Waiting is a move of value
-//!   `gamma^(1 + togo(s))`.
+//! - CHOICE normal: the greedy step of the table QL learned on the static map (the same
+//!   route QL drives).
+//! - CHOICE values ([`values`]): a move's value is the learned table's own, Q(s, a) scaled
+//!   by the state's best value, wherever learning found a way to the goal through it
+//!   (Q > 0); where the table is unlearned (Q <= 0, off the learned route) a completion
+//!   from the learned route stands in: the discounted Eq. 5 length onto the route and on
+//!   along it. Learned moves always rank above completed ones.
 //! - CHOICE detection: an obstacle within `detect_radius` = 3 cells (Chebyshev).
 //! - CHOICE distortion: an overlay never written into the table,
-//!   `Q~ = Q^ - kappa * sum max(0, 1 - d/R)` over each detected obstacle's cell and its
-//!   next `predict_steps` cells predicted from its velocity; R = 2, kappa = 2 (more than
-//!   any difference of values in (0, 1]); an obstacle's cell now and its next cell are
-//!   infeasible.
-//! - CHOICE local minimum: the best move returns to one of the last 4 cells, or `togo` has
-//!   not shrunk for 6 decisions.
+//!   `Q~ = Q^ - kappa * sum max(0, 1 - d/R)` over the cells the prediction says each
+//!   detected obstacle reaches within `predict_steps` grid steps; R = 2, kappa = 2 (more
+//!   than any difference of values in [0, 1]); the cells any obstacle reaches within one
+//!   step are infeasible.
+//! - CHOICE local minimum: the best move returns to one of the last 4 cells, or the cost to
+//!   go along the learned route has not shrunk for 6 decisions. The robot stays in
+//!   optimization mode until the cost to go is below what it was when the minimum was
+//!   found (it is out of it), not only for the one decision.
 //! - CHOICE optimization: PSO over the heading (20 particles, 30 iterations, w 0.7298,
-//!   c1 = c2 = 1.49618); fitness = `togo` of the cell the heading snaps to, recomputed
-//!   with the distorted cells blocked (so the way out of a pocket runs back along the
-//!   learned route, not at the goal), + a penalty per obstacle whose collision cone holds
-//!   the heading (gamma < mu, mu = asin(rho / d)) + a large penalty for an infeasible cell.
-//!   After `max_optimization_steps` decisions in a row in this mode the run gives up.
+//!   c1 = c2 = 1.49618); fitness = the cost to go of the cell the heading snaps to, along
+//!   the learned route with the distorted cells blocked (so the way out of a pocket runs
+//!   back along the learned route, not at the goal), + a penalty per obstacle whose
+//!   collision cone holds the heading (gamma < mu, mu = asin(rho / d)) + a large penalty
+//!   for an infeasible cell. After `max_optimization_steps` decisions in a row in this
+//!   mode the run gives up.
 
 mod optimize;
 #[cfg(test)]
 mod tests;
+mod values;
 
-pub use optimize::{in_collision_cone, snap};
+pub use optimize::{Seen, in_collision_cone, snap};
 
-use super::dynamic::SeenObstacle;
 use super::ql::{Ql, QlParams, table_route};
 use super::qtable::QTable;
 use super::rejoin::PlanField;
@@ -47,6 +49,7 @@ use std::collections::VecDeque;
 use std::f64::consts::PI;
 use std::ops::ControlFlow;
 use std::sync::Arc;
+use values::Values;
 
 /// DOQL parameters; the defaults are docs/algorithms.md's.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -56,11 +59,12 @@ pub struct DoqlParams {
     pub ql: QlParams,
     /// An obstacle is detected within this Chebyshev distance, cells. Default 3.
     pub detect_radius: i32,
-    /// Radius R of the distortion around each obstacle cell, cells. Default 2.
+    /// Radius R of the distortion around each predicted obstacle cell, cells. Default 2.
     pub distort_radius: f64,
-    /// Depth kappa of the distortion. Default 2.
+    /// Depth kappa of the distortion, on values scaled to [0, 1]; 0 = no distortion.
+    /// Default 2.
     pub kappa: f64,
-    /// Steps of the obstacle's velocity to predict its next cells. Default 2.
+    /// Grid steps of the prediction whose cells are distorted. Default 2.
     pub predict_steps: u32,
     /// A best move back into one of this many last cells is a local minimum. Default 4.
     pub revisit_window: usize,
@@ -78,16 +82,6 @@ pub struct DoqlParams {
     /// Give up after this many optimization decisions in a row (a hopeless run ends with
     /// a reason instead of spinning). Default 200.
     pub max_optimization_steps: u32,
-    /// In distortion mode, a move turning by angle theta from the last move costs
-    /// `turn_cost * (1 - cos theta)` cells more (a reversal twice this). Default 1.
-    pub turn_cost: f64,
-    /// At execution level, a move the collision cone predicts to meet a patrol within this
-    /// is infeasible, within twice this distorted, s. Default 1.
-    pub hazard_s: f64,
-    /// Judge a move's hazard along the route the robot drives after it (the move, then
-    /// the table's route on from its cell); false = straight toward the cell and on past
-    /// it. Default true.
-    pub hazard_along_route: bool,
 }
 
 impl Default for DoqlParams {
@@ -105,9 +99,6 @@ impl Default for DoqlParams {
             cone_penalty: PI,
             blocked_penalty: 1000.0,
             max_optimization_steps: 200,
-            turn_cost: 1.0,
-            hazard_s: 1.0,
-            hazard_along_route: true,
         }
     }
 }
@@ -130,8 +121,6 @@ impl crate::plan::PlannerParams for DoqlParams {
                 K::real("cone_penalty", 0.0, 1e9, "cells"),
                 K::real("blocked_penalty", 0.0, 1e12, "fitness units"),
                 K::whole("max_optimization_steps", 0, 1_000_000, "decisions"),
-                K::real("turn_cost", 0.0, 1000.0, "cells"),
-                K::real("hazard_s", 0.0, 3600.0, "s"),
             ],
             tables: &[
                 ("ql", &super::ql::QL_RANGES),
@@ -142,22 +131,22 @@ impl crate::plan::PlannerParams for DoqlParams {
     }
 }
 
-/// The DOQL planner: the table learned by `learn`, the route values, the online state.
+/// The DOQL planner: the table learned by `learn`, the completion field, the online state.
 #[derive(Debug, Clone, Default)]
 pub struct Doql {
     pub params: DoqlParams,
     /// The normal-mode table, learned by `learn`. The distortion never writes into it.
     pub table: Option<QTable>,
-    /// `togo` along the learned route, for the values.
+    /// The cost to go along the learned route, for the completion and the stall count.
     field: Option<Arc<PlanField>>,
-    /// The same around the cells the robot gave up on, for the last such set.
+    /// The same around the cells the robot is to keep out of, for the last such set.
     avoid_field: Option<(Vec<Cell>, Arc<PlanField>)>,
     recent: VecDeque<Cell>,
     best_togo: f64,
     stall: u32,
     optimizing: u32,
-    /// The direction of the last move, for the turn cost.
-    last_move: Option<(i32, i32)>,
+    /// In optimization mode: the cost to go when the local minimum was found.
+    escaping: Option<f64>,
 }
 
 /// A candidate move of one decision: the cell (the robot's own for a wait), its value on
@@ -178,8 +167,8 @@ impl Doql {
         }
     }
 
-    /// The values' field for this situation: the learned route's, or around the cells the
-    /// robot gave up on (computed once per such set).
+    /// The completion field for this situation: the learned route's, or around the cells
+    /// the robot is to keep out of (computed once per such set).
     fn field_for(&mut self, sit: &Situation<'_>) -> Option<Arc<PlanField>> {
         if sit.avoid.is_empty() {
             return self.field.clone();
@@ -199,20 +188,19 @@ impl Doql {
         self.best_togo = f64::INFINITY;
         self.stall = 0;
         self.optimizing = 0;
-        self.last_move = None;
+        self.escaping = None;
     }
 
-    /// After a decision at `at` for `next`. A wait for a moving obstacle is neither a
+    /// After a decision at `at` for `next`. Waiting for a moving obstacle is neither a
     /// visit nor a stall: waiting is how one lets it pass. In front of standing ones
-    /// (`blocked_still`), waiting gets nowhere: a stall.
-    fn remember(&mut self, at: Cell, next: Cell, togo: f64, blocked_still: bool) {
+    /// (`still`), waiting gets nowhere: a stall.
+    fn remember(&mut self, at: Cell, next: Cell, togo: f64, still: bool) {
         if next == at {
-            if blocked_still {
+            if still {
                 self.stall += 1;
             }
             return;
         }
-        self.last_move = Some((next.x - at.x, next.y - at.y));
         if self.recent.back() != Some(&at) {
             self.recent.push_back(at);
         }
@@ -230,63 +218,40 @@ impl Doql {
     /// The distorted value of every move from `at` and of waiting (the last candidate).
     fn candidates(
         &self,
-        world: &GridWorld,
-        field: &PlanField,
+        values: &Values<'_>,
         at: Cell,
         hot: &[Cell],
         infeasible: &[Cell],
+        avoid: &[Cell],
     ) -> Vec<Candidate> {
         let p = &self.params;
-        let gamma = p.ql.gamma;
+        let world = values.world();
         let s = world.grid.index(at);
         let distortion = |c: Cell| -> f64 {
+            if p.distort_radius <= 0.0 {
+                return 0.0;
+            }
             hot.iter()
                 .map(|h| (1.0 - c.dist(*h) / p.distort_radius).max(0.0))
                 .sum()
         };
-        // Turning away from the last move costs up to twice `turn_cost` cells (a reversal):
-        // a dodge keeps to the side it took instead of swinging back and forth.
-        let turn = |c: Cell| -> f64 {
-            match self.last_move {
-                Some((dx, dy)) if c != at => {
-                    let (ex, ey) = (f64::from(c.x - at.x), f64::from(c.y - at.y));
-                    let cos = (ex * f64::from(dx) + ey * f64::from(dy))
-                        / (ex.hypot(ey) * f64::from(dx).hypot(f64::from(dy)));
-                    p.turn_cost * (1.0 - cos)
-                }
-                _ => 0.0,
-            }
-        };
-        let value = |c: Cell, step: f64| {
-            let togo = field.cost_at(world, c);
-            if togo.is_finite() {
-                gamma.powf(step + togo + turn(c))
-            } else {
-                // No way onto the route from there: never better than a cell with one.
-                -p.kappa * 16.0
-            }
-        };
-        let out: Vec<Candidate> = Move::ALL
+        Move::ALL
             .iter()
             .filter_map(|m| {
                 let n = world.transitions.get(s, m.index());
-                (n != Transitions::BLOCKED).then(|| {
-                    let c = world.grid.cell(n as usize);
-                    (c, m.cost())
-                })
+                (n != Transitions::BLOCKED).then(|| world.grid.cell(n as usize))
             })
-            .chain(std::iter::once((at, 1.0)))
-            .map(|(c, step)| {
+            .chain(std::iter::once(at))
+            .map(|c| {
                 let w = distortion(c);
                 Candidate {
                     cell: c,
-                    value: value(c, step) - p.kappa * w,
-                    feasible: !infeasible.contains(&c),
+                    value: values.of(at, c) - p.kappa * w,
+                    feasible: !infeasible.contains(&c) && (c == at || !avoid.contains(&c)),
                     distorted: w > 0.0,
                 }
             })
-            .collect();
-        out
+            .collect()
     }
 }
 
@@ -328,93 +293,58 @@ impl Planner for Doql {
             self.reset_online();
         }
         let (world, at) = (sit.world, sit.at);
-        let Some(field) = self.field_for(sit) else {
-            let route = self.route_from(world, sit.plan, at, sit.avoid);
+        let route = self.route_from(world, sit.plan, at, sit.avoid);
+        let (Some(table), Some(field)) = (self.table.clone(), self.field_for(sit)) else {
             return follow_route(sit, route.as_deref(), note);
         };
         if at == world.goal {
             return Step::Wait;
         }
         let p = self.params.clone();
-        let detected: Vec<&SeenObstacle> = sit
-            .seen
-            .iter()
-            .filter(|o| o.cell.chebyshev(at) <= p.detect_radius)
+        let values = Values::new(&table, &field, world, p.ql.gamma);
+        // Normal mode: standard QL, the table's greedy move (its own value where it learned
+        // one, the completion where not), refused only into a cell occupied now.
+        let table_next = values.greedy(at).unwrap_or(at);
+        let table_step = if table_next == at || sit.occupied_now().contains(&table_next) {
+            Step::Wait
+        } else {
+            Step::To(table_next)
+        };
+        let _ = route;
+        let togo_here = field.cost_at(world, at);
+        if let Some(t0) = self.escaping
+            && togo_here < t0 - 1e-9
+        {
+            self.escaping = None;
+        }
+        let detected: Vec<usize> = (0..sit.prediction.obstacles().len())
+            .filter(|&k| {
+                sit.obstacle_cell(k)
+                    .is_some_and(|c| c.chebyshev(at) <= p.detect_radius)
+            })
             .collect();
-        // Every obstacle in range stands still (under a tenth of a cell a step).
-        let still = !detected.is_empty()
-            && detected
-                .iter()
-                .all(|o| o.velocity.0.hypot(o.velocity.1) < 0.1);
-        // Normal mode: standard QL on the learned table. At execution level the collision
-        // cone vouches for it while a patrol is near too: the distortion acts only when the
-        // table's step (or its wait) is predicted to meet a patrol (CHOICE).
-        let route = self.route_from(world, sit.plan, at, sit.avoid);
-        let table_step = follow_route(sit, route.as_deref(), None);
-        let table_next = match &table_step {
-            Step::To(c) => *c,
-            _ => at,
-        };
-        // What the hazard judges for a move to `c`: the table's route on from `c` (`on`,
-        // starting at `c`) with `hazard_along_route`, else `c` alone (for `at`: staying).
-        let along = |c: Cell| p.hazard_along_route && c != at;
-        let drives = |c: Cell, on: Option<&[Cell]>| -> Vec<Cell> {
-            match on {
-                Some(r) if r.first() == Some(&c) => r.to_vec(),
-                _ => vec![c],
-            }
-        };
-        let vouched = sit.hazard.is_some_and(|h| {
-            let on = route
-                .as_deref()
-                .and_then(|r| r.get(1..))
-                .filter(|_| along(table_next));
-            h(&drives(table_next, on)) >= 2.0 * p.hazard_s
-        });
-        if detected.is_empty() || vouched {
+        if detected.is_empty() && self.escaping.is_none() {
             self.optimizing = 0;
             if let Some(n) = note {
-                n.mode = match (&table_step, detected.is_empty()) {
-                    (Step::Wait, _) => Mode::Wait,
-                    (_, true) => Mode::Normal,
-                    (_, false) => Mode::Distortion,
+                n.mode = if table_next == at {
+                    Mode::Wait
+                } else {
+                    Mode::Normal
                 };
+                n.table_step = Some(table_next);
             }
-            self.remember(at, table_next, field.cost_at(world, table_next), still);
+            self.remember(at, table_next, field.cost_at(world, table_next), false);
             return table_step;
         }
-        // Distortion mode: every obstacle's cell now and the next cell of each detected
-        // one are infeasible; the values around the detected ones' predicted cells drop.
-        let mut infeasible: Vec<Cell> = sit.seen.iter().map(|o| o.cell).collect();
-        let mut hot: Vec<Cell> = Vec::new();
-        for o in &detected {
-            hot.push(o.cell);
-            let ahead = o.predicted(p.predict_steps.max(1));
-            infeasible.extend(ahead.first().copied());
-            hot.extend(ahead);
-        }
-        let mut cands = self.candidates(world, &field, at, &hot, &infeasible);
-        // At execution level the collision cone's prediction along the patrols' lines
-        // says which moves (and whether waiting) would meet a patrol soon: those are
-        // infeasible, and a little later still distorted (CHOICE).
-        if let Some(hazard) = sit.hazard {
-            let soon = p.hazard_s.max(1e-9);
-            for c in &mut cands {
-                let on = along(c.cell)
-                    .then(|| self.route_from(world, sit.plan, c.cell, sit.avoid))
-                    .flatten();
-                let h = hazard(&drives(c.cell, on.as_deref()));
-                // Standing is only safe if nothing comes for a while: a patrol does not
-                // stop for the robot.
-                let limit = if c.cell == at { 2.0 * soon } else { soon };
-                if h < limit {
-                    c.feasible = false;
-                } else if h < 2.0 * soon {
-                    c.value -= p.kappa * (2.0 * soon - h) / soon;
-                    c.distorted = true;
-                }
-            }
-        }
+        // Distortion mode: the cells any obstacle reaches within a step are infeasible;
+        // the values around the cells the detected ones reach within `predict_steps` drop.
+        let infeasible: Vec<Cell> = sit
+            .cells_within_steps(1.0)
+            .into_iter()
+            .map(|(c, _)| c)
+            .collect();
+        let hot = detected_cells(sit, &detected, f64::from(p.predict_steps));
+        let cands = self.candidates(&values, at, &hot, &infeasible, sit.avoid);
         let best = cands
             .iter()
             .filter(|c| c.feasible)
@@ -422,12 +352,16 @@ impl Planner for Doql {
                 Some(b) if b.value >= c.value => Some(b),
                 _ => Some(c),
             });
-        let trapped = match best {
-            None => true,
-            Some(b) => {
-                (b.cell != at && self.recent.contains(&b.cell)) || self.stall >= p.stall_steps
-            }
-        };
+        let trapped = self.escaping.is_some()
+            || match best {
+                None => true,
+                Some(b) => {
+                    (b.cell != at && self.recent.contains(&b.cell)) || self.stall >= p.stall_steps
+                }
+            };
+        if trapped && self.escaping.is_none() {
+            self.escaping = Some(togo_here);
+        }
         let distorted: Vec<Cell> = cands
             .iter()
             .filter(|c| c.distorted || !c.feasible)
@@ -447,39 +381,67 @@ impl Planner for Doql {
             let mut blocked = hot.clone();
             blocked.extend(&infeasible);
             blocked.extend(sit.avoid);
-            // Moves the cone predicts to meet a patrol soon are blocked here too.
-            blocked.extend(cands.iter().filter(|c| !c.feasible).map(|c| c.cell));
-            let found = optimize::optimize(&p, world, sit.plan, at, &detected, &blocked, rng);
-            let step = match found.chosen {
-                Some(c) => Step::To(c),
-                None => Step::Wait,
-            };
-            let mode = if found.chosen.is_some() {
-                Mode::Optimization
-            } else {
-                Mode::Wait
+            let seen: Vec<optimize::Seen> = detected
+                .iter()
+                .filter_map(|&k| {
+                    Some(optimize::Seen {
+                        cell: sit.obstacle_cell(k)?,
+                        velocity: sit.obstacle_velocity(k),
+                    })
+                })
+                .collect();
+            let found = optimize::optimize(&p, world, sit.plan, at, &seen, &blocked, rng);
+            let (step, mode) = match found.chosen {
+                Some(c) => (Step::To(c), Mode::Optimization),
+                None => (Step::Wait, Mode::Wait),
             };
             (step, mode, Some(found.note))
         } else {
             self.optimizing = 0;
+            self.escaping = None;
             let b = best.expect("not trapped means a best move");
-            let (step, mode) = if b.cell == at {
-                (Step::Wait, Mode::Wait)
+            if b.cell == at {
+                (Step::Wait, Mode::Wait, None)
             } else {
-                (Step::To(b.cell), Mode::Distortion)
-            };
-            (step, mode, None)
+                (Step::To(b.cell), Mode::Distortion, None)
+            }
         };
         if let Some(n) = note {
             n.mode = mode;
             n.distorted = distorted;
             n.optimisation = optimisation;
+            n.table_step = Some(table_next);
         }
         let next = match step {
             Step::To(c) => c,
             _ => at,
         };
+        // Every obstacle in range stands still (under a tenth of a cell a step).
+        let still = detected.iter().all(|&k| {
+            let (vx, vy) = sit.obstacle_velocity(k);
+            vx.hypot(vy) < 0.1
+        });
         self.remember(at, next, field.cost_at(world, next), still);
         step
     }
+}
+
+/// The cells the detected obstacles reach within `steps` grid steps (each once).
+fn detected_cells(sit: &Situation<'_>, detected: &[usize], steps: f64) -> Vec<Cell> {
+    let mut out: Vec<Cell> = Vec::new();
+    let n = (steps * sit.step / sit.prediction.step_s()).ceil().max(0.0) as u32;
+    for &k in detected {
+        let r = sit.prediction.obstacles()[k].radius + sit.reach;
+        for i in 0..=n {
+            let t = (f64::from(i) * sit.prediction.step_s()).min(steps * sit.step);
+            for q in sit.prediction.positions(k, t) {
+                for c in crate::predict::cells_within(q, r, sit.cell) {
+                    if !out.contains(&c) {
+                        out.push(c);
+                    }
+                }
+            }
+        }
+    }
+    out
 }

@@ -6,7 +6,6 @@ use super::DoqlParams;
 use crate::Rng;
 use crate::grid::{Cell, Move};
 use crate::optim::Pso;
-use crate::plan::dynamic::SeenObstacle;
 use crate::plan::rejoin::PlanField;
 use crate::plan::trace::OptimisationNote;
 use crate::plan::{GridWorld, Plan};
@@ -34,10 +33,18 @@ pub fn snap(theta: f64) -> Move {
     best
 }
 
+/// A detected obstacle as the optimization sees it: its cell and its velocity, cells per
+/// step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seen {
+    pub cell: Cell,
+    pub velocity: (f64, f64),
+}
+
 /// Collision-cone test (seed sec. 4.5): the robot at `at` moving one cell a step along
 /// `theta`, obstacle `o`, combined radius `rho`. True when gamma, the angle between the
 /// relative velocity and the line of sight, is below mu = asin(rho / d).
-pub fn in_collision_cone(at: Cell, theta: f64, o: &SeenObstacle, rho: f64) -> bool {
+pub fn in_collision_cone(at: Cell, theta: f64, o: &Seen, rho: f64) -> bool {
     let los = (f64::from(o.cell.x - at.x), f64::from(o.cell.y - at.y));
     let d = (los.0 * los.0 + los.1 * los.1).sqrt();
     let rel = (theta.cos() - o.velocity.0, theta.sin() - o.velocity.1);
@@ -65,7 +72,7 @@ pub(super) fn optimize(
     world: &GridWorld,
     plan: &Plan,
     at: Cell,
-    detected: &[&SeenObstacle],
+    detected: &[Seen],
     blocked: &[Cell],
     rng: &mut Rng,
 ) -> Found {

@@ -27,7 +27,7 @@ fn run(
 
 #[test]
 fn collision_cone_holds_headings_toward_the_obstacle() {
-    let o = SeenObstacle {
+    let o = Seen {
         cell: Cell::new(3, 0),
         velocity: (0.0, 0.0),
     };
@@ -38,7 +38,7 @@ fn collision_cone_holds_headings_toward_the_obstacle() {
     assert!(!in_collision_cone(at, PI, &o, 1.0));
     // An obstacle crossing ahead: heading straight at where it is now is safe once
     // its own motion carries it out of the way...
-    let crossing = SeenObstacle {
+    let crossing = Seen {
         cell: Cell::new(3, 0),
         velocity: (0.0, 1.0),
     };
@@ -200,59 +200,94 @@ fn dynamic_runs_are_deterministic() {
     assert_ne!(once(11, true).1[0].obstacles, once(12, true).1[0].obstacles);
 }
 
-/// DOQL's decision from (3, 2) on an open 10x5 grid, a patrol detected at (6, 2) coming
-/// west, where the cone predicts trouble only for routes through the table route's cell
-/// after next: what a move's hazard is judged on decides whether the table's step is
-/// vouched for. Returns the table's next cell too.
-fn decide_beside_a_patrol(along_route: bool) -> (Step, Mode, Cell) {
+/// DOQL's decision at (3, 2) of an open 10x5 grid with one obstacle at (6, 2) coming
+/// west one cell a step (the grid's units), from DOQL `d` after learning.
+fn decide_facing_a_patrol(d: &mut Doql, w: &GridWorld, plan: &Plan) -> (Step, TraceStep) {
+    let prediction = crate::plan::dynamic::grid_prediction(&[crate::plan::dynamic::SeenObstacle {
+        cell: Cell::new(6, 2),
+        velocity: (-1.0, 0.0),
+    }]);
+    let at = Cell::new(3, 2);
+    let sit = Situation {
+        world: w,
+        plan,
+        t: 1,
+        at,
+        prediction: &prediction,
+        cell: 1.0,
+        step: 1.0,
+        reach: 0.0,
+        avoid: &[],
+    };
+    let mut note = TraceStep::new(1, at, Mode::Normal);
+    let step = d.react(&sit, &mut Rng::seed_from_u64(6), Some(&mut note));
+    (step, note)
+}
+
+fn learned(params: DoqlParams) -> (Doql, GridWorld, Plan) {
     let w = open(10, 5, (0, 2), (9, 2));
-    let mut d = Doql::new(DoqlParams {
-        hazard_along_route: along_route,
-        ..DoqlParams::default()
-    });
+    let mut d = Doql::new(params);
     let plan = d.learn(
         &w,
         &mut Rng::seed_from_u64(5),
         &mut crate::plan::keep_learning,
     );
     assert!(plan.success);
-    let at = Cell::new(3, 2);
-    let ahead = d.route_from(&w, &plan, at, &[]).expect("a table route");
-    let (next, after) = (ahead[1], ahead[2]);
-    let seen = [SeenObstacle {
-        cell: Cell::new(6, 2),
-        velocity: (-1.0, 0.0),
-    }];
-    let hazard = |route: &[Cell]| {
-        if route.contains(&after) {
-            0.5
-        } else {
-            f64::INFINITY
-        }
-    };
-    let sit = Situation {
-        world: &w,
-        plan: &plan,
-        t: 1,
-        at,
-        seen: &seen,
-        avoid: &[],
-        hazard: Some(&hazard),
-    };
-    let mut note = TraceStep::new(1, at, Mode::Normal);
-    let step = d.react(&sit, &mut Rng::seed_from_u64(6), Some(&mut note));
-    (step, note.mode, next)
+    (d, w, plan)
 }
 
 #[test]
-fn a_moves_hazard_is_judged_along_the_route_driven_after_it() {
-    // Judged straight toward the table's next cell and on past it, its step is clear
-    // (vouched for: the table's step, shown as distortion mode with a patrol in range)...
-    let (step, mode, next) = decide_beside_a_patrol(false);
-    assert_eq!((step, mode), (Step::To(next), Mode::Distortion));
-    // ...but the route on from there runs into the patrol: the distortion (or the
-    // optimization) takes another move.
-    let (step, mode, next) = decide_beside_a_patrol(true);
-    assert_ne!(mode, Mode::Normal);
-    assert!(matches!(step, Step::To(c) if c != next), "{step:?}");
+fn the_distortion_changes_the_tables_choice_and_kappa_0_does_not() {
+    let (mut d, w, plan) = learned(DoqlParams::default());
+    let (step, note) = decide_facing_a_patrol(&mut d, &w, &plan);
+    let table_step = note.table_step.expect("DOQL says what its table would do");
+    assert_eq!(
+        Some(table_step),
+        d.route_from(&w, &plan, Cell::new(3, 2), &[]).map(|r| r[1])
+    );
+    assert_ne!(note.mode, Mode::Normal);
+    assert!(!note.distorted.is_empty());
+    assert_ne!(
+        step,
+        Step::To(table_step),
+        "the distortion changed the table's choice"
+    );
+    // Distortion off: the same table, the same situation, the table's own step.
+    let (mut flat, w, plan) = learned(DoqlParams {
+        kappa: 0.0,
+        ..DoqlParams::default()
+    });
+    let (step, note) = decide_facing_a_patrol(&mut flat, &w, &plan);
+    assert_eq!(step, Step::To(note.table_step.unwrap()));
+}
+
+#[test]
+fn the_learned_table_drives_the_online_choice() {
+    // With nothing in range DOQL is QL on its table: change the table at (3, 2) and the
+    // decision follows it (no distance field stands in for the table).
+    let (mut d, w, plan) = learned(DoqlParams::default());
+    let prediction =
+        crate::predict::Prediction::empty(&crate::predict::PredictionParams::default());
+    let at = Cell::new(3, 2);
+    let decide = |d: &mut Doql| {
+        let sit = Situation {
+            world: &w,
+            plan: &plan,
+            t: 1,
+            at,
+            prediction: &prediction,
+            cell: 1.0,
+            step: 1.0,
+            reach: 0.0,
+            avoid: &[],
+        };
+        d.react(&sit, &mut Rng::seed_from_u64(6), None)
+    };
+    let s = w.grid.index(at);
+    for (prefer, cell) in [(Move::NE, Cell::new(4, 1)), (Move::SE, Cell::new(4, 3))] {
+        let t = d.table.as_mut().unwrap();
+        let top = t.max(s).max(0.01);
+        t.set(s, prefer.index(), 2.0 * top);
+        assert_eq!(decide(&mut d), Step::To(cell), "preferring {prefer:?}");
+    }
 }

@@ -12,6 +12,8 @@ use super::trace::{Mode, TraceStep};
 use super::{GridWorld, Plan, Planner, Situation, Step};
 use crate::Rng;
 use crate::grid::{Cell, Grid, Move};
+use crate::predict::{Prediction, PredictionKind, PredictionParams};
+use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 
 /// A patrol: in an experiment file `[[dynamic_obstacle]]` with `path = [[x, y], ...]`,
@@ -22,9 +24,11 @@ pub struct DynamicObstacle {
     /// Corner cells of the polyline; the obstacle starts at the first (phase 0).
     #[serde(with = "cell_list")]
     pub path: Vec<Cell>,
-    /// Cells per step along the polyline. Default 1.
-    #[serde(default = "one")]
-    pub speed: f64,
+    /// Cells per grid step along the polyline. Absent: the speed of Table 4's motor
+    /// initial against Table 3's (the experiment resolves it when it loads: 0.625 with
+    /// the default gains and drive).
+    #[serde(default)]
+    pub speed: Option<f64>,
     /// Start at a seeded random point of the back-and-forth cycle. Default false.
     #[serde(default)]
     pub random_phase: bool,
@@ -33,9 +37,10 @@ pub struct DynamicObstacle {
 /// The longest patrol track, in cells (corner to corner, walked once).
 pub const MAX_TRACK_CELLS: u64 = 1_000_000;
 
-fn one() -> f64 {
-    1.0
-}
+/// A patrol's speed without one of its own and without `[execution]` to derive it from,
+/// cells per grid step: Table 4's motor initial 70 against Table 3's 100, both past the
+/// Tiny:bit's dead band of 20 ((70 - 20) / (100 - 20)).
+pub const TABLE4_CELLS_PER_STEP: f64 = 0.625;
 
 /// `[[x, y], ...]` in TOML, because `Cell` is a struct.
 mod cell_list {
@@ -57,9 +62,14 @@ impl DynamicObstacle {
     pub fn new(path: Vec<Cell>, speed: f64) -> Self {
         DynamicObstacle {
             path,
-            speed,
+            speed: Some(speed),
             random_phase: false,
         }
+    }
+
+    /// Its speed, cells per grid step ([`TABLE4_CELLS_PER_STEP`] when it has none).
+    pub fn speed(&self) -> f64 {
+        self.speed.unwrap_or(TABLE4_CELLS_PER_STEP)
     }
 
     /// The cells walked from the first corner to the last, each a king move from the one
@@ -92,10 +102,10 @@ impl DynamicObstacle {
         if self.path.is_empty() {
             return Err("a dynamic obstacle needs at least one cell in `path`".into());
         }
-        if !(self.speed.is_finite() && self.speed >= 0.0) {
+        if !(self.speed().is_finite() && self.speed() >= 0.0) {
             return Err(format!(
                 "`speed` must be a number >= 0, found {}",
-                self.speed
+                self.speed()
             ));
         }
         // The corners first: the track between far corners would be walked cell by cell.
@@ -128,7 +138,7 @@ impl DynamicObstacle {
     pub fn start(&self, phase: f64) -> MovingObstacle {
         MovingObstacle {
             track: self.track(),
-            speed: self.speed,
+            speed: self.speed(),
             phase,
         }
     }
@@ -262,6 +272,28 @@ pub fn world_phases(obstacles: &[DynamicObstacle], world_seed: u64) -> Vec<Optio
         .collect()
 }
 
+/// What the robot predicts on the grid: each obstacle at its cell's centre keeps its
+/// velocity of the last step (the `observed` prediction in cells and steps), sampled every
+/// quarter step so that an obstacle of up to four cells a step passes no cell unseen.
+pub fn grid_prediction(seen: &[SeenObstacle]) -> Prediction {
+    let params = PredictionParams {
+        kind: PredictionKind::Observed,
+        horizon_s: 8.0,
+        step_s: 0.25,
+        window_s: 1.0,
+    };
+    Prediction::observed(
+        &params,
+        seen.iter().map(|o| {
+            (
+                Vector2::new(f64::from(o.cell.x) + 0.5, f64::from(o.cell.y) + 0.5),
+                Vector2::new(o.velocity.0, o.velocity.1),
+            )
+        }),
+        0.0,
+    )
+}
+
 /// The result of a run among moving obstacles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DynamicOutcome {
@@ -384,14 +416,17 @@ pub fn execute(
             }
             return out;
         }
+        let prediction = grid_prediction(&seen);
         let situation = Situation {
             world,
             plan,
             t,
             at,
-            seen: &seen,
+            prediction: &prediction,
+            cell: 1.0,
+            step: 1.0,
+            reach: 0.0,
             avoid: &[],
-            hazard: None,
         };
         let mut note = TraceStep::new(t, at, Mode::Normal);
         let decision = planner.react(&situation, rng, Some(&mut note));

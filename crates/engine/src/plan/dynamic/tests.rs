@@ -44,9 +44,9 @@ fn half_speed_and_diagonal_tracks() {
 fn serde_form_is_pairs() {
     let o: DynamicObstacle = toml::from_str("path = [[1, 2], [1, 8]]\nspeed = 0.5").unwrap();
     assert_eq!(o.path, vec![Cell::new(1, 2), Cell::new(1, 8)]);
-    assert_eq!((o.speed, o.random_phase), (0.5, false));
+    assert_eq!((o.speed, o.random_phase), (Some(0.5), false));
     let o: DynamicObstacle = toml::from_str("path = [[0, 0]]\nrandom_phase = true").unwrap();
-    assert_eq!((o.speed, o.random_phase), (1.0, true));
+    assert_eq!((o.speed(), o.random_phase), (TABLE4_CELLS_PER_STEP, true));
     assert!(toml::from_str::<DynamicObstacle>("path = [[0, 0]]\nspeeed = 1").is_err());
 }
 

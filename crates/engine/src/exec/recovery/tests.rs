@@ -1,0 +1,128 @@
+//! Recovery's transitions on a small open world: each with its reason.
+
+use super::*;
+use crate::grid::Grid;
+use crate::predict::PredictionParams;
+
+fn world() -> GridWorld {
+    GridWorld::new(Grid::new(20, 11), Cell::new(1, 5), Cell::new(18, 5))
+}
+
+fn view<'a>(
+    t: f64,
+    w: &'a GridWorld,
+    p: &'a Prediction,
+    drive: &'a DriveParams,
+    blocked: Option<usize>,
+) -> View<'a> {
+    View {
+        t,
+        cell: Cell::new(5, 5),
+        blocked,
+        holding: false,
+        here: Vector2::new(0.275, 0.275),
+        reach_m: 0.08,
+        speed_mps: 0.44,
+        pose: Pose {
+            x_m: 0.275,
+            y_m: 0.275,
+            heading_rad: 0.0,
+        },
+        drive,
+        prediction: p,
+        world: w,
+        cell_size_m: 0.05,
+    }
+}
+
+#[test]
+fn a_blocked_robot_waits_then_replans_around_the_obstacle_after_max_wait() {
+    let w = world();
+    let d = DriveParams::default();
+    // An obstacle standing 0.3 m ahead: standing where the AMR is stays safe.
+    let p = Prediction::observed(
+        &PredictionParams::default(),
+        [(Vector2::new(0.575, 0.275), Vector2::zeros())],
+        0.05,
+    );
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    assert_eq!(r.step(&view(0.0, &w, &p, &d, Some(0))), Directive::Hold);
+    assert_eq!(r.state(), RecoveryState::Wait);
+    assert_eq!(r.step(&view(2.0, &w, &p, &d, Some(0))), Directive::Hold);
+    let Directive::Replan(avoid) = r.step(&view(5.0, &w, &p, &d, Some(0))) else {
+        panic!("a replan after max_wait_s");
+    };
+    assert!(
+        avoid.contains(&Cell::new(11, 5)),
+        "the obstacle's cell: {avoid:?}"
+    );
+    assert_eq!(
+        r.replanned(&view(5.0, &w, &p, &d, Some(0)), true),
+        Directive::Go
+    );
+    assert_eq!(r.state(), RecoveryState::Follow);
+    assert_eq!((r.counts.waits, r.counts.replans), (1, 1));
+    let reasons: Vec<&str> = r.transitions.iter().map(|t| t.reason.as_str()).collect();
+    assert_eq!(reasons[0], "the controller stops for obstacle 1");
+    assert!(
+        reasons.iter().any(|s| s.starts_with("waited 5.0 s")),
+        "{reasons:?}"
+    );
+}
+
+#[test]
+fn standing_in_an_obstacles_way_backs_off_out_of_it() {
+    let w = world();
+    let d = DriveParams::default();
+    // Coming down x = 0.275 at 0.3 m/s from 0.25 m above: it will run the AMR over.
+    let p = Prediction::observed(
+        &PredictionParams::default(),
+        [(Vector2::new(0.275, 0.025), Vector2::new(0.0, 0.3))],
+        0.05,
+    );
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    let first = r.step(&view(0.0, &w, &p, &d, Some(0)));
+    assert_eq!(r.state(), RecoveryState::BackOff);
+    let Directive::Wheels(l, rr) = first else {
+        panic!("recovery drives the back-off itself: {first:?}");
+    };
+    assert!(l != 0 || rr != 0);
+    // Its refuge is out of the obstacle's band: at least two cells aside.
+    let target = *r.backoff.back().expect("a way");
+    assert!((target.x - 5).abs() >= 2, "{target}");
+    assert_eq!(r.counts.backoffs, 1);
+    // Without back-off cells, it can only wait.
+    let mut none = Recovery::new(
+        RecoveryParams {
+            backoff_cells: 0,
+            ..RecoveryParams::default()
+        },
+        &w,
+    );
+    assert_eq!(none.step(&view(0.0, &w, &p, &d, Some(0))), Directive::Hold);
+    assert_eq!(none.state(), RecoveryState::Wait);
+}
+
+#[test]
+fn no_nearer_the_goal_for_max_wait_replans_even_while_driving() {
+    let w = world();
+    let d = DriveParams::default();
+    let p = Prediction::empty(&PredictionParams::default());
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    assert!(r.new_best(&view(0.0, &w, &p, &d, None)));
+    assert_eq!(r.step(&view(1.0, &w, &p, &d, None)), Directive::Go);
+    assert!(matches!(
+        r.step(&view(5.5, &w, &p, &d, None)),
+        Directive::Replan(_)
+    ));
+    // With the wait unbounded, never.
+    let mut patient = Recovery::new(
+        RecoveryParams {
+            max_wait_s: 0.0,
+            ..RecoveryParams::default()
+        },
+        &w,
+    );
+    assert!(patient.new_best(&view(0.0, &w, &p, &d, None)));
+    assert_eq!(patient.step(&view(100.0, &w, &p, &d, None)), Directive::Go);
+}

@@ -1,0 +1,382 @@
+//! What each dynamic obstacle will do over a short horizon: the one prediction of a tick,
+//! built once from what is observed and queried by the planner's online decision, the
+//! local controller and recovery alike (nobody else predicts).
+//!
+//! Two kinds (`[execution.prediction] kind`):
+//! - `observed` (the default): each obstacle keeps the velocity estimated from its tracked
+//!   poses ([`VelocityEstimator`]), constant over the horizon. This is the collision cone's
+//!   own assumption (seed sec. 4.5, Eq. 15-16 take the obstacles' current velocities) and
+//!   all a camera gives a real host.
+//! - `lines`: each obstacle drives its known patrol line at its cruise speed, turning at the
+//!   ends. This is the host's own knowledge of the patrols it programmed, not something it
+//!   observes, and tables and docs label it so.
+//!
+//! Units are the caller's: metres and seconds at execution level; on the grid
+//! (`plan::dynamic`) cells and steps, a cell of side 1 and a step of 1.
+
+mod lines;
+mod velocity;
+
+pub use lines::Line;
+pub use velocity::VelocityEstimator;
+
+use crate::grid::Cell;
+use nalgebra::Vector2;
+
+/// `[execution.prediction]`: how obstacles are predicted.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PredictionParams {
+    /// `observed` (constant velocity from tracked poses) or `lines` (the patrols' known
+    /// lines: the host's knowledge).
+    pub kind: PredictionKind,
+    /// How far ahead everyone looks, s (CHOICE 2: a patrol at 0.3 m/s covers 12 cells).
+    pub horizon_s: f64,
+    /// Sampling step of the queries along the horizon, s (CHOICE 0.1; between samples the
+    /// closest approach is computed exactly for straight motion).
+    pub step_s: f64,
+    /// Tracked poses this far back estimate a velocity (least squares), s (CHOICE 0.2,
+    /// four control periods: short enough to see a patrol turn, long enough to average
+    /// out a camera's jitter).
+    pub window_s: f64,
+}
+
+/// The kind of prediction (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PredictionKind {
+    #[default]
+    Observed,
+    Lines,
+}
+
+impl PredictionKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PredictionKind::Observed => "observed",
+            PredictionKind::Lines => "lines",
+        }
+    }
+}
+
+impl Default for PredictionParams {
+    fn default() -> Self {
+        PredictionParams {
+            kind: PredictionKind::Observed,
+            horizon_s: 2.0,
+            step_s: 0.1,
+            window_s: 0.2,
+        }
+    }
+}
+
+impl PredictionParams {
+    pub const RANGES: crate::ranges::RangeTable = crate::ranges::RangeTable {
+        keys: &[
+            crate::ranges::KeyRange::above("horizon_s", 0.0, 60.0, "s"),
+            crate::ranges::KeyRange::real("step_s", 0.001, 10.0, "s"),
+            crate::ranges::KeyRange::real("window_s", 0.0, 10.0, "s; 0 = the last two poses"),
+        ],
+        tables: &[],
+    };
+}
+
+/// One way an obstacle may go: constant velocity, or along its line in one direction.
+#[derive(Debug, Clone)]
+enum Future {
+    Straight {
+        p: Vector2<f64>,
+        v: Vector2<f64>,
+    },
+    Along {
+        line: usize,
+        s0: f64,
+        dir: f64,
+        speed: f64,
+        offset: Vector2<f64>,
+    },
+}
+
+/// One obstacle as predicted: where it is, its velocity, its radius, and its futures (one,
+/// or two on a line while it is nearly stopped: it may be turning at either end).
+#[derive(Debug, Clone)]
+pub struct Predicted {
+    pub p: Vector2<f64>,
+    /// Velocity now (the estimate, or along its line), per second.
+    pub v: Vector2<f64>,
+    pub radius: f64,
+    futures: Vec<Future>,
+}
+
+/// The first time a motion comes within reach of an obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conflict {
+    /// From now, s.
+    pub t: f64,
+    /// The obstacle's index.
+    pub obstacle: usize,
+}
+
+/// The prediction of one tick (see the module docs).
+#[derive(Debug, Clone, Default)]
+pub struct Prediction {
+    kind: PredictionKind,
+    horizon: f64,
+    step: f64,
+    obstacles: Vec<Predicted>,
+    lines: Vec<Line>,
+}
+
+impl Prediction {
+    /// Nothing moves: no obstacles (a static map).
+    pub fn empty(params: &PredictionParams) -> Self {
+        Prediction {
+            kind: params.kind,
+            horizon: params.horizon_s,
+            step: params.step_s.max(1e-3),
+            obstacles: Vec::new(),
+            lines: Vec::new(),
+        }
+    }
+
+    /// Constant velocity: obstacle k at `poses[k]` moving at `velocities[k]`, radius
+    /// `radius` (the `observed` kind).
+    pub fn observed(
+        params: &PredictionParams,
+        now: impl IntoIterator<Item = (Vector2<f64>, Vector2<f64>)>,
+        radius: f64,
+    ) -> Self {
+        let mut out = Prediction::empty(params);
+        out.kind = PredictionKind::Observed;
+        out.obstacles = now
+            .into_iter()
+            .map(|(p, v)| Predicted {
+                p,
+                v,
+                radius,
+                futures: vec![Future::Straight { p, v }],
+            })
+            .collect();
+        out
+    }
+
+    /// Along known lines: obstacle k at `now[k]` (position, observed velocity) on
+    /// `lines[k]` at `speeds[k]` (the `lines` kind). An obstacle with no line is predicted
+    /// at constant velocity.
+    pub fn along_lines(
+        params: &PredictionParams,
+        now: &[(Vector2<f64>, Vector2<f64>)],
+        lines: &[Line],
+        speeds: &[f64],
+        radius: f64,
+    ) -> Self {
+        let mut out = Prediction::empty(params);
+        out.kind = PredictionKind::Lines;
+        out.lines = lines.to_vec();
+        out.obstacles = now
+            .iter()
+            .enumerate()
+            .map(|(k, &(p, v))| {
+                let futures = match (lines.get(k), speeds.get(k)) {
+                    (Some(l), Some(&speed)) if l.len() >= 2 => {
+                        l.futures(k, p, v, speed.max(v.norm()))
+                    }
+                    _ => vec![Future::Straight { p, v }],
+                };
+                let v_now = match futures.first() {
+                    Some(f @ Future::Along { .. }) => out.velocity_of(f),
+                    _ => v,
+                };
+                Predicted {
+                    p,
+                    v: v_now,
+                    radius,
+                    futures,
+                }
+            })
+            .collect();
+        out
+    }
+
+    pub fn kind(&self) -> PredictionKind {
+        self.kind
+    }
+
+    pub fn horizon_s(&self) -> f64 {
+        self.horizon
+    }
+
+    pub fn step_s(&self) -> f64 {
+        self.step
+    }
+
+    pub fn obstacles(&self) -> &[Predicted] {
+        &self.obstacles
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.obstacles.is_empty()
+    }
+
+    fn velocity_of(&self, f: &Future) -> Vector2<f64> {
+        match *f {
+            Future::Straight { v, .. } => v,
+            Future::Along {
+                line,
+                s0,
+                dir,
+                speed,
+                ..
+            } => self.lines[line].tangent(s0, dir) * speed,
+        }
+    }
+
+    fn at(&self, f: &Future, t: f64) -> Vector2<f64> {
+        match *f {
+            Future::Straight { p, v } => p + v * t,
+            Future::Along {
+                line,
+                s0,
+                dir,
+                speed,
+                offset,
+            } => self.lines[line].point(s0 + dir * speed * t) + offset,
+        }
+    }
+
+    /// Where obstacle `k` may be `t` from now: one point per future.
+    pub fn positions(&self, k: usize, t: f64) -> impl Iterator<Item = Vector2<f64>> + '_ {
+        self.obstacles
+            .get(k)
+            .into_iter()
+            .flat_map(move |o| o.futures.iter().map(move |f| self.at(f, t)))
+    }
+
+    /// The closest any future of obstacle `k` comes to a point moving straight from `q0`
+    /// at `t0` to `q1` at `t1` (both move straight between the two instants), minus the
+    /// obstacle's radius.
+    fn gap_between(&self, k: usize, q0: Vector2<f64>, q1: Vector2<f64>, t0: f64, t1: f64) -> f64 {
+        let o = &self.obstacles[k];
+        o.futures
+            .iter()
+            .map(|f| {
+                let r0 = q0 - self.at(f, t0);
+                let dr = (q1 - self.at(f, t1)) - r0;
+                let u = if dr.norm_squared() > 1e-18 {
+                    (-r0.dot(&dr) / dr.norm_squared()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (r0 + dr * u).norm()
+            })
+            .fold(f64::INFINITY, f64::min)
+            - o.radius
+    }
+
+    /// Walk `path` (position at time t from now) over `horizon` in the prediction's steps:
+    /// for each step and obstacle, its start time, the obstacle and the gap (distance -
+    /// radius; negative = inside the obstacle's disc), in time order.
+    fn gaps<'a>(
+        &'a self,
+        path: &'a dyn Fn(f64) -> Vector2<f64>,
+        horizon: f64,
+    ) -> impl Iterator<Item = (f64, usize, f64)> + 'a {
+        let step = self.step;
+        let n = (horizon / step).ceil().max(1.0) as u32;
+        (1..=n)
+            .scan(path(0.0), move |q, k| {
+                let (t0, t1) = (f64::from(k - 1) * step, (f64::from(k) * step).min(horizon));
+                let q1 = path(t1);
+                Some((t0, t1, std::mem::replace(q, q1), q1))
+            })
+            .flat_map(move |(t0, t1, q0, q1)| {
+                (0..self.obstacles.len()).map(move |k| (t0, k, self.gap_between(k, q0, q1, t0, t1)))
+            })
+    }
+
+    /// The first time within the horizon that a robot moving on `path` comes within
+    /// `reach` of an obstacle's disc (`reach` = its own radius plus a margin); `None` =
+    /// clear.
+    pub fn first_conflict(
+        &self,
+        path: &dyn Fn(f64) -> Vector2<f64>,
+        reach: f64,
+    ) -> Option<Conflict> {
+        if self.obstacles.is_empty() {
+            return None;
+        }
+        self.gaps(path, self.horizon)
+            .find(|&(_, _, gap)| gap < reach)
+            .map(|(t, obstacle, _)| Conflict { t, obstacle })
+    }
+
+    /// The smallest gap between an obstacle's disc and a robot moving on `path` within
+    /// `horizon` (m; negative = overlap; infinite without obstacles).
+    pub fn smallest_gap(&self, path: &dyn Fn(f64) -> Vector2<f64>, horizon: f64) -> f64 {
+        self.gaps(path, horizon.min(self.horizon))
+            .fold(f64::INFINITY, |m, (_, _, g)| m.min(g))
+    }
+
+    /// Whether standing at `p` is predicted to be reached by an obstacle within the
+    /// horizon (closer than `reach` to its disc): a patrol does not stop for the robot.
+    pub fn standing_conflict(&self, p: Vector2<f64>, reach: f64) -> Option<Conflict> {
+        self.first_conflict(&|_| p, reach)
+    }
+
+    /// Every cell (of side `cell`) whose centre an obstacle's disc, enlarged by `reach`,
+    /// covers at some instant within `within_s` from now, with the earliest such instant
+    /// (sampled at the prediction's step); each cell once. For the planners: the cells a
+    /// move must not enter, or whose values the distortion lowers.
+    pub fn cells_reached(&self, cell: f64, reach: f64, within_s: f64) -> Vec<(Cell, f64)> {
+        self.cells_reached_by(0..self.obstacles.len(), cell, reach, within_s)
+    }
+
+    /// [`Self::cells_reached`] by the obstacles `which` only.
+    pub fn cells_reached_by(
+        &self,
+        which: impl IntoIterator<Item = usize>,
+        cell: f64,
+        reach: f64,
+        within_s: f64,
+    ) -> Vec<(Cell, f64)> {
+        let mut out: Vec<(Cell, f64)> = Vec::new();
+        let n = (within_s.max(0.0) / self.step).ceil() as u32;
+        for k in which.into_iter().filter(|&k| k < self.obstacles.len()) {
+            let r = self.obstacles[k].radius + reach;
+            for i in 0..=n {
+                let t = (f64::from(i) * self.step).min(within_s.max(0.0));
+                for q in self.positions(k, t) {
+                    for c in cells_within(q, r, cell) {
+                        match out.iter_mut().find(|(d, _)| *d == c) {
+                            Some((_, t0)) if *t0 <= t => {}
+                            Some(e) => e.1 = t,
+                            None => out.push((c, t)),
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The cells (side `cell`) whose centres lie within `r` of `q`, and always the cell that
+/// holds `q`.
+pub fn cells_within(q: Vector2<f64>, r: f64, cell: f64) -> Vec<Cell> {
+    let (cx, cy) = ((q.x / cell).floor() as i32, (q.y / cell).floor() as i32);
+    let reach = (r / cell).ceil() as i32;
+    let mut out = vec![Cell::new(cx, cy)];
+    for dy in -reach..=reach {
+        for dx in -reach..=reach {
+            let c = Cell::new(cx + dx, cy + dy);
+            let centre = Vector2::new((f64::from(c.x) + 0.5) * cell, (f64::from(c.y) + 0.5) * cell);
+            if c != out[0] && (centre - q).norm() < r {
+                out.push(c);
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests;

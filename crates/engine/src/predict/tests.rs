@@ -1,0 +1,97 @@
+use super::*;
+
+fn params() -> PredictionParams {
+    PredictionParams::default()
+}
+
+fn v(x: f64, y: f64) -> Vector2<f64> {
+    Vector2::new(x, y)
+}
+
+#[test]
+fn observed_obstacles_keep_their_velocity() {
+    let p = Prediction::observed(&params(), [(v(0.0, 0.0), v(0.3, 0.0))], 0.05);
+    let at: Vec<_> = p.positions(0, 1.0).collect();
+    assert_eq!(at.len(), 1);
+    assert!((at[0] - v(0.3, 0.0)).norm() < 1e-12);
+    assert_eq!(p.kind(), PredictionKind::Observed);
+}
+
+#[test]
+fn a_line_is_driven_back_at_its_end_and_both_ways_when_stopped() {
+    let line = Line::new(vec![v(0.0, 0.0), v(1.0, 0.0)]);
+    let p = Prediction::along_lines(
+        &params(),
+        &[(v(0.8, 0.0), v(0.3, 0.0))],
+        std::slice::from_ref(&line),
+        &[0.3],
+        0.05,
+    );
+    // After 1 s at 0.3 m/s it turned at x = 1 and is back at 0.9; constant velocity would say 1.1.
+    let at: Vec<_> = p.positions(0, 1.0).collect();
+    assert_eq!(at.len(), 1);
+    assert!((at[0] - v(0.9, 0.0)).norm() < 1e-9, "{at:?}");
+    let o = Prediction::observed(&params(), [(v(0.8, 0.0), v(0.3, 0.0))], 0.05);
+    assert!((o.positions(0, 1.0).next().unwrap() - v(1.1, 0.0)).norm() < 1e-9);
+    // Nearly stopped: either way.
+    let s = Prediction::along_lines(
+        &params(),
+        &[(v(0.5, 0.0), v(0.01, 0.0))],
+        &[line],
+        &[0.3],
+        0.05,
+    );
+    let at: Vec<_> = s.positions(0, 1.0).collect();
+    assert_eq!(at.len(), 2);
+    assert!(at.iter().any(|q| (q - v(0.8, 0.0)).norm() < 1e-9));
+    assert!(at.iter().any(|q| (q - v(0.2, 0.0)).norm() < 1e-9));
+}
+
+#[test]
+fn waiting_outside_a_crossing_is_clear_and_crossing_is_not() {
+    // A patrol coming down x = 0 toward a robot that drives east along y = 0.
+    let p = Prediction::observed(&params(), [(v(0.0, -0.5), v(0.0, 0.3))], 0.05);
+    let reach = 0.08;
+    let go = |t: f64| v(-0.5 + 0.4 * t, 0.0);
+    let c = p
+        .first_conflict(&go, reach)
+        .expect("crossing in front of it");
+    assert!(c.obstacle == 0 && c.t > 1.0 && c.t < 2.0, "{c:?}");
+    assert_eq!(p.standing_conflict(v(-0.5, 0.0), reach), None);
+    // Standing on its way is not clear: it does not stop for the robot.
+    assert!(p.standing_conflict(v(0.0, 0.0), reach).is_some());
+    assert!(p.smallest_gap(&go, 2.0) < reach);
+}
+
+#[test]
+fn cells_reached_come_with_their_earliest_time() {
+    // One cell a second east from the centre of cell (0, 0), cells of 1: the grid's units.
+    let p = Prediction::observed(&params(), [(v(0.5, 0.5), v(1.0, 0.0))], 0.0);
+    let cells = p.cells_reached(1.0, 0.0, 2.0);
+    let t_of = |x: i32| {
+        cells
+            .iter()
+            .find(|(c, _)| *c == Cell::new(x, 0))
+            .map(|(_, t)| *t)
+    };
+    assert_eq!(t_of(0), Some(0.0));
+    assert!((t_of(1).unwrap() - 0.5).abs() < 1e-9, "{cells:?}");
+    assert!(t_of(2).is_some() && t_of(3).is_none());
+    assert!(cells.iter().all(|(c, _)| c.y == 0));
+}
+
+#[test]
+fn velocity_is_the_slope_of_the_tracked_positions() {
+    let mut e = VelocityEstimator::new(2, 0.2);
+    for i in 0..10 {
+        let t = f64::from(i) * 0.05;
+        e.observe(t, [v(0.3 * t, -0.1 * t), v(1.0, 1.0)]);
+    }
+    assert!((e.velocity(0) - v(0.3, -0.1)).norm() < 1e-9);
+    assert!(e.velocity(1).norm() < 1e-12);
+    // A repeated frame adds nothing.
+    let before = e.velocity(0);
+    e.observe(0.45, [v(9.0, 9.0), v(1.0, 1.0)]);
+    assert_eq!(e.velocity(0), before);
+    assert_eq!(VelocityEstimator::new(1, 0.2).velocity(0), Vector2::zeros());
+}

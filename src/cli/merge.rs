@@ -5,6 +5,7 @@ use super::outdir::{self, Format};
 use super::{Failure, bad_input, failed};
 use amrlab_engine::experiment::spec;
 use amrlab_engine::experiment::store::commit::{check_writable_dir, recover};
+use amrlab_engine::experiment::store::replay;
 use amrlab_engine::experiment::store::runlog::{self, RUN_LOG};
 use amrlab_engine::experiment::sweep::{self, MergeError, Sweep, fingerprint};
 use std::path::{Path, PathBuf};
@@ -59,7 +60,10 @@ pub fn cmd_merge(args: &MergeArgs) -> Result<(), Failure> {
     })?;
     let log = runlog::encode(&header, &records).map_err(failed)?;
     let outputs = sweep::outputs(&exp, &sweep, &records, true);
-    outdir::write_results(out, &outputs, vec![(PathBuf::from(RUN_LOG), log)])?;
+    let replay = replay::merge(&args.dirs).map_err(bad_input)?;
+    let mut files = vec![(PathBuf::from(RUN_LOG), log)];
+    files.extend(replay);
+    outdir::write_results(out, &outputs, files)?;
     outdir::print(&outputs, args.format, None);
     Ok(())
 }

@@ -11,6 +11,7 @@ pub mod new;
 pub mod outdir;
 pub mod plot;
 pub mod progress;
+pub mod replay;
 pub mod run;
 pub mod scen;
 pub mod signals;

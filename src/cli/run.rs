@@ -6,7 +6,7 @@ use super::signals::{self, StopSignals};
 use super::{Failure, bad_input, failed};
 use amrlab_engine::exec::{TickRecord, TraceWriter};
 use amrlab_engine::experiment::bounds::MAX_RUNS;
-use amrlab_engine::experiment::runner::{self, Cancel, Job, RunOptions};
+use amrlab_engine::experiment::runner::{self, Cancel, Job, Observer, RunOptions};
 use amrlab_engine::experiment::store::commit::{check_writable_file, write_atomic};
 use amrlab_engine::experiment::store::runlog::Logged;
 use amrlab_engine::experiment::sweep::{self, Shard, Sweep, parse_seeds, with_seed};
@@ -190,6 +190,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         (None, Some(d)) => Some(outdir::resume(d, &header)?),
         (None, None) => None,
     };
+    let replay = super::replay::recorder(out.as_ref(), &exp, &header, args.resume.is_some())?;
     let previous: &[Logged] = out.as_ref().map_or(&[], |o| &o.previous);
     let finished: HashSet<(u64, usize, u32)> = previous.iter().map(Logged::key).collect();
 
@@ -214,10 +215,22 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         StopSignals::install(&flag).map_err(|e| failed(format!("cannot handle signals: {e}")))?;
     let progress = Progress::new(jobs.len() as u64, exp.name.clone(), args.trace.is_some());
     opts.episode_events = progress.wants_steps();
-    opts.tick_events = progress.wants_steps() || args.trace.is_some();
+    opts.tick_events = progress.wants_steps() || args.trace.is_some() || replay.is_some();
     let append_error: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let log = out.as_ref().map(|o| &o.log);
-    let new = runner::run_jobs(&jobs, &opts, &progress, &|job, record| {
+    let recording = replay.as_ref().map(|r| r.observer(&progress));
+    let observer: &dyn Observer = recording.as_ref().map_or(&progress, |r| r);
+    let new = runner::run_jobs(&jobs, &opts, observer, &|job, record| {
+        // The replay's line before the log's: a run without its log line runs again.
+        let replayed = replay.as_ref().map(|r| r.append(job.exp.seed, record));
+        if let Some(e) = replayed.and_then(Result::err) {
+            append_error
+                .lock()
+                .unwrap_or_else(|p| p.into_inner())
+                .get_or_insert(e);
+            opts.cancel.cancel();
+            return;
+        }
         if let Some(log) = log {
             if let Err(e) = log.append(job.exp.seed, record) {
                 append_error
@@ -228,6 +241,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
             }
         }
     });
+    drop(recording);
     progress.finish();
 
     let expected = units.len() * exp.planners.len();
@@ -257,7 +271,8 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         }
     }
     if let (Some(o), None) = (&out, sweep.shard) {
-        if let Err(f) = outdir::write_results(&o.dir, &outputs, Vec::new()) {
+        let replay_file = super::replay::canonical(replay.as_ref());
+        if let Err(f) = replay_file.and_then(|f| outdir::write_results(&o.dir, &outputs, f)) {
             write_failure.get_or_insert(f);
         }
     }

@@ -78,15 +78,21 @@ pub(crate) fn run_one(
     let mut rng = Rng::seed_from_u64(seed);
     let mut p = spec.config.build(opts.trace);
     let mut episode_steps = Vec::new();
+    // The observer's share (a console folding the event, a gate waiting for a key) is not
+    // the planner's: it is left out of the planning time, so that a run in the console
+    // and a headless one time the same learning.
+    let mut observer_s = 0.0;
     let t0 = thread_cpu_s();
     let plan = p.learn(&exp.world, &mut rng, &mut |episode| {
         episode_steps.push(episode.steps);
         if opts.episode_events {
+            let c0 = thread_cpu_s();
             obs.on_event(RunEvent::Episode {
                 planner,
                 run,
                 episode,
             });
+            observer_s += thread_cpu_s() - c0;
         }
         if cancel.is_cancelled() {
             ControlFlow::Break(())
@@ -94,7 +100,7 @@ pub(crate) fn run_one(
             ControlFlow::Continue(())
         }
     });
-    let planning_time_s = thread_cpu_s() - t0;
+    let planning_time_s = (thread_cpu_s() - t0 - observer_s).max(0.0);
     if cancel.is_cancelled() {
         return None;
     }

@@ -3,7 +3,8 @@
 //! 30 fps frame, 33 ms.
 
 use amrlab::tui::app::App;
-use amrlab::tui::overlay::{ObstacleView, RobotView};
+use amrlab::tui::input::Key;
+use amrlab::tui::overlay::RobotView;
 use amrlab::tui::{scripted_options, view};
 use amrlab_engine::experiment::spec;
 use ratatui::Terminal;
@@ -16,8 +17,10 @@ fn main() {
 
 fn app() -> App {
     let exp = spec::load(Path::new("tests/data/random512.toml")).expect("bench experiment");
-    // Scripted options: the runner plans A* and finishes before the first frame.
+    // Scripted options: the runner plans A* and finishes once let run (it opens paused).
     let mut app = App::run_view(exp, scripted_options());
+    app.on_key(Key::Char(' '));
+    app.on_ticks(1_000_000);
     app.pump();
     let v = app.run_mut().expect("run view");
     assert!(v.model.finished, "A* planned");
@@ -29,10 +32,7 @@ fn app() -> App {
     v.model.overlay.robots = vec![r(250.5, 250.5)];
     // The selected planner (0) drew this trail.
     v.model.planners[0].trail = (0..250).map(|i| (i as f64 + 0.5, i as f64 + 0.5)).collect();
-    v.model.overlay.obstacles = vec![ObstacleView {
-        at: r(300.5, 200.5),
-        patrol: vec![(100.5, 200.5), (400.5, 200.5)],
-    }];
+    v.model.overlay.obstacles = vec![r(300.5, 200.5)];
     app
 }
 

@@ -14,6 +14,7 @@ use cli::map_image::{FromImageArgs, cmd_map_from_image};
 use cli::merge::{MergeArgs, cmd_merge};
 use cli::new::cmd_new;
 use cli::plot::cmd_plot;
+use cli::replay::{ReplayArgs, cmd_replay};
 use cli::run::{RunArgs, cmd_check, cmd_run};
 use cli::scen::{ScenArgs, cmd_scen};
 use cli::track::{TrackArgs, cmd_track};
@@ -91,7 +92,8 @@ enum Command {
         /// Play these keys (one per line; `wait N` lets N runner steps pass) off-screen.
         #[arg(long)]
         script: Option<PathBuf>,
-        /// Write the final screen as text here (stdout when only --script is given).
+        /// Write the final screen here: an SVG picture for a .svg file, else text (stdout
+        /// when only --script is given).
         #[arg(long)]
         screen_dump: Option<PathBuf>,
         /// Serial port of the micro:bit relay that `b` switches to (else the first found).
@@ -101,6 +103,9 @@ enum Command {
         #[arg(long)]
         lockstep: bool,
     },
+    /// Replay a recorded run of an out folder in the console: scrub its ticks, pick a
+    /// run, compare two planners' runs of the same world side by side.
+    Replay(ReplayArgs),
     /// Track the cars' marker LEDs in camera frames (a directory, or a command's raw
     /// video) and print their poses (CSV) or a summary (JSON).
     Track(TrackArgs),
@@ -216,6 +221,7 @@ fn main() -> ExitCode {
         Some(Command::Map {
             command: MapCommand::FromImage(args),
         }) => cmd_map_from_image(&args),
+        Some(Command::Replay(args)) => cmd_replay(&args),
         Some(Command::Track(args)) => cmd_track(&args),
         Some(Command::Calibrate(args)) => cmd_calibrate(&args),
     };

@@ -42,7 +42,7 @@ pub fn failed(message: impl std::fmt::Display) -> Failure {
 pub fn tui_failure(e: amrlab::tui::TuiError) -> Failure {
     Failure {
         code: e.exit_code(),
-        message: e.to_string(),
+        message: amrlab_engine::text::printable_lines(&e.to_string()),
     }
 }
 

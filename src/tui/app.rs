@@ -1,34 +1,68 @@
-//! The console's screens and the key dispatch (ratatui demo2's shape): the browser, the run
-//! view ([`RunView`], its state and key methods), the help overlay. Drawing is in `view/`,
-//! which only borrows this.
+//! The console: the screen shown (the browser, a run, a replay), the help overlay, and
+//! the keys every screen shares (help, quit, back). Each screen's own keys belong to its
+//! panels (`component`); drawing is in `view/`, which only borrows this.
 
 use super::catalog::Catalog;
-use super::input::{Action, Key, action_of};
+use super::component::{Binding, Help, Live, Reply, Screen, find, help_of};
+use super::input::Key;
+use super::replay::ReplayView;
+use super::run_view::RunView;
+use super::view::{replay_screen, run_screen};
 use amrlab_engine::experiment::spec::Experiment;
 use std::time::Duration;
 
 pub use super::options::{MIN_SIZE, Options, microbit_ports};
-pub use super::run_view::{RunView, SPEEDS, Zoom, speed_label, zoom_label};
+pub use super::run_view::{SPEEDS, speed_label};
+pub use super::view::map::{Zoom, zoom_label};
 
-pub enum Screen {
-    Browser(Catalog),
-    Run(Box<RunView>),
+pub enum Shown {
+    Browser(Screen<Catalog>),
+    Run(Box<Screen<RunView>>),
+    Replay(Box<Screen<ReplayView>>),
 }
 
+#[derive(Clone, Copy)]
+enum Global {
+    Help,
+    Quit,
+    Back,
+}
+
+/// The keys of every screen.
+const GLOBAL: &[Binding<Global>] = &[
+    Binding {
+        keys: &[Key::Char('?')],
+        label: "?",
+        help: "this help (any key closes)",
+        action: Global::Help,
+    },
+    Binding {
+        keys: &[Key::Esc],
+        label: "esc",
+        help: "back (a run stops); quit",
+        action: Global::Back,
+    },
+    Binding {
+        keys: &[Key::Char('q'), Key::CtrlC],
+        label: "q ctrl-c",
+        help: "quit (robots stopped)",
+        action: Global::Quit,
+    },
+];
+
 pub struct App {
-    pub screen: Screen,
+    pub shown: Shown,
     /// The browser a run view was opened from, for `esc`.
-    parked: Option<Catalog>,
+    parked: Option<Screen<Catalog>>,
     pub help: bool,
     pub quit: bool,
     pub opts: Options,
 }
 
 impl App {
-    /// The experiment browser over a folder of `*.toml`.
-    pub fn browser(catalog: Catalog, opts: Options) -> App {
+    fn with(shown: Shown, opts: Options) -> App {
         App {
-            screen: Screen::Browser(catalog),
+            shown,
             parked: None,
             help: false,
             quit: false,
@@ -36,57 +70,90 @@ impl App {
         }
     }
 
-    /// The run view of one experiment; its runner starts now.
+    /// The experiment browser over a folder of `*.toml`.
+    pub fn browser(catalog: Catalog, opts: Options) -> App {
+        App::with(Shown::Browser(super::view::browser_screen(catalog)), opts)
+    }
+
+    /// The run view of one experiment; its runner starts now, paused at the first step.
     pub fn run_view(exp: Experiment, opts: Options) -> App {
-        let view = RunView::new(exp, &opts);
-        App {
-            screen: Screen::Run(Box::new(view)),
-            parked: None,
-            help: false,
-            quit: false,
-            opts,
-        }
+        App::run_of(RunView::new(exp, &opts), opts)
+    }
+
+    /// The run view of a run view's state (a fixture's, in tests).
+    pub fn run_of(view: RunView, opts: Options) -> App {
+        App::with(Shown::Run(Box::new(run_screen(view))), opts)
+    }
+
+    /// A recorded run of an out folder.
+    pub fn replay(view: ReplayView, opts: Options) -> App {
+        App::with(Shown::Replay(Box::new(replay_screen(view))), opts)
     }
 
     pub fn run(&self) -> Option<&RunView> {
-        match &self.screen {
-            Screen::Run(v) => Some(v),
-            Screen::Browser(_) => None,
+        match &self.shown {
+            Shown::Run(s) => Some(&s.state),
+            _ => None,
         }
     }
 
     pub fn run_mut(&mut self) -> Option<&mut RunView> {
-        match &mut self.screen {
-            Screen::Run(v) => Some(v),
-            Screen::Browser(_) => None,
+        match &mut self.shown {
+            Shown::Run(s) => Some(&mut s.state),
+            _ => None,
+        }
+    }
+
+    pub fn replay_view(&self) -> Option<&ReplayView> {
+        match &self.shown {
+            Shown::Replay(s) => Some(&s.state),
+            _ => None,
+        }
+    }
+
+    pub fn catalog(&self) -> Option<&Catalog> {
+        match &self.shown {
+            Shown::Browser(s) => Some(&s.state),
+            _ => None,
+        }
+    }
+
+    fn live(&mut self) -> &mut dyn Live {
+        match &mut self.shown {
+            Shown::Browser(s) => &mut s.state,
+            Shown::Run(s) => &mut s.state,
+            Shown::Replay(s) => &mut s.state,
         }
     }
 
     /// Fold arrived events (non-blocking).
     pub fn pump(&mut self) {
-        if let Some(v) = self.run_mut() {
-            v.pump();
-        }
+        self.live().pump();
     }
 
     pub fn on_frame(&mut self, dt: Duration) {
-        if let Some(v) = self.run_mut() {
-            v.on_frame(dt);
-        }
+        self.live().on_frame(dt);
     }
 
     pub fn on_ticks(&mut self, ticks: u64) {
-        let opts = self.opts.clone();
-        if let Some(v) = self.run_mut() {
-            v.on_ticks(ticks, &opts);
-        }
+        self.live().on_ticks(ticks);
     }
 
+    /// Stop what the screen runs (the robots first), and end.
     pub fn quit(&mut self) {
-        if let Some(v) = self.run_mut() {
-            v.stop();
-        }
+        self.live().stop();
         self.quit = true;
+    }
+
+    /// The help overlay's sections: the shared keys, then each panel's.
+    pub fn help_sections(&self) -> Vec<(&'static str, Vec<Help>)> {
+        let mut out = vec![("every screen", help_of(GLOBAL))];
+        out.extend(match &self.shown {
+            Shown::Browser(s) => s.help(),
+            Shown::Run(s) => s.help(),
+            Shown::Replay(s) => s.help(),
+        });
+        out
     }
 
     pub fn on_key(&mut self, key: Key) {
@@ -98,90 +165,100 @@ impl App {
             self.help = false;
             return;
         }
-        let Some(action) = action_of(key) else {
-            return;
+        match find(GLOBAL, key) {
+            Some(Global::Help) => self.help = true,
+            Some(Global::Quit) => self.quit(),
+            Some(Global::Back) => self.back(),
+            None => self.screen_key(key),
+        }
+    }
+
+    /// A key of the screen's own panels.
+    fn screen_key(&mut self, key: Key) {
+        let reply = match &mut self.shown {
+            Shown::Browser(s) => s.on_key(key),
+            Shown::Run(s) => s.on_key(key),
+            Shown::Replay(s) => s.on_key(key),
         };
-        match action {
-            Action::Help => self.help = true,
-            Action::Quit => self.quit(),
-            Action::Back => self.back(),
-            _ => {
-                let opts = self.opts.clone();
-                match &mut self.screen {
-                    Screen::Browser(cat) => {
-                        if let Some(exp) = browser_action(cat, action) {
-                            let view = Screen::Run(Box::new(RunView::new(exp, &opts)));
-                            if let Screen::Browser(cat) = std::mem::replace(&mut self.screen, view)
-                            {
-                                self.parked = Some(cat);
-                            }
-                        }
-                    }
-                    Screen::Run(v) => run_action(v, action, &opts),
-                }
+        if let Reply::Open(exp) = reply {
+            let run = Shown::Run(Box::new(run_screen(RunView::new(*exp, &self.opts))));
+            if let Shown::Browser(cat) = std::mem::replace(&mut self.shown, run) {
+                self.parked = Some(cat);
             }
         }
     }
 
     /// `esc`: from a run, back to the browser it was opened from (or the experiment's own
-    /// folder), the run stopped; from the browser, quit.
+    /// folder), the run stopped; in the browser, a folder up; else quit.
     pub fn back(&mut self) {
-        let Screen::Run(v) = &mut self.screen else {
-            self.quit();
-            return;
-        };
-        v.stop();
-        let file = v.exp.file.clone();
-        let cat = self.parked.take().unwrap_or_else(|| {
-            let dir = file
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(std::path::Path::new("."));
-            Catalog::scan(dir)
-        });
-        let mut cat = cat;
-        cat.select_file(&file);
-        self.screen = Screen::Browser(cat);
-    }
-}
-
-/// A browser key; returns the experiment to open.
-fn browser_action(cat: &mut Catalog, action: Action) -> Option<Experiment> {
-    match action {
-        Action::ScrollDown | Action::NextPlanner => cat.next(),
-        Action::ScrollUp | Action::PrevPlanner => cat.prev(),
-        Action::Reload => cat.reload(),
-        Action::Open => {
-            if let Some(Ok(exp)) = cat.current().map(|e| &e.experiment) {
-                return Some(exp.clone());
+        match &mut self.shown {
+            Shown::Browser(s) => {
+                if !s.state.up() {
+                    self.quit();
+                }
+            }
+            Shown::Replay(_) => self.quit(),
+            Shown::Run(s) => {
+                s.state.stop();
+                let file = s.state.exp.file.clone();
+                let browser = self.parked.take().unwrap_or_else(|| {
+                    let dir = file
+                        .parent()
+                        .filter(|d| !d.as_os_str().is_empty())
+                        .unwrap_or(std::path::Path::new("."));
+                    super::view::browser_screen(Catalog::scan(dir))
+                });
+                let mut browser = browser;
+                browser.state.select(&file);
+                self.shown = Shown::Browser(browser);
             }
         }
-        _ => {}
     }
-    None
 }
 
-fn run_action(v: &mut RunView, action: Action, opts: &Options) {
-    match action {
-        Action::PauseResume => v.pause_resume(opts),
-        Action::Step => v.step(opts),
-        Action::Faster => v.set_speed(true, opts),
-        Action::Slower => v.set_speed(false, opts),
-        Action::NextPlanner => v.next_planner(true),
-        Action::PrevPlanner => v.next_planner(false),
-        Action::Restart => v.restart(opts),
-        Action::SwitchBackend => v.switch_backend(opts),
-        Action::Save => v.save(opts),
-        Action::ZoomIn => v.zoom(true),
-        Action::ZoomOut => v.zoom(false),
-        Action::ZoomFit => v.zoom_fit(),
-        Action::ScrollUp => v.scroll_by(0, -1),
-        Action::ScrollDown => v.scroll_by(0, 1),
-        Action::ScrollLeft => v.scroll_by(-1, 0),
-        Action::ScrollRight => v.scroll_by(1, 0),
-        Action::PaperView => v.toggle_paper(),
-        Action::LogOlder => v.scroll_log(true),
-        Action::LogNewer => v.scroll_log(false),
-        Action::Open | Action::Help | Action::Quit | Action::Back | Action::Reload => {}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use amrlab_engine::experiment::spec;
+    use amrlab_engine::experiment::store::replay::{Replay, ReplayHeader};
+    use std::path::Path;
+
+    /// Every key of a screen does one thing: no panel's key is another's, or a shared one.
+    fn assert_no_key_twice(app: &App) {
+        let mut seen: Vec<(Key, &str)> = Vec::new();
+        for (name, keys) in app.help_sections() {
+            for h in keys {
+                for k in h.keys {
+                    if let Some((_, other)) = seen.iter().find(|(s, _)| s == k) {
+                        panic!("{k:?} is bound by {other} and {name}");
+                    }
+                    seen.push((*k, name));
+                }
+            }
+        }
+        assert!(seen.iter().any(|(k, _)| *k == Key::Char('q')));
+    }
+
+    #[test]
+    fn no_key_is_bound_twice_on_any_screen() {
+        let opts = super::super::scripted_options();
+        let exp = spec::load(Path::new("experiments/fig1.toml")).expect("fig1");
+        assert_no_key_twice(&App::browser(
+            Catalog::scan(Path::new("experiments")),
+            opts.clone(),
+        ));
+        assert_no_key_twice(&App::run_of(
+            RunView::detached(exp.clone(), &opts),
+            opts.clone(),
+        ));
+        let header = ReplayHeader::of(&exp, "");
+        let replay = ReplayView::new(
+            Replay {
+                header,
+                runs: Vec::new(),
+            },
+            &opts,
+        );
+        assert_no_key_twice(&App::replay(replay, opts));
     }
 }

@@ -12,6 +12,11 @@
 //! scripted console waits for that point ([`Runner::settle`]), so a script always sees
 //! the same events.
 //!
+//! Skipping ([`Control::Skip`]): the gate lets every step pass until the next plan
+//! (`PlanReady`: the rest of an execution and the next learning at full speed), then
+//! stops inside the first step after it (the first control tick of that plan's
+//! execution, or the next run's first episode), whatever was released before.
+//!
 //! Cancelling (restart, quit): the gate sets the run's [`Cancel`] flag and lets every
 //! later event pass; the runner sees the flag at its next episode or control tick, stops
 //! the robots and returns.
@@ -51,6 +56,8 @@ pub enum Control {
     Release(u64),
     /// Let every step pass (full speed) or go back to counted releases.
     Unlimited(bool),
+    /// Let every step pass up to the next plan, then stop at the step after it.
+    Skip,
     /// Stop the runner.
     Cancel,
 }
@@ -59,6 +66,8 @@ struct GateState {
     control: Receiver<Control>,
     budget: u64,
     unlimited: bool,
+    /// Passing every step until the next plan.
+    skipping: bool,
 }
 
 /// The observer the console hands to the runner.
@@ -74,6 +83,10 @@ impl GateObserver {
         match c {
             Control::Release(n) => st.budget = st.budget.saturating_add(n),
             Control::Unlimited(u) => st.unlimited = u,
+            Control::Skip => {
+                st.skipping = true;
+                st.budget = 0;
+            }
             Control::Cancel => return false,
         }
         true
@@ -93,7 +106,7 @@ impl GateObserver {
                     Err(TryRecvError::Empty) => break,
                 }
             }
-            if st.unlimited {
+            if st.unlimited || st.skipping {
                 return true;
             }
             if st.budget > 0 {
@@ -114,6 +127,18 @@ impl Observer for GateObserver {
             return;
         }
         let step = is_step(&event);
+        if matches!(event, RunEvent::PlanReady { .. })
+            && let Ok(mut st) = self.gate.lock()
+        {
+            // The skip ends here: the next step waits for a release.
+            while let Ok(c) = st.control.try_recv() {
+                if !Self::apply(&mut st, c) {
+                    self.cancel.cancel();
+                    return;
+                }
+            }
+            st.skipping = false;
+        }
         let sent = self
             .events
             .lock()
@@ -138,6 +163,8 @@ pub struct Runner {
     pub finished: bool,
     /// Full speed: every step is released.
     unlimited: bool,
+    /// A skip was sent and its plan has not arrived yet.
+    pub skipping: bool,
     cancel: Cancel,
 }
 
@@ -154,6 +181,7 @@ impl Runner {
                 control: crx,
                 budget: 0,
                 unlimited: false,
+                skipping: false,
             }),
             cancel: cancel.clone(),
         };
@@ -195,6 +223,7 @@ impl Runner {
             steps_seen: 0,
             finished: false,
             unlimited: false,
+            skipping: false,
             cancel,
         })
     }
@@ -203,6 +232,7 @@ impl Runner {
         match c {
             Control::Release(n) => self.released = self.released.saturating_add(n),
             Control::Unlimited(u) => self.unlimited = u,
+            Control::Skip => self.skipping = true,
             Control::Cancel => {}
         }
         let _ = self.control.send(c);
@@ -217,8 +247,17 @@ impl Runner {
         if is_step(e) {
             self.steps_seen += 1;
         }
-        if matches!(e, RunEvent::Finished) {
-            self.finished = true;
+        match e {
+            RunEvent::PlanReady { .. } if self.skipping => {
+                // Every step so far passed; the runner stops inside the next one.
+                self.skipping = false;
+                self.released = self.steps_seen;
+            }
+            RunEvent::Finished => {
+                self.finished = true;
+                self.skipping = false;
+            }
+            _ => {}
         }
     }
 
@@ -242,7 +281,9 @@ impl Runner {
     /// only it may wait for the runner.
     pub fn settle(&mut self) -> Vec<RunEvent> {
         let mut out = Vec::new();
-        while !self.finished && (self.unlimited || self.steps_seen <= self.released) {
+        while !self.finished
+            && (self.unlimited || self.skipping || self.steps_seen <= self.released)
+        {
             match self.events.recv() {
                 Ok(e) => {
                     self.note(&e);
@@ -294,6 +335,31 @@ mod tests {
         let rest = r.settle();
         assert!(r.finished);
         assert!(matches!(rest.last(), Some(RunEvent::Finished)));
+    }
+
+    #[test]
+    fn a_skip_stops_at_the_first_step_after_the_next_plan() {
+        let mut r = Runner::start(fig1(2)).expect("thread");
+        r.settle();
+        r.send(Control::Release(3));
+        r.send(Control::Skip);
+        let events = r.settle();
+        let plan = events
+            .iter()
+            .position(|e| matches!(e, RunEvent::PlanReady { run: 1, .. }))
+            .expect("the plan of run 1");
+        // fig1 has no [execution]: the step after the plan is run 2's first episode.
+        let after: Vec<&RunEvent> = events[plan..].iter().filter(|e| is_step(e)).collect();
+        assert_eq!(
+            after.len(),
+            1,
+            "stopped inside the first step after the plan"
+        );
+        assert!(matches!(after[0], RunEvent::Episode { run: 2, .. }));
+        assert_eq!(r.outstanding(), 0);
+        r.send(Control::Release(2));
+        let more = r.settle();
+        assert_eq!(more.iter().filter(|e| is_step(e)).count(), 2);
     }
 
     #[test]

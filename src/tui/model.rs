@@ -3,17 +3,19 @@
 //! A new event kind adds a field here and an arm in [`RunModel::apply`], and a drawing
 //! layer in its panel; nothing else changes.
 
-use super::overlay::{GridOverlay, ObstacleView, RobotView};
+use super::overlay::{GridOverlay, RobotView};
 use amrlab_engine::experiment::results::{Results, RunRecord, aggregate};
 use amrlab_engine::experiment::runner::RunEvent;
 use amrlab_engine::experiment::spec::Experiment;
 use amrlab_engine::plan::{Episode, Mode, Plan, TraceStep};
 use amrlab_engine::robot::LinkStatus;
+use amrlab_engine::text::printable;
 use std::collections::VecDeque;
 
 /// One planner's live state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannerTrack {
+    /// As the panels show it (control characters escaped).
     pub name: String,
     pub kind: String,
     /// The latest plan and the run it came from.
@@ -50,11 +52,14 @@ impl Log {
         self.push_at(Level::Info, line);
     }
 
+    /// Lines carry names, paths and reasons from files: their control characters are
+    /// written as visible escapes here, once for every panel that shows them.
     pub fn push_at(&mut self, level: Level, line: impl Into<String>) {
         if self.lines.len() == Self::CAPACITY {
             self.lines.pop_front();
         }
-        self.lines.push_back((level, line.into()));
+        let line = line.into();
+        self.lines.push_back((level, printable(&line).into_owned()));
     }
 
     /// The text of the last line.
@@ -82,6 +87,8 @@ pub struct RunModel {
     pub overlay: GridOverlay,
     /// Execution ticks seen (all planners and runs).
     pub ticks_seen: u64,
+    /// The control tick now (while executing).
+    pub tick: Option<u64>,
     /// The robot link's latest state (`RunEvent::Link`), for the status bar.
     pub link: Option<LinkStatus>,
     /// The planner whose execution is being driven now.
@@ -98,7 +105,7 @@ impl RunModel {
                 .planners
                 .iter()
                 .map(|p| PlannerTrack {
-                    name: p.name.clone(),
+                    name: printable(&p.name).into_owned(),
                     kind: p.config.kind().to_string(),
                     plan: None,
                     curve: Vec::new(),
@@ -117,6 +124,7 @@ impl RunModel {
             finished: false,
             overlay: GridOverlay::default(),
             ticks_seen: 0,
+            tick: None,
             link: None,
             executing: None,
             real_link: !exp.robot.is_sim(),
@@ -127,7 +135,7 @@ impl RunModel {
     /// Show the telling moment of a planner's grid trace: the step with the strongest
     /// distortion (DOQL), else the first escape (DMMTQL), with the virtual target then
     /// aimed at and the obstacles where they were; and log how long each mode lasted.
-    fn show_trace(&mut self, exp: &Experiment, planner: usize, run: u32, trace: &[TraceStep]) {
+    fn show_trace(&mut self, planner: usize, run: u32, trace: &[TraceStep]) {
         if trace.is_empty() {
             return;
         }
@@ -150,14 +158,10 @@ impl RunModel {
         self.overlay.obstacles = key
             .obstacles
             .iter()
-            .zip(&exp.obstacles)
-            .map(|(c, o)| ObstacleView {
-                at: RobotView {
-                    x: f64::from(c.x) + 0.5,
-                    y: f64::from(c.y) + 0.5,
-                    heading_rad: 0.0,
-                },
-                patrol: patrol_line(&o.path),
+            .map(|c| RobotView {
+                x: f64::from(c.x) + 0.5,
+                y: f64::from(c.y) + 0.5,
+                heading_rad: 0.0,
             })
             .collect();
         self.overlay.mode = Some(format!("{:?} at step {}", key.mode, key.t).to_lowercase());
@@ -212,6 +216,7 @@ impl RunModel {
             } => {
                 self.current = Some((planner, run));
                 self.last_episode = Some(episode);
+                self.tick = None;
                 self.episodes_seen += 1;
                 if let Some(p) = self.planners.get_mut(planner) {
                     if p.curve_run != Some(run) {
@@ -230,7 +235,7 @@ impl RunModel {
                 plan,
                 trace,
             } => {
-                self.show_trace(exp, planner, run, &trace);
+                self.show_trace(planner, run, &trace);
                 if plan.success {
                     let line = format!(
                         "{} run {}: path {:.2} cells, {} turns, {} episodes",
@@ -282,11 +287,7 @@ impl RunModel {
                     .poses
                     .iter()
                     .skip(1)
-                    .zip(&exp.obstacles)
-                    .map(|(p, o)| ObstacleView {
-                        at: RobotView::from_pose(p, cell),
-                        patrol: patrol_line(&o.path),
-                    })
+                    .map(|p| RobotView::from_pose(p, cell))
                     .collect();
                 if !tick.distorted.is_empty() {
                     self.overlay.distorted = tick.distorted.clone();
@@ -298,6 +299,7 @@ impl RunModel {
                     tick.time_s
                 ));
                 self.ticks_seen += 1;
+                self.tick = Some(tick.tick);
                 self.current = Some((planner, run));
             }
             RunEvent::Warning(text) => self.log.push_at(Level::Warning, format!("! {text}")),
@@ -316,6 +318,7 @@ impl RunModel {
                 self.link = Some(status);
             }
             RunEvent::RunFinished { record } => {
+                self.tick = None;
                 let who = format!("{} run {}", self.name(record.planner), record.run);
                 // A walk among the patrols can fail after a plan that looked fine (a QL
                 // collision on the grid): said here, where the record knows.
@@ -363,7 +366,7 @@ fn opt(v: Option<f64>, decimals: usize) -> String {
 }
 
 /// A patrol's way-points through the cell centres, in cell units.
-fn patrol_line(cells: &[amrlab_engine::grid::Cell]) -> Vec<(f64, f64)> {
+pub fn patrol_line(cells: &[amrlab_engine::grid::Cell]) -> Vec<(f64, f64)> {
     cells
         .iter()
         .map(|c| (f64::from(c.x) + 0.5, f64::from(c.y) + 0.5))

@@ -1,9 +1,9 @@
-//! View models of the grid panel's dynamic layers. The console draws these; it does not
-//! know where they come from. Today nothing fills them from the runner (the events do not
-//! exist yet): the lead fills them in [`super::model::RunModel::apply`] when `Tick`
-//! (poses, mode), the per-step trace (distorted cells, virtual target) and dynamic
-//! obstacles arrive. Positions are in *cell units*: `x = x_m / cell_size_m`, so cell
-//! `(cx, cy)` covers `[cx, cx + 1) x [cy, cy + 1)` and its centre is `(cx + 0.5, cy + 0.5)`.
+//! View models of the map panel's moving layers: where the robots are, what the planner
+//! distorted, its virtual target and mode. The live run fills them from the runner's
+//! events ([`super::model::RunModel::apply`]), a replay from its recorded ticks; the
+//! panel draws them without knowing which. Positions are in *cell units*:
+//! `x = x_m / cell_size_m`, so cell `(cx, cy)` covers `[cx, cx + 1) x [cy, cy + 1)` and
+//! its centre is `(cx + 0.5, cy + 0.5)`.
 
 use amrlab_engine::grid::Cell;
 
@@ -33,21 +33,14 @@ impl RobotView {
     }
 }
 
-/// A dynamic obstacle: where it is and the patrol line it drives along.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObstacleView {
-    pub at: RobotView,
-    /// Patrol way-points in cell units, drawn as a polyline (closed if first == last).
-    pub patrol: Vec<(f64, f64)>,
-}
-
-/// Everything the grid panel draws on top of the map and the planned paths.
+/// Everything the map panel draws on top of the map and the planned paths.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct GridOverlay {
     /// The AMR(s) (robot 0 first), drawn with a heading arrow. (The travelled trails are
     /// per planner, in `model::PlannerTrack::trail`.)
     pub robots: Vec<RobotView>,
-    pub obstacles: Vec<ObstacleView>,
+    /// The dynamic obstacles (their patrol lines are part of the map's picture).
+    pub obstacles: Vec<RobotView>,
     /// DOQL's distorted cells (seed sec. 3.4).
     pub distorted: Vec<Cell>,
     /// DMMTQL's virtual target.

@@ -1,14 +1,15 @@
-//! The run view's state and one small method per key: the runner behind its gate, pause,
-//! step, speed, planner, restart, backend, save, zoom and scroll, the paper view, the log's
-//! scrollback and the clock. Drawing is in `view/`, which only borrows this.
+//! The run view's shared state and one small method per runner key: the runner behind
+//! its gate, pause, step, skip, speed, planner, restart, backend, save, and the clock.
+//! Opening an experiment starts it paused. The panels (`view/`) keep their own state
+//! (zoom, the paper view, the log's scrollback) and only borrow this.
 
+use super::component::Live;
 use super::driver::{Control, Runner};
 use super::model::RunModel;
 use super::options::Options;
 use amrlab_engine::exec::RobotSpec;
 use amrlab_engine::experiment::results::aggregate;
 use amrlab_engine::experiment::spec::Experiment;
-use std::cell::Cell as StdCell;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -30,34 +31,18 @@ pub const SPEEDS: &[Option<u32>] = &[
 ];
 const DEFAULT_SPEED: usize = 6;
 
-/// How the grid panel maps the map to the screen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Zoom {
-    /// The most detailed level at which the whole map fits.
-    Fit,
-    /// 0: each cell is two screen columns with a glyph; k >= 1: each half of a screen
-    /// cell (upper/lower half block) covers k x k map cells.
-    Level(u32),
-}
-
 pub struct RunView {
     pub exp: Experiment,
     pub model: RunModel,
     runner: Option<Runner>,
+    pub opts: Options,
     pub paused: bool,
     pub speed: usize,
     /// The planner drawn on top and in bold.
     pub selected: usize,
-    pub zoom: Zoom,
-    /// Top-left map cell of the grid viewport.
-    pub scroll: (i32, i32),
     /// The last message for the user (also in the log).
     pub message: Option<String>,
     pub saved_to: Option<PathBuf>,
-    /// The metrics panel shows the paper's values beside ours (`p`).
-    pub paper_view: bool,
-    /// Log lines scrolled back from the newest (`pageup` / `pagedown`).
-    pub log_scroll: usize,
     started_at: Instant,
     /// Time spent paused before the current pause, and since when paused now: the
     /// clock stops while paused (and when the run finished).
@@ -65,54 +50,51 @@ pub struct RunView {
     paused_since: Option<Instant>,
     finished_after: Option<Duration>,
     credit: f64,
-    /// The level `Fit` resolved to at the last draw, and the grid panel's inner size.
-    pub last_fit: StdCell<u32>,
-    pub last_grid_size: StdCell<(u16, u16)>,
 }
 
 impl RunView {
-    pub(crate) fn new(exp: Experiment, opts: &Options) -> RunView {
-        let mut v = RunView {
-            model: RunModel::new(&exp),
-            exp,
-            runner: None,
-            paused: false,
-            speed: DEFAULT_SPEED,
-            selected: 0,
-            zoom: Zoom::Fit,
-            scroll: (0, 0),
-            message: None,
-            saved_to: None,
-            paper_view: false,
-            log_scroll: 0,
-            started_at: Instant::now(),
-            paused_for: Duration::ZERO,
-            paused_since: None,
-            finished_after: None,
-            credit: 0.0,
-            last_fit: StdCell::new(0),
-            last_grid_size: StdCell::new((0, 0)),
-        };
-        v.start(opts);
+    /// The run view of `exp`, its runner started and stopped at the first step: paused.
+    pub fn new(exp: Experiment, opts: &Options) -> RunView {
+        let mut v = RunView::detached(exp, opts);
+        v.start();
         v
     }
 
-    fn start(&mut self, opts: &Options) {
+    /// Without a runner: the model is filled by hand (the panels' fixture tests).
+    pub fn detached(exp: Experiment, opts: &Options) -> RunView {
+        RunView {
+            model: RunModel::new(&exp),
+            exp,
+            runner: None,
+            opts: opts.clone(),
+            paused: true,
+            speed: DEFAULT_SPEED,
+            selected: 0,
+            message: None,
+            saved_to: None,
+            started_at: Instant::now(),
+            paused_for: Duration::ZERO,
+            paused_since: Some(Instant::now()),
+            finished_after: None,
+            credit: 0.0,
+        }
+    }
+
+    fn start(&mut self) {
         self.model = RunModel::new(&self.exp);
         self.started_at = Instant::now();
         self.paused_for = Duration::ZERO;
         self.paused_since = self.paused.then(Instant::now);
         self.finished_after = None;
-        self.log_scroll = 0;
         self.credit = 0.0;
         match Runner::start(self.exp.clone()) {
             Ok(r) => self.runner = Some(r),
             Err(e) => self.say(format!("cannot start the runner thread: {e}")),
         }
-        if !opts.sync && SPEEDS[self.speed].is_none() && !self.paused {
+        if !self.opts.sync && SPEEDS[self.speed].is_none() && !self.paused {
             self.control(Control::Unlimited(true));
         }
-        self.settle(opts);
+        self.settle();
     }
 
     fn say(&mut self, msg: String) {
@@ -146,8 +128,8 @@ impl RunView {
     }
 
     /// Scripted console only: wait for the runner to stop at the gate.
-    fn settle(&mut self, opts: &Options) {
-        if !opts.sync {
+    fn settle(&mut self) {
+        if !self.opts.sync {
             return;
         }
         let events = self.runner.as_mut().map(|r| r.settle()).unwrap_or_default();
@@ -157,10 +139,10 @@ impl RunView {
         self.note_finish();
     }
 
-    fn release(&mut self, n: u64, opts: &Options) {
+    fn release(&mut self, n: u64) {
         if n > 0 {
             self.control(Control::Release(n));
-            self.settle(opts);
+            self.settle();
         }
     }
 
@@ -189,16 +171,16 @@ impl RunView {
     }
 
     /// Scripted time: `ticks` steps pass unless paused.
-    pub fn on_ticks(&mut self, ticks: u64, opts: &Options) {
+    pub fn on_ticks(&mut self, ticks: u64) {
         if !self.paused && !self.finished() {
-            self.release(ticks, opts);
+            self.release(ticks);
         }
     }
 
-    pub fn pause_resume(&mut self, opts: &Options) {
+    pub fn pause_resume(&mut self) {
         self.paused = !self.paused;
         self.clock_pause(self.paused);
-        let full = SPEEDS[self.speed].is_none() && !opts.sync;
+        let full = SPEEDS[self.speed].is_none() && !self.opts.sync;
         if full {
             self.control(Control::Unlimited(!self.paused));
         }
@@ -217,22 +199,48 @@ impl RunView {
         }
     }
 
-    pub fn step(&mut self, opts: &Options) {
+    /// Pause (if running): no more steps until asked.
+    fn pause(&mut self) {
         if !self.paused {
             self.paused = true;
             self.clock_pause(true);
-            if SPEEDS[self.speed].is_none() && !opts.sync {
+            if SPEEDS[self.speed].is_none() && !self.opts.sync {
                 self.control(Control::Unlimited(false));
             }
         }
+    }
+
+    pub fn step(&mut self) {
+        self.pause();
         if self.finished() {
             self.say("finished: nothing to step (r restarts)".into());
             return;
         }
-        self.release(1, opts);
+        self.release(1);
     }
 
-    pub fn set_speed(&mut self, faster: bool, opts: &Options) {
+    /// `e`: the rest of this learning (or execution) and the next learning at full speed,
+    /// paused at the first step after the next plan: its first control tick, or the next
+    /// run's first episode without an `[execution]`.
+    pub fn skip(&mut self) {
+        self.pause();
+        if self.finished() {
+            self.say("finished: nothing to skip (r restarts)".into());
+            return;
+        }
+        self.control(Control::Skip);
+        self.settle();
+        self.say(
+            if self.exp.execution.is_some() {
+                "skipped to the execution of the next plan"
+            } else {
+                "skipped to the next plan"
+            }
+            .into(),
+        );
+    }
+
+    pub fn set_speed(&mut self, faster: bool) {
         let was_full = SPEEDS[self.speed].is_none();
         let was = self.speed;
         self.speed = if faster {
@@ -246,7 +254,7 @@ impl RunView {
             return;
         }
         let full = SPEEDS[self.speed].is_none();
-        if !opts.sync && !self.paused && was_full != full {
+        if !self.opts.sync && !self.paused && was_full != full {
             self.control(Control::Unlimited(full));
         }
         self.say(format!("speed {}", speed_label(self.speed)));
@@ -263,21 +271,22 @@ impl RunView {
         self.say(format!("planner {name} on top"));
     }
 
-    pub fn restart(&mut self, opts: &Options) {
+    pub fn restart(&mut self) {
         self.runner = None;
-        self.start(opts);
+        self.start();
         self.say("restarted from run 1".into());
     }
 
     /// `b`: execute on the micro:bit link (the `--port` given, else the first micro:bit
     /// found) or back on the simulator. The run starts again, so that the runner opens the
     /// new backend for every execution.
-    pub fn switch_backend(&mut self, opts: &Options) {
+    pub fn switch_backend(&mut self) {
         if self.exp.robot.is_sim() {
-            let port = opts
+            let port = self
+                .opts
                 .port
                 .clone()
-                .or_else(|| (opts.find_ports)().first().map(PathBuf::from));
+                .or_else(|| (self.opts.find_ports)().first().map(PathBuf::from));
             match port {
                 None => self.say(
                     "no micro:bit found (USB 0D28:0204) and no --port given; staying on sim".into(),
@@ -287,9 +296,9 @@ impl RunView {
                         .exp
                         .robot
                         .microbit_at(Some(port.clone()))
-                        .with_lockstep(opts.lockstep);
+                        .with_lockstep(self.opts.lockstep);
                     self.runner = None;
-                    self.start(opts);
+                    self.start();
                     self.say(format!(
                         "backend micro:bit on {}: restarted from run 1",
                         port.display()
@@ -300,7 +309,7 @@ impl RunView {
             self.stop_robots();
             self.exp.robot = RobotSpec::default();
             self.runner = None;
-            self.start(opts);
+            self.start();
             self.say("backend sim: restarted from run 1".into());
         }
     }
@@ -319,11 +328,11 @@ impl RunView {
     }
 
     /// The folder `s` writes to (the name made safe: [`super::save::safe_name`]).
-    pub fn save_dir(&self, opts: &Options) -> PathBuf {
-        super::save::save_dir(&opts.save_root, &self.exp.name, self.exp.seed)
+    pub fn save_dir(&self) -> PathBuf {
+        super::save::save_dir(&self.opts.save_root, &self.exp.name, self.exp.seed)
     }
 
-    pub fn save(&mut self, opts: &Options) {
+    pub fn save(&mut self) {
         if self.model.records.is_empty() {
             self.say("nothing to save yet: no run has finished".into());
             return;
@@ -333,7 +342,7 @@ impl RunView {
             .results
             .clone()
             .unwrap_or_else(|| aggregate(&self.exp, self.model.records.clone(), false));
-        let dir = self.save_dir(opts);
+        let dir = self.save_dir();
         match super::save::save(&dir, &results) {
             Ok(_) => {
                 self.say(format!(
@@ -345,78 +354,6 @@ impl RunView {
             }
             Err(e) => self.say(format!("cannot save to {}: {e}", dir.display())),
         }
-    }
-
-    fn zoom_level(&self) -> u32 {
-        match self.zoom {
-            Zoom::Fit => self.last_fit.get(),
-            Zoom::Level(k) => k,
-        }
-    }
-
-    /// Zoom in down to one cell per two columns, out up to the whole map (the fit level).
-    pub fn zoom(&mut self, inward: bool) {
-        let now = self.zoom_level();
-        let k = if inward {
-            now.saturating_sub(1)
-        } else {
-            (now + 1).min(self.last_fit.get())
-        };
-        if k == now {
-            self.message = Some(
-                if inward {
-                    "zoom: already the closest (1 cell = 2 columns)"
-                } else {
-                    "zoom: already the whole map"
-                }
-                .into(),
-            );
-            return;
-        }
-        self.zoom = Zoom::Level(k);
-        self.say(format!("zoom {}", zoom_label(k)));
-    }
-
-    pub fn toggle_paper(&mut self) {
-        self.paper_view = !self.paper_view;
-        self.message = Some(if self.paper_view {
-            "metrics: the paper's values beside ours".into()
-        } else {
-            "metrics: amrlab".into()
-        });
-    }
-
-    /// Scroll the log by `pages` of its height (positive: older lines).
-    pub fn scroll_log(&mut self, older: bool) {
-        const PAGE: usize = 5;
-        self.log_scroll = if older {
-            (self.log_scroll + PAGE).min(self.model.log.lines.len())
-        } else {
-            self.log_scroll.saturating_sub(PAGE)
-        };
-    }
-
-    pub fn zoom_fit(&mut self) {
-        self.zoom = Zoom::Fit;
-        self.scroll = (0, 0);
-        self.say("zoom: whole map".into());
-    }
-
-    pub fn scroll_by(&mut self, dx: i32, dy: i32) {
-        let (w, h) = self.last_grid_size.get();
-        let k = self.zoom_level();
-        // Map cells per screen column and row at this level.
-        let (cx, cy) = if k == 0 {
-            (0.5, 1.0)
-        } else {
-            (k as f64, 2.0 * k as f64)
-        };
-        let step_x = ((f64::from(w) * cx) / 4.0).max(1.0) as i32;
-        let step_y = ((f64::from(h) * cy) / 4.0).max(1.0) as i32;
-        let gw = self.exp.world.grid.width() as i32;
-        let gh = self.exp.world.grid.height() as i32;
-        self.scroll.0 = (self.scroll.0 + dx * step_x).clamp(0, (gw - 1).max(0));
-        self.scroll.1 = (self.scroll.1 + dy * step_y).clamp(0, (gh - 1).max(0));
     }
 
     /// Time the run has been running: paused time left out, stopped at the finish.
@@ -443,10 +380,17 @@ pub fn speed_label(i: usize) -> String {
     }
 }
 
-pub fn zoom_label(k: u32) -> String {
-    if k == 0 {
-        "1 cell = 2 columns".into()
-    } else {
-        format!("{k}x{k} cells per ▀")
+impl Live for RunView {
+    fn pump(&mut self) {
+        RunView::pump(self);
+    }
+    fn on_frame(&mut self, dt: Duration) {
+        RunView::on_frame(self, dt);
+    }
+    fn on_ticks(&mut self, n: u64) {
+        RunView::on_ticks(self, n);
+    }
+    fn stop(&mut self) {
+        RunView::stop(self);
     }
 }

@@ -20,7 +20,7 @@ use std::ops::RangeInclusive;
 pub const SIZES: (RangeInclusive<u16>, RangeInclusive<u16>) = (20..=1000, 10..=500);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Step {
+pub enum ScriptStep {
     Key(Key),
     Wait(u64),
 }
@@ -30,7 +30,7 @@ pub struct Script {
     pub size: (u16, u16),
     pub runs: Option<u32>,
     pub seed: Option<u64>,
-    pub steps: Vec<Step>,
+    pub steps: Vec<ScriptStep>,
 }
 
 impl Default for Script {
@@ -72,7 +72,7 @@ pub fn parse(text: &str) -> Result<Script, String> {
             }
         };
         match (first, arg) {
-            ("wait", Some(n)) => s.steps.push(Step::Wait(
+            ("wait", Some(n)) => s.steps.push(ScriptStep::Wait(
                 n.parse()
                     .map_err(|_| at(format!("wait takes a number of steps, found `{}`", excerpt(n, 40))))?,
             )),
@@ -112,8 +112,8 @@ pub fn parse(text: &str) -> Result<Script, String> {
                         .map_err(|_| at(format!("seed must be a whole number, found `{}`", excerpt(n, 40))))?,
                 );
             }
-            ("hash", None) => s.steps.push(Step::Key(Key::Char('#'))),
-            (w, None) => s.steps.push(Step::Key(from_word(w).ok_or_else(|| {
+            ("hash", None) => s.steps.push(ScriptStep::Key(Key::Char('#'))),
+            (w, None) => s.steps.push(ScriptStep::Key(from_word(w).ok_or_else(|| {
                 at(format!(
                     "unknown key `{w}`; use space, tab, enter, esc, up, down, left, right, ctrl-c, a single character, or wait N"
                 ))
@@ -137,12 +137,12 @@ mod tests {
         assert_eq!(
             s.steps,
             vec![
-                Step::Wait(5),
-                Step::Key(Key::Char(' ')),
-                Step::Key(Key::Char('n')),
-                Step::Key(Key::Char('+')),
-                Step::Key(Key::Tab),
-                Step::Key(Key::Char('q')),
+                ScriptStep::Wait(5),
+                ScriptStep::Key(Key::Char(' ')),
+                ScriptStep::Key(Key::Char('n')),
+                ScriptStep::Key(Key::Char('+')),
+                ScriptStep::Key(Key::Tab),
+                ScriptStep::Key(Key::Char('q')),
             ]
         );
     }

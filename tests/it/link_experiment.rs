@@ -314,7 +314,7 @@ fn console_switches_to_the_link_and_shows_its_state() {
     let mut app = App::run_view(exp, opts);
     // Wide enough that the status bar holds the port (of any temporary folder and pid) and
     // the car's heartbeat.
-    let s = script::parse("size 210x50\nb\nwait 100000\n").expect("script");
+    let s = script::parse("size 210x50\nb\nspace\nwait 100000\n").expect("script");
     let text = play_app(&mut app, &s).expect("plays");
     let view = app.run().expect("run view");
     assert_eq!(

@@ -29,6 +29,7 @@ mod link_support;
 mod mask;
 mod plots;
 mod scen;
+mod tui_fixtures;
 mod tui_keys;
 mod tui_signals;
 mod tui_snapshots;

@@ -1,7 +1,7 @@
-//! Keys against the real loop and the gated runner: pause, step, speed, planner, restart,
-//! backend, save, zoom, help, quit; and the `tui --script --screen-dump` command.
+//! Keys against the real loop and the gated runner: pause, step, skip, speed, planner,
+//! restart, backend, save, zoom, help, quit; and the `tui --script --screen-dump` command.
 
-use amrlab::tui::app::{App, Zoom};
+use amrlab::tui::app::App;
 use amrlab::tui::{play_app, script, scripted_options};
 use amrlab_engine::exec::RobotSpec;
 use amrlab_engine::experiment::spec;
@@ -25,6 +25,8 @@ fn episodes(app: &App) -> u64 {
 fn pause_step_and_waits_are_exact() {
     let mut app = fig1_app(scripted_options());
     play(&mut app, "wait 10\n");
+    assert_eq!(episodes(&app), 1, "opened paused: waits pass no steps");
+    play(&mut app, "space\nwait 10\n");
     assert_eq!(episodes(&app), 11, "the runner stops inside episode 1 + 10");
     play(&mut app, "space\nwait 50\n");
     assert_eq!(episodes(&app), 11, "paused: waits pass no steps");
@@ -35,6 +37,34 @@ fn pause_step_and_waits_are_exact() {
     assert!(text.contains("▶ running"), "{text}");
 }
 
+/// `e` on an experiment without `[execution]` stops at the next run's first episode: one
+/// key instead of hundreds of `n`.
+#[test]
+fn skip_without_execution_stops_after_the_plan() {
+    let mut app = fig1_app(scripted_options());
+    let text = play(&mut app, "e\n");
+    let v = app.run().expect("run view");
+    assert!(
+        v.model.planners[0].plan.is_some(),
+        "QL run 1's plan arrived"
+    );
+    assert!(text.contains("run 2/4 QL run 2 ep 1 "), "{text}");
+    assert!(v.paused);
+    let episodes = v.model.records[0].planning.episodes;
+    assert_eq!(v.model.episodes_seen, u64::from(episodes) + 1);
+}
+
+/// The zoom level from the map's title.
+fn zoom(text: &str) -> u32 {
+    if text.contains("1 cell = 2 columns") {
+        return 0;
+    }
+    let at = text.find(" cells per ▀").expect("a zoom label");
+    let head = &text[..at];
+    let k = head.rsplit('x').next().expect("kxk");
+    k.trim().parse().expect("a level")
+}
+
 #[test]
 fn speed_planner_zoom_help_and_quit() {
     let mut app = fig1_app(scripted_options());
@@ -43,13 +73,10 @@ fn speed_planner_zoom_help_and_quit() {
     assert_eq!(v.speed, 5);
     assert!(text.contains("speed 50 steps/s"), "{text}");
     assert_eq!(v.selected, 1);
-    assert_eq!(
-        v.zoom,
-        Zoom::Fit,
-        "fig1 fits at level 0: z cannot go closer, x not past the whole map"
-    );
-    play(&mut app, "0\nright\ndown\n");
-    assert_eq!(app.run().expect("run").zoom, Zoom::Fit);
+    assert_eq!(zoom(&text), 0, "fig1 fits at level 0");
+    assert!(text.contains("zoom: already the whole map"), "{text}");
+    let text = play(&mut app, "0\nright\ndown\n");
+    assert_eq!(zoom(&text), 0);
     let text = play(&mut app, "?\n");
     assert!(app.help && text.contains("keys (any key closes)"));
     play(&mut app, "n\n");
@@ -90,7 +117,7 @@ fn restart_and_save() {
     let mut app = fig1_app(opts);
     let text = play(&mut app, "s\n");
     assert!(text.contains("nothing to save yet"), "{text}");
-    play(&mut app, "wait 100000\ns\n");
+    play(&mut app, "space\nwait 100000\ns\n");
     let dir = root.join("fig1-1");
     let csv = std::fs::read_to_string(dir.join("results.csv")).expect("csv written");
     assert!(csv.lines().count() > 1);
@@ -109,7 +136,11 @@ fn screen_dump_command() {
     std::fs::create_dir_all(&dir).expect("tmp");
     let script = dir.join("keys.txt");
     let out = dir.join("screen.txt");
-    std::fs::write(&script, "size 120x40\nruns 2\nwait 30\nspace\nn\ntab\n").expect("write");
+    std::fs::write(
+        &script,
+        "size 120x40\nruns 2\nspace\nwait 30\nspace\nn\ntab\n",
+    )
+    .expect("write");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
         .args(["tui", "experiments/fig1.toml", "--script"])
         .arg(&script)
@@ -140,6 +171,7 @@ fn real_time_speed_releases_at_the_chosen_rate() {
         ..Default::default()
     };
     let mut app = fig1_app(opts);
+    app.on_key(amrlab::tui::input::Key::Char(' '));
     // 30 frames of 33 ms at 100 ep/s: about 100 episodes, never more than the credit.
     for _ in 0..30 {
         app.on_frame(std::time::Duration::from_millis(33));
@@ -174,14 +206,17 @@ fn one_speed_line_per_change_and_zoom_bounds() {
     e.runs = 1;
     let mut app = App::run_view(e, scripted_options());
     let text = play(&mut app, "size 160x50\n");
-    let fit = app.run().expect("run").last_fit.get();
+    let fit = zoom(&text);
     assert!(fit > 2, "{fit}");
     assert!(
         text.contains("x 0-511 y 0-511"),
         "the whole map's coordinates: {text}"
     );
     let text = play(&mut app, &"z\n".repeat(fit as usize + 3));
-    assert_eq!(app.run().expect("run").zoom, Zoom::Level(0));
+    assert_eq!(zoom(&text), 0);
+    assert!(text.contains("zoom: already the closest"), "{text}");
+    // Any other map key clears the note (here: left, at the left edge already).
+    let text = play(&mut app, "left\n");
     assert!(
         text.contains("x 0-38 y 0-"),
         "the top-left corner's coordinates: {text}"
@@ -189,12 +224,8 @@ fn one_speed_line_per_change_and_zoom_bounds() {
     play(&mut app, "right\nright\n");
     let text = play(&mut app, "x\n");
     assert!(!text.contains("x 0-"), "scrolled right: {text}");
-    play(&mut app, &"x\n".repeat(fit as usize + 3));
-    assert_eq!(
-        app.run().expect("run").zoom,
-        Zoom::Level(fit),
-        "never past the whole map"
-    );
+    let text = play(&mut app, &"x\n".repeat(fit as usize + 3));
+    assert_eq!(zoom(&text), fit, "never past the whole map");
 }
 
 #[test]
@@ -203,8 +234,8 @@ fn the_clock_stops_while_paused() {
         find_ports: Vec::new,
         ..Default::default()
     };
+    // Opened paused: the clock stands until space.
     let mut app = fig1_app(opts);
-    app.on_key(amrlab::tui::input::Key::Char(' '));
     let a = app.run().expect("run").elapsed();
     std::thread::sleep(std::time::Duration::from_millis(120));
     let b = app.run().expect("run").elapsed();

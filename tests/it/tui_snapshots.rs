@@ -1,20 +1,16 @@
-//! Every screen of the console, as text, through the same loop the terminal uses
-//! (`run_loop` over a `TestBackend`, keys from a script). Fixed seeds, lock-step runner,
-//! frozen clock: a changed screen fails the test (CI runs with INSTA_UPDATE=no).
+//! The console's screens as text, through the same loop the terminal uses (`run_loop`
+//! over a `TestBackend`, keys from a script). The panels are drawn over fixture models
+//! (`tui_fixtures`: no planner runs, so a planner change breaks no screen here); two
+//! screens are end to end (the paused start and the skip to execution of paper-dynamic,
+//! with the real runner). CI runs with INSTA_UPDATE=no: a changed screen fails.
 
+use super::tui_fixtures::{self, experiment};
 use amrlab::tui::app::App;
 use amrlab::tui::catalog::Catalog;
 use amrlab::tui::script::{self, Script};
-use amrlab::tui::view::metrics::pm;
+use amrlab::tui::view::numbers::{mean, pm};
 use amrlab::tui::{play_app, scripted_options};
-use amrlab_engine::experiment::spec::{self, Experiment};
 use std::path::Path;
-
-fn experiment(file: &str, runs: u32) -> Experiment {
-    let mut e = spec::load(Path::new(file)).expect("experiment loads");
-    e.runs = runs;
-    e
-}
 
 fn screen(app: &mut App, script_text: &str) -> String {
     let s: Script = script::parse(script_text).expect("script parses");
@@ -35,115 +31,187 @@ fn browser_bad_file() {
     insta::assert_snapshot!("browser_bad_file", screen(&mut app, "size 120x36\n"));
 }
 
+/// Files by their names, subfolders to go into, paths without `..`.
 #[test]
-fn browser_opens_the_run_view() {
+fn browser_lists_files_and_subfolders_with_clean_paths() {
+    let cat = Catalog::scan(Path::new("experiments"));
+    let mut app = App::browser(cat, scripted_options());
+    let text = screen(&mut app, "size 120x36\nj\n");
+    assert!(text.contains("▸ generalisation/  20 experiments"), "{text}");
+    assert!(text.contains("fig1.toml"), "{text}");
+    assert!(text.contains("map      maps/fig1-20x20.map"), "{text}");
+    assert!(!text.contains(".."), "{text}");
+    insta::assert_snapshot!("browser_experiments", text);
+    let text = screen(&mut app, "k\nenter\n");
+    assert!(
+        text.contains("experiments in experiments/generalisation"),
+        "{text}"
+    );
+    assert!(text.contains("dyn-along.toml"), "{text}");
+    assert!(text.contains("map      maps/generalisation/"), "{text}");
+    let text = screen(&mut app, "esc\n");
+    assert!(text.contains("▸ generalisation/"), "back up: {text}");
+    assert!(!app.quit);
+}
+
+#[test]
+fn browser_opens_the_run_view_paused() {
     let cat = Catalog::scan(Path::new("tests/data/browser"));
     let mut app = App::browser(cat, scripted_options());
     let text = screen(&mut app, "size 160x50\nj\nenter\nwait 10\n");
     assert!(text.contains("fig1 20x20"), "{text}");
+    assert!(text.contains("‖ paused  run 1/20 QL run 1 ep 1 "), "{text}");
+    let text = screen(&mut app, "space\nwait 10\n");
     assert!(text.contains("run 1/20 QL run 1 ep 11"), "{text}");
 }
 
+/// Opening an experiment starts it paused, at its first episode; the patrols are drawn
+/// while the planners learn.
 #[test]
-fn static_run_mid_run() {
+fn paused_start() {
     let mut app = App::run_view(
-        experiment("experiments/paper-static.toml", 2),
+        experiment("experiments/paper-dynamic.toml", 2),
         scripted_options(),
     );
-    insta::assert_snapshot!("static_mid_run", screen(&mut app, "wait 1500\n"));
+    let text = screen(&mut app, "size 160x50\nwait 500\n");
+    assert!(text.contains("‖ paused  run 1/4 QL run 1 ep 1 "), "{text}");
+    assert!(text.contains("░░"), "the patrol lines: {text}");
+    assert_eq!(app.run().expect("run").model.episodes_seen, 1);
+    insta::assert_snapshot!("paused_start", text);
 }
 
+/// `e` learns at full speed and stops at the first control tick of the plan.
 #[test]
-fn finished_run_metrics() {
+fn skip_to_execution() {
     let mut app = App::run_view(
-        experiment("experiments/paper-static.toml", 2),
+        experiment("experiments/paper-dynamic.toml", 2),
         scripted_options(),
     );
-    let text = screen(&mut app, "wait 100000\n");
-    assert!(text.contains("■ finished"), "{text}");
-    insta::assert_snapshot!("finished_metrics", text);
+    let text = screen(&mut app, "size 160x50\ne\n");
+    let v = app.run().expect("run");
+    assert_eq!(v.model.tick, Some(0), "stopped in the first control tick");
+    assert!(v.model.planners[0].plan.is_some(), "QL's plan is drawn");
+    assert!(text.contains("QL run 1 tick 0"), "{text}");
+    insta::assert_snapshot!("skip_to_execution", text);
+    let text = screen(&mut app, "e\n");
+    assert!(text.contains("QL run 2 tick 0"), "the next plan's: {text}");
 }
 
-#[test]
-fn help_overlay() {
-    let mut app = App::run_view(experiment("experiments/fig1.toml", 2), scripted_options());
-    insta::assert_snapshot!("help", screen(&mut app, "wait 20\n?\n"));
-}
-
-#[test]
-fn small_terminal() {
-    let mut app = App::run_view(experiment("experiments/fig1.toml", 2), scripted_options());
-    insta::assert_snapshot!("small_terminal", screen(&mut app, "size 60x20\n"));
-}
-
-/// DOQL's distortion on screen, from a real run of paper-dynamic: the grid trace's
-/// strongest distortion (distorted cells, the patrols where they were), then the executed
-/// run with the robots' final poses and the travelled trajectory.
-#[test]
-fn dynamic_run_with_distortion() {
-    let mut app = App::run_view(
-        experiment("experiments/paper-dynamic.toml", 1),
-        scripted_options(),
-    );
-    let text = screen(&mut app, "size 160x50\nwait 100000\n");
-    assert!(text.contains("■ finished"), "{text}");
-    let view = app.run_mut().expect("run view");
-    assert!(
-        !view.model.overlay.distorted.is_empty(),
-        "DOQL distorted no cell in run 1"
-    );
-    insta::assert_snapshot!("dynamic_doql_distortion", text);
-}
-
-/// Every number the metrics panel shows is whole: the path and time columns (the last
-/// to go) carry each planner's full mean±std, and a column that does not fit is left out
-/// whole and counted in the title.
-fn assert_no_clipped_numbers(app: &App, text: &str) {
+/// Every number the metrics panel keeps is whole: the planner names, success, time and
+/// distance of each planner (means only when ± does not fit), and a column that does
+/// not fit is left out whole and counted in the title.
+fn assert_whole(app: &App, text: &str) {
     let v = app.run().expect("run view");
     let results = v.model.results.as_ref().expect("finished runs");
+    let means_only = text.contains("means only");
     for p in &results.planners {
-        let path = pm(&p.planning.path_length, 2);
+        assert!(
+            text.contains(&format!("• {}", p.name)) || text.contains(&format!(" {} ", p.name)),
+            "{}'s name whole:\n{text}",
+            p.name
+        );
+        let s = |st, d| if means_only { mean(st, d) } else { pm(st, d) };
+        let path = s(&p.planning.path_length, 2);
         assert!(
             text.contains(&path),
             "{}'s path {path} whole:\n{text}",
             p.name
         );
         let e = p.execution.as_ref().expect("executed");
-        let time = pm(&e.summary.time_taken_s, 2);
-        assert!(
-            text.contains(&time),
-            "{}'s time {time} whole:\n{text}",
-            p.name
-        );
+        for (what, value) in [
+            ("time", s(&e.summary.time_taken_s, 2)),
+            ("distance", s(&e.summary.distance_m, 3)),
+            ("success", format!("{:.2}", e.summary.success_rate)),
+        ] {
+            assert!(
+                text.contains(&value),
+                "{}'s {what} {value} whole:\n{text}",
+                p.name
+            );
+        }
     }
 }
 
 #[test]
-fn finished_run_at_80x24_and_120x35() {
-    for (size, name) in [("80x24", "finished_80x24"), ("120x35", "finished_120x35")] {
-        let mut app = App::run_view(
-            experiment("experiments/paper-static.toml", 2),
-            scripted_options(),
+fn metrics_80x24() {
+    let mut app = App::run_of(tui_fixtures::paper_static(), scripted_options());
+    let text = screen(&mut app, "size 80x24\n");
+    assert!(text.contains("DMMTQL"), "{text}");
+    assert_whole(&app, &text);
+    insta::assert_snapshot!("metrics_80x24", text);
+}
+
+#[test]
+fn finished_120x35() {
+    let mut app = App::run_of(tui_fixtures::paper_static(), scripted_options());
+    let text = screen(&mut app, "size 120x35\ntab\n");
+    assert_whole(&app, &text);
+    insta::assert_snapshot!("finished_120x35", text);
+}
+
+/// DOQL's distortion, the patrols where they are, the trail beside the plan.
+#[test]
+fn dynamic_overlay() {
+    let mut app = App::run_of(tui_fixtures::paper_dynamic(), scripted_options());
+    let text = screen(&mut app, "size 160x50\n");
+    assert!(text.contains("▒"), "distorted cells: {text}");
+    assert!(text.contains("●"), "patrols: {text}");
+    insta::assert_snapshot!("dynamic_overlay", text);
+}
+
+/// The paper view beside ours: over the whole screen at 80 columns, names whole.
+#[test]
+fn paper_view() {
+    for (size, name) in [
+        ("80x24", "paper_view_80x24"),
+        ("120x35", "paper_view_120x35"),
+    ] {
+        let mut app = App::run_of(tui_fixtures::paper_dynamic(), scripted_options());
+        let text = screen(&mut app, &format!("size {size}\np\n"));
+        assert!(text.contains("paper vs amrlab"), "{text}");
+        for title in ["planning time T14", "path cells T16", "exec success T17"] {
+            assert!(text.contains(title), "{title} whole: {text}");
+        }
+        assert!(
+            text.contains("39.75") && text.contains("-1.0"),
+            "the paper's Table 16: {text}"
         );
-        let text = screen(&mut app, &format!("size {size}\nwait 100000\n"));
-        assert!(text.contains("■ finished"), "{text}");
-        assert_no_clipped_numbers(&app, &text);
         insta::assert_snapshot!(name, text);
     }
 }
 
 #[test]
-fn paper_view_beside_ours() {
-    let mut app = App::run_view(
-        experiment("experiments/paper-dynamic.toml", 2),
-        scripted_options(),
-    );
-    let text = screen(&mut app, "size 120x35\nwait 100000\np\n");
-    assert!(text.contains("paper vs amrlab"), "{text}");
-    assert!(text.contains("path cells T16"), "{text}");
-    assert!(
-        text.contains("39.75") && text.contains("-1.0"),
-        "the paper's Table 16: {text}"
-    );
-    insta::assert_snapshot!("paper_view_120x35", text);
+fn help_overlay() {
+    let mut app = App::run_of(tui_fixtures::paper_static(), scripted_options());
+    let text = screen(&mut app, "size 80x24\n?\n");
+    for key in ["space", "e ", "pgup", "z ", " p ", "esc"] {
+        assert!(text.contains(key), "{key} in the help: {text}");
+    }
+    insta::assert_snapshot!("help", text);
+}
+
+#[test]
+fn small_terminal() {
+    let mut app = App::run_of(tui_fixtures::paper_static(), scripted_options());
+    insta::assert_snapshot!("small_terminal", screen(&mut app, "size 60x20\n"));
+}
+
+/// A replay at tick K: the robots where the recording has them, the trail so far.
+#[test]
+fn replay_at_tick() {
+    let mut app = App::replay(tui_fixtures::replay_view(), scripted_options());
+    let text = screen(&mut app, "size 120x35\n]\n]\nn\nn\n");
+    assert!(text.contains("tick 42/"), "{text}");
+    assert!(text.contains("QL run 1 · seed 1 · t 2.10 s"), "{text}");
+    insta::assert_snapshot!("replay_at_tick", text);
+}
+
+/// Two planners' runs of the same world side by side, at the same tick.
+#[test]
+fn replay_compare() {
+    let mut app = App::replay(tui_fixtures::replay_view(), scripted_options());
+    let text = screen(&mut app, "size 120x35\nc\n]\n]\n]\n");
+    assert!(text.contains("QL run 1 · seed 1 · t 3.00 s"), "{text}");
+    assert!(text.contains("DOQL run 1 · seed 1 · t 3.00 s"), "{text}");
+    insta::assert_snapshot!("replay_compare", text);
 }

@@ -1,6 +1,8 @@
 //! The learning curve: steps per episode of each planner's latest run (ratatui Chart).
 
+use crate::tui::component::Component;
 use crate::tui::model::PlannerTrack;
+use crate::tui::run_view::RunView;
 use crate::tui::theme;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -8,6 +10,19 @@ use ratatui::style::{Modifier, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::Line;
 use ratatui::widgets::{Axis, Block, Chart, Dataset, GraphType, Paragraph, Widget};
+
+/// The chart panel (no keys of its own).
+pub struct ChartPanel;
+
+impl Component<RunView> for ChartPanel {
+    fn name(&self) -> &'static str {
+        "learning curve"
+    }
+
+    fn render(&self, v: &RunView, area: Rect, buf: &mut Buffer) {
+        render(&v.model.planners, v.selected, area, buf);
+    }
+}
 
 pub fn render(planners: &[PlannerTrack], selected: usize, area: Rect, buf: &mut Buffer) {
     let block = Block::bordered().title(super::title(

@@ -1,6 +1,7 @@
-//! The grid panel: the map, each planner's planned path in its colour, and the dynamic
-//! layers of [`GridOverlay`] (travelled trajectory, robots with heading, dynamic
-//! obstacles and their patrol lines, distorted cells, virtual target).
+//! Drawing a map: the grid, the patrol lines, each planner's planned path in its colour
+//! with the trail its robot travelled beside it, and the moving layers of [`GridOverlay`]
+//! (robots with heading, dynamic obstacles, distorted cells, virtual target). The map
+//! panel (`map.rs`) and the browser's thumbnail draw through [`render`].
 //!
 //! Two densities: level 0 draws each map cell as two screen columns with a glyph; level
 //! k >= 1 draws each half of a screen cell (upper / lower half block) as a k x k block
@@ -14,24 +15,27 @@ use amrlab_engine::grid::{Cell, Grid};
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Style};
+use std::borrow::Cow;
 
-/// A planner's layer: its planned path, and the trail its robot travelled, drawn on top
-/// of the path.
+/// A planner's layer: its planned path, and the trail its robot travelled, drawn beside
+/// the path (the second column of a cell; under it when scaled), so it never hides it.
 pub struct PathLayer<'a> {
-    pub cells: &'a [Cell],
+    pub cells: Cow<'a, [Cell]>,
     pub colour: Color,
     pub glyph: char,
     /// Cell units; empty when nothing was driven.
-    pub trail: &'a [(f64, f64)],
+    pub trail: Cow<'a, [(f64, f64)]>,
 }
 
-/// Everything the grid panel draws, borrowed.
+/// Everything one map shows, borrowed.
 pub struct GridView<'a> {
     pub grid: &'a Grid,
     pub start: Option<Cell>,
     pub goal: Option<Cell>,
+    /// The dynamic obstacles' patrol way-points, cell units (drawn while learning too).
+    pub patrols: &'a [Vec<(f64, f64)>],
     /// Bottom first: the selected planner goes last, so its path and trail are on top.
-    pub paths: Vec<PathLayer<'a>>,
+    pub paths: &'a [PathLayer<'a>],
     pub overlay: &'a GridOverlay,
     /// 0: glyphs; k >= 1: k x k cells per half block.
     pub level: u32,
@@ -140,6 +144,20 @@ impl Canvas<'_> {
             {
                 *p = Some(colour);
             }
+        }
+    }
+
+    /// A trail cell: at level 0 the second column of the cell, beside whatever the
+    /// first holds (a path's glyph stays readable); a pixel when scaled.
+    fn trail(&mut self, c: Cell) {
+        if self.level == 0 {
+            if let Some((x, y)) = self.screen(c) {
+                self.buf[(x + 1, y)]
+                    .set_char(theme::G_TRAJECTORY)
+                    .set_fg(theme::TRAJECTORY);
+            }
+        } else {
+            self.fill(c, theme::G_TRAJECTORY, theme::TRAJECTORY, false);
         }
     }
 
@@ -281,8 +299,8 @@ pub fn render(view: &GridView, area: Rect, buf: &mut Buffer) {
     }
     let ov = view.overlay;
     // Layer 2: patrol lines, distorted cells.
-    for o in &ov.obstacles {
-        for w in o.patrol.windows(2) {
+    for line in view.patrols {
+        for w in line.windows(2) {
             for c in segment_cells(w[0], w[1]) {
                 cv.fill(c, theme::G_PATROL, theme::PATROL, true);
             }
@@ -291,24 +309,27 @@ pub fn render(view: &GridView, area: Rect, buf: &mut Buffer) {
     for &c in &ov.distorted {
         cv.fill(c, theme::G_DISTORTED, theme::DISTORTED, true);
     }
-    // Layer 3: each planner's path, then its trail, the selected planner last.
-    for p in &view.paths {
-        for &c in p.cells {
-            cv.fill(c, p.glyph, p.colour, false);
-        }
+    // Layer 3: the trails, then each planner's path over them (scaled, a pixel shows one
+    // colour: the plan's), the selected planner last.
+    for p in view.paths {
         for w in p.trail.windows(2) {
             for c in segment_cells(w[0], w[1]) {
-                cv.fill(c, theme::G_TRAJECTORY, theme::TRAJECTORY, false);
+                cv.trail(c);
             }
         }
     }
+    for p in view.paths {
+        for &c in p.cells.iter() {
+            cv.fill(c, p.glyph, p.colour, false);
+        }
+    }
     cv.flush();
-    // Layer 5: point marks.
+    // Layer 4: point marks.
     if let Some(c) = ov.virtual_target {
         cv.mark(c, theme::G_VIRTUAL_TARGET, theme::VIRTUAL_TARGET);
     }
     for o in &ov.obstacles {
-        cv.mark(o.at.cell(), theme::G_DYN_OBSTACLE, theme::DYN_OBSTACLE);
+        cv.mark(o.cell(), theme::G_DYN_OBSTACLE, theme::DYN_OBSTACLE);
     }
     if let Some(c) = view.start {
         cv.mark(c, theme::G_START, theme::START);
@@ -337,7 +358,7 @@ impl IntoPair for (i32, i32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tui::overlay::{ObstacleView, RobotView};
+    use crate::tui::overlay::RobotView;
 
     fn text(buf: &Buffer) -> Vec<String> {
         let a = buf.area;
@@ -368,37 +389,38 @@ mod tests {
                 y: 0.5,
                 heading_rad: 0.0,
             }],
-            obstacles: vec![ObstacleView {
-                at: RobotView {
-                    x: 5.5,
-                    y: 2.5,
-                    heading_rad: 0.0,
-                },
-                patrol: vec![(3.5, 2.5), (5.5, 2.5)],
+            obstacles: vec![RobotView {
+                x: 5.5,
+                y: 2.5,
+                heading_rad: 0.0,
             }],
             distorted: vec![Cell::new(4, 1)],
             virtual_target: Some(Cell::new(5, 0)),
             ..GridOverlay::default()
         };
+        let paths = [PathLayer {
+            cells: Cow::Borrowed(&path[..]),
+            colour: Color::Cyan,
+            glyph: '•',
+            trail: Cow::Owned(vec![(0.5, 0.5), (2.5, 0.5), (3.5, 1.5)]),
+        }];
         let view = GridView {
             grid: &grid,
             start: Some(Cell::new(0, 0)),
             goal: Some(Cell::new(5, 1)),
-            paths: vec![PathLayer {
-                cells: &path,
-                colour: Color::Cyan,
-                glyph: '•',
-                trail: &[],
-            }],
+            patrols: &[vec![(3.5, 2.5), (5.5, 2.5)]],
+            paths: &paths,
             overlay: &ov,
             level: 0,
             scroll: (0, 0),
         };
         let mut buf = Buffer::empty(Rect::new(0, 0, 12, 3));
         render(&view, buf.area, &mut buf);
+        // The trail runs beside the path, in each cell's second column: no glyph of the
+        // plan is hidden.
         assert_eq!(
             text(&buf),
-            vec!["S → • · · ◎ ", "· · ██· ▒▒G ", "· · · ░░░░●░"]
+            vec!["S+→+•+· · ◎ ", "· · ██·+▒▒G ", "· · · ░░░░●░"]
         );
     }
 
@@ -411,7 +433,8 @@ mod tests {
                 grid: &grid,
                 start: None,
                 goal: None,
-                paths: vec![],
+                patrols: &[],
+                paths: &[],
                 overlay: &ov,
                 level: 2,
                 scroll: (0, 0),

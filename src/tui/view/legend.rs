@@ -1,6 +1,5 @@
-//! The legend: what every glyph and colour of the grid panel means.
+//! The legend: what every glyph and colour of the map means.
 
-use crate::tui::model::PlannerTrack;
 use crate::tui::theme;
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -15,7 +14,40 @@ fn item(glyph: impl Into<String>, colour: Color, text: &str) -> [Span<'static>; 
     ]
 }
 
-pub fn render(planners: &[PlannerTrack], level: u32, area: Rect, buf: &mut Buffer) {
+/// What a legend names: the planners shown (each its index, for its colour and glyph,
+/// and its name) and the layers this experiment can draw.
+#[derive(Debug, Clone, Default)]
+pub struct Legend {
+    pub planners: Vec<(usize, String)>,
+    /// Robots drive (an `[execution]` table).
+    pub execution: bool,
+    pub patrols: bool,
+    /// A planner distorts cells (DOQL).
+    pub distortion: bool,
+    /// A planner aims at virtual targets (DMMTQL).
+    pub virtual_target: bool,
+}
+
+impl Legend {
+    /// The layers the planners of these kinds draw.
+    pub fn of(
+        planners: Vec<(usize, String)>,
+        kinds: &[String],
+        execution: bool,
+        patrols: bool,
+    ) -> Legend {
+        Legend {
+            planners,
+            execution,
+            patrols,
+            distortion: kinds.iter().any(|k| k == "doql"),
+            virtual_target: kinds.iter().any(|k| k == "dmmtql"),
+        }
+    }
+}
+
+/// Only what the experiment can show is named, so the legend stays short.
+pub fn render(legend: &Legend, level: u32, area: Rect, buf: &mut Buffer) {
     let mut spans: Vec<Span> = Vec::new();
     spans.extend(item(
         theme::G_OBSTACLE.to_string(),
@@ -25,39 +57,47 @@ pub fn render(planners: &[PlannerTrack], level: u32, area: Rect, buf: &mut Buffe
     spans.extend(item(theme::G_FREE.to_string(), theme::FREE_DOT, "free"));
     spans.extend(item(theme::G_START.to_string(), theme::START, "start"));
     spans.extend(item(theme::G_GOAL.to_string(), theme::GOAL, "goal"));
-    for (i, p) in planners.iter().enumerate() {
+    for (i, name) in &legend.planners {
         spans.extend(item(
-            theme::planner_glyph(i).to_string(),
-            theme::planner_colour(i),
-            &format!("{} path", p.name),
+            theme::planner_glyph(*i).to_string(),
+            theme::planner_colour(*i),
+            &format!("{name} path"),
         ));
     }
-    spans.extend(item("→↘↓", theme::ROBOT, "robot, heading"));
-    spans.extend(item(
-        theme::G_TRAJECTORY.to_string(),
-        theme::TRAJECTORY,
-        "travelled",
-    ));
-    spans.extend(item(
-        theme::G_DYN_OBSTACLE.to_string(),
-        theme::DYN_OBSTACLE,
-        "dynamic obstacle",
-    ));
-    spans.extend(item(
-        theme::G_PATROL.to_string(),
-        theme::PATROL,
-        "patrol line",
-    ));
-    spans.extend(item(
-        theme::G_DISTORTED.to_string(),
-        theme::DISTORTED,
-        "distorted cell",
-    ));
-    spans.extend(item(
-        theme::G_VIRTUAL_TARGET.to_string(),
-        theme::VIRTUAL_TARGET,
-        "virtual target",
-    ));
+    if legend.execution {
+        spans.extend(item("→↘↓", theme::ROBOT, "robot, heading"));
+        spans.extend(item(
+            theme::G_TRAJECTORY.to_string(),
+            theme::TRAJECTORY,
+            "travelled",
+        ));
+    }
+    if legend.patrols {
+        spans.extend(item(
+            theme::G_DYN_OBSTACLE.to_string(),
+            theme::DYN_OBSTACLE,
+            "dynamic obstacle",
+        ));
+        spans.extend(item(
+            theme::G_PATROL.to_string(),
+            theme::PATROL,
+            "patrol line",
+        ));
+    }
+    if legend.distortion {
+        spans.extend(item(
+            theme::G_DISTORTED.to_string(),
+            theme::DISTORTED,
+            "distorted cell",
+        ));
+    }
+    if legend.virtual_target {
+        spans.extend(item(
+            theme::G_VIRTUAL_TARGET.to_string(),
+            theme::VIRTUAL_TARGET,
+            "virtual target",
+        ));
+    }
     let scale = if level == 0 {
         "1 cell = 2 columns".to_string()
     } else {

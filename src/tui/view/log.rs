@@ -2,6 +2,8 @@
 //! `pageup` (scrollback); failures in red and bold, warnings in yellow, each also marked
 //! by its first character (`✗`, `!`) so they stand out without colour.
 
+use crate::tui::component::{Binding, Component, Help, Reply, find, help_of};
+use crate::tui::input::Key;
 use crate::tui::model::{Level, Log};
 use ratatui::buffer::Buffer;
 use ratatui::layout::Rect;
@@ -14,6 +16,69 @@ use ratatui::widgets::{Block, Paragraph, Widget};
 pub fn window(len: usize, rows: usize, scroll: usize) -> (usize, usize) {
     let scroll = scroll.min(len.saturating_sub(rows));
     (len.saturating_sub(rows + scroll), scroll)
+}
+
+/// A screen state with an event log.
+pub trait LogSource {
+    fn log(&self) -> &Log;
+}
+
+/// The log panel: its scrollback and its keys.
+#[derive(Default)]
+pub struct LogPanel {
+    /// Lines scrolled back from the newest.
+    pub scroll: usize,
+}
+
+const KEYS: &[Binding<bool>] = &[
+    Binding {
+        keys: &[Key::PageUp],
+        label: "pgup pgdn",
+        help: "older / newer lines",
+        action: true,
+    },
+    Binding {
+        keys: &[Key::PageDown],
+        label: "",
+        help: "",
+        action: false,
+    },
+];
+
+/// Lines a key scrolls.
+const PAGE: usize = 5;
+
+/// The log keeps this many rows (borders included).
+pub const LOG_ROWS: u16 = 8;
+
+impl<S: LogSource> Component<S> for LogPanel {
+    fn name(&self) -> &'static str {
+        "log"
+    }
+
+    fn help(&self) -> Vec<Help> {
+        help_of(KEYS)
+    }
+
+    fn on_key(&mut self, key: Key, state: &mut S) -> Reply {
+        let Some(older) = find(KEYS, key) else {
+            return Reply::Ignored;
+        };
+        self.scroll = if older {
+            (self.scroll + PAGE).min(state.log().lines.len())
+        } else {
+            self.scroll.saturating_sub(PAGE)
+        };
+        Reply::Handled
+    }
+
+    fn height(&self, _: &S, _: Rect) -> Option<u16> {
+        Some(LOG_ROWS)
+    }
+
+    fn render(&self, state: &S, area: Rect, buf: &mut Buffer) {
+        render(state.log(), self.scroll, area, buf);
+    }
 }
 
 pub fn render(log: &Log, scroll: usize, area: Rect, buf: &mut Buffer) {

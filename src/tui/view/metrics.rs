@@ -1,27 +1,34 @@
 //! The live metrics panel: per planner, the paper's metrics as mean ± std over the
 //! finished runs (`results::aggregate`, as the final report), improvement % against the
-//! reference, the execution level below; or, with `p`, the paper's values beside ours.
+//! reference, the execution level below; or, with `p`, the paper's values beside ours
+//! (over the whole screen when its columns do not fit beside the map).
 //!
-//! No number is ever cut: every column is as wide as its widest entry, and when the panel
-//! is too narrow whole columns are left out, least important first, and the title says
-//! how many (only the planner names may be shortened, with `…`).
+//! No number is ever cut: every column is as wide as its widest entry; when the panel is
+//! too narrow, minor columns are left out whole, then the main ones (planner, success,
+//! time, distance) show their means only, and the title says so. The columns of each
+//! table are listed once, in [`MetricsView::planning`] and [`MetricsView::execution`].
 
+use super::numbers::{mean, mean_seconds, pct, pct2, pm, pm_seconds, seconds};
+use crate::tui::component::{Binding, Component, Help, Reply, find, help_of};
+use crate::tui::input::Key;
+use crate::tui::run_view::RunView;
 use crate::tui::theme;
-use amrlab_engine::experiment::metrics::Stat;
 use amrlab_engine::experiment::paper::Level;
 use amrlab_engine::experiment::results::{PlannerResult, Results};
+use amrlab_engine::text::printable;
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Modifier, Style};
 use ratatui::text::Line;
 use ratatui::widgets::{Block, Row, Table, Widget};
 
+/// What the tables are made of, read from the run view at each draw.
 pub struct MetricsView<'a> {
     pub results: Option<&'a Results>,
-    /// Each planner's name and finished runs.
+    /// Each planner's name (escaped) and finished runs.
     pub planners: Vec<(String, u32)>,
     pub runs: u32,
-    pub reference: &'a str,
+    pub reference: String,
     pub optimal_length: f64,
     pub selected: usize,
     /// Hide CPU seconds (they differ between runs of the same seed).
@@ -30,77 +37,100 @@ pub struct MetricsView<'a> {
     pub paper_view: bool,
 }
 
-/// `mean±std` with fixed decimals; the mean alone for one run; `n/a` unmeasured.
-pub fn pm(s: &Stat, decimals: usize) -> String {
-    match (s.mean.is_finite(), s.std.is_finite()) {
-        (false, _) => "n/a".into(),
-        (true, false) => format!("{:.d$}", s.mean, d = decimals),
-        (true, true) => format!("{:.d$}±{:.d$}", s.mean, s.std, d = decimals),
+impl<'a> MetricsView<'a> {
+    pub fn of(v: &'a RunView, paper_view: bool) -> MetricsView<'a> {
+        let m = &v.model;
+        MetricsView {
+            results: m.results.as_ref(),
+            planners: m
+                .planners
+                .iter()
+                .map(|p| (p.name.clone(), p.runs_done))
+                .collect(),
+            runs: m.runs,
+            reference: printable(&v.exp.planners[v.exp.reference].name).into_owned(),
+            optimal_length: v.exp.optimal_length,
+            selected: v.selected,
+            frozen_clock: v.opts.frozen_clock,
+            paper_view,
+        }
     }
 }
 
-/// Seconds in the unit that reads best (s, ms, µs), three significant digits.
-pub fn seconds(v: f64) -> String {
-    let (scale, unit) = time_unit(v);
-    format!("{} {unit}", three(v * scale))
+/// The metrics panel and its key.
+#[derive(Default)]
+pub struct MetricsPanel {
+    pub paper_view: bool,
 }
 
-/// `mean±std` of seconds, both in the mean's unit: `12.3±1.10 ms`.
-pub fn pm_seconds(s: &Stat) -> String {
-    if !s.mean.is_finite() {
-        return "n/a".into();
+const KEYS: &[Binding<()>] = &[Binding {
+    keys: &[Key::Char('p')],
+    label: "p",
+    help: "the paper's values / back",
+    action: (),
+}];
+
+impl Component<RunView> for MetricsPanel {
+    fn name(&self) -> &'static str {
+        "metrics"
     }
-    let (scale, unit) = time_unit(s.mean);
-    if s.std.is_finite() {
-        format!("{}±{} {unit}", three(s.mean * scale), three(s.std * scale))
-    } else {
-        format!("{} {unit}", three(s.mean * scale))
+
+    fn help(&self) -> Vec<Help> {
+        help_of(KEYS)
+    }
+
+    fn on_key(&mut self, key: Key, _: &mut RunView) -> Reply {
+        if find(KEYS, key).is_none() {
+            return Reply::Ignored;
+        }
+        self.paper_view = !self.paper_view;
+        Reply::Handled
+    }
+
+    fn height(&self, v: &RunView, column: Rect) -> Option<u16> {
+        // The chart keeps at least 3 rows and the log 8; the metrics take what they need.
+        let need = MetricsView::of(v, self.paper_view).height() + 2;
+        Some(need.min(column.height.saturating_sub(11)).max(4))
+    }
+
+    fn covers(&self, v: &RunView, main: Rect) -> bool {
+        // Beside the map the panel gets half the width.
+        let beside = (main.width / 2).saturating_sub(2);
+        self.paper_view && total_width(&MetricsView::of(v, true).paper().0) > beside
+    }
+
+    fn render(&self, v: &RunView, area: Rect, buf: &mut Buffer) {
+        render(&MetricsView::of(v, self.paper_view), area, buf);
     }
 }
 
-fn time_unit(v: f64) -> (f64, &'static str) {
-    match v.abs() {
-        a if a >= 1.0 || a == 0.0 => (1.0, "s"),
-        a if a >= 1e-3 => (1e3, "ms"),
-        _ => (1e6, "µs"),
-    }
-}
-
-/// Three significant digits, no exponent (values are 0.001 .. 999 after the unit).
-fn three(v: f64) -> String {
-    let a = v.abs();
-    let d = if a >= 100.0 {
-        0
-    } else if a >= 10.0 {
-        1
-    } else {
-        2
-    };
-    format!("{v:.d$}")
-}
-
-fn pct(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.1}")
-    } else {
-        "n/a".into()
-    }
-}
-
-/// A column: its header, its cells (one per row) and how much it matters (lower first
-/// to go).
+/// A column: its header, its cells (one per row), the cells with means only (for the
+/// main columns), and how much it matters (lower first to go; [`MAIN`] never goes).
 struct Col {
     header: String,
     cells: Vec<String>,
+    short: Option<Vec<String>>,
     keep: u8,
 }
+
+/// The priority of the columns that are never left out: planner, success, time, distance.
+const MAIN: u8 = 9;
 
 impl Col {
     fn new(header: &str, keep: u8, cells: Vec<String>) -> Col {
         Col {
             header: header.into(),
             cells,
+            short: None,
             keep,
+        }
+    }
+
+    /// A main column with its means-only form.
+    fn main(header: &str, cells: Vec<String>, short: Vec<String>) -> Col {
+        Col {
+            short: Some(short),
+            ..Col::new(header, MAIN, cells)
         }
     }
 
@@ -113,47 +143,42 @@ impl Col {
     }
 }
 
-/// `s` in at most `w` characters, `…` marking a cut.
-fn clip(s: &str, w: usize) -> String {
-    if s.chars().count() <= w {
-        s.to_string()
-    } else {
-        let mut t: String = s.chars().take(w.saturating_sub(1)).collect();
-        t.push('…');
-        t
-    }
+/// How [`fit`] made the columns fit.
+#[derive(Debug, Default, PartialEq, Eq)]
+struct Fitted {
+    hidden: usize,
+    means_only: bool,
 }
 
-/// Keep the columns that fit `width`: minor columns (`keep` < 5) go first, then the row
-/// names (the first column, always kept) shrink to 6 characters with `…`, then the other
-/// columns go, least important first. Returns the columns kept and how many went.
-fn fit(mut cols: Vec<Col>, width: u16) -> (Vec<Col>, usize) {
-    let total = |cols: &[Col]| -> u16 {
-        cols.iter().map(Col::width).sum::<u16>() + cols.len().saturating_sub(1) as u16
-    };
-    let least = |cols: &[Col]| (1..cols.len()).min_by_key(|&i| (cols[i].keep, usize::MAX - i));
-    let mut hidden = 0;
-    loop {
-        let over = total(&cols).saturating_sub(width);
-        if over == 0 {
-            return (cols, hidden);
-        }
-        let name_w = cols[0].width();
-        match least(&cols) {
-            Some(i) if cols[i].keep < 5 || name_w <= 6 => {
-                cols.remove(i);
-                hidden += 1;
-            }
-            _ if name_w > 6 => {
-                let w = name_w.saturating_sub(over).max(6) as usize;
-                for c in &mut cols[0].cells {
-                    *c = clip(c, w);
+/// Keep the columns that fit `width`: the minor ones go whole, least important first;
+/// then the main ones show their means only; the row names are never cut. Returns the
+/// columns kept and what was done.
+/// Columns side by side, one space apart.
+fn total_width(cols: &[Col]) -> u16 {
+    cols.iter().map(Col::width).sum::<u16>() + cols.len().saturating_sub(1) as u16
+}
+
+fn fit(mut cols: Vec<Col>, width: u16) -> (Vec<Col>, Fitted) {
+    let mut done = Fitted::default();
+    while total_width(&cols) > width {
+        let least = (1..cols.len())
+            .filter(|&i| cols[i].keep < MAIN)
+            .min_by_key(|&i| (cols[i].keep, usize::MAX - i));
+        if let Some(i) = least {
+            cols.remove(i);
+            done.hidden += 1;
+        } else if !done.means_only {
+            for c in &mut cols {
+                if let Some(short) = c.short.take() {
+                    c.cells = short;
                 }
-                cols[0].header = clip(&cols[0].header, w);
             }
-            _ => return (cols, hidden),
+            done.means_only = true;
+        } else {
+            break;
         }
     }
+    (cols, done)
 }
 
 /// Draw `cols` as a table in `area`, row `i` in `styles[i]`.
@@ -195,37 +220,48 @@ impl MetricsView<'_> {
         }
     }
 
+    /// Each planner's cell of a column: `f` of its results once it has finished runs.
+    fn each(&self, exec: bool, f: &dyn Fn(&PlannerResult) -> String) -> Vec<String> {
+        (0..self.planners.len())
+            .map(|i| {
+                self.planner(i)
+                    .filter(|p| !exec || p.execution.is_some())
+                    .map_or_else(String::new, f)
+            })
+            .collect()
+    }
+
     /// The planning table's columns.
     fn planning(&self) -> Vec<Col> {
         let n = self.planners.len();
-        let each = |f: &dyn Fn(&PlannerResult) -> String| -> Vec<String> {
-            (0..n)
-                .map(|i| self.planner(i).map_or_else(String::new, f))
-                .collect()
-        };
+        let each = |f: &dyn Fn(&PlannerResult) -> String| self.each(false, f);
         vec![
             Col::new(
                 "planner",
-                9,
+                MAIN,
                 (0..n)
                     .map(|i| format!("{} {}", theme::planner_glyph(i), self.planners[i].0))
                     .collect(),
             ),
             Col::new(
                 "runs",
-                8,
+                6,
                 self.planners
                     .iter()
                     .map(|(_, d)| format!("{d}/{}", self.runs))
                     .collect(),
             ),
-            Col::new("ok", 7, each(&|p| pct2(p.planning.success_rate))),
-            Col::new("path", 8, each(&|p| pm(&p.planning.path_length, 2))),
-            Col::new("Δpath%", 6, each(&|p| pct(p.improvement_pct.path_length))),
-            Col::new(
+            Col::new("ok", MAIN, each(&|p| pct2(p.planning.success_rate))),
+            Col::main(
+                "path",
+                each(&|p| pm(&p.planning.path_length, 2)),
+                each(&|p| mean(&p.planning.path_length, 2)),
+            ),
+            Col::new("Δpath%", 5, each(&|p| pct(p.improvement_pct.path_length))),
+            Col::main(
                 "CPU",
-                5,
                 each(&|p| self.masked(pm_seconds(&p.planning.planning_time_s))),
+                each(&|p| self.masked(mean_seconds(&p.planning.planning_time_s))),
             ),
             Col::new("episodes", 4, each(&|p| pm(&p.planning.episodes, 0))),
             Col::new(
@@ -240,40 +276,40 @@ impl MetricsView<'_> {
     /// The execution table's columns (the paper's Tables 6, 8, 10 / 13, 15, 17).
     fn execution(&self) -> Vec<Col> {
         let n = self.planners.len();
-        let each = |f: &dyn Fn(&PlannerResult) -> String| -> Vec<String> {
-            (0..n)
-                .map(|i| {
-                    self.planner(i)
-                        .filter(|p| p.execution.is_some())
-                        .map_or_else(String::new, f)
-                })
-                .collect()
-        };
+        let each = |f: &dyn Fn(&PlannerResult) -> String| self.each(true, f);
         let ex = |p: &PlannerResult| p.execution.clone().expect("filtered above");
         vec![
             Col::new(
                 "execution",
-                9,
+                MAIN,
                 (0..n)
                     .map(|i| format!("  {}", self.planners[i].0))
                     .collect(),
             ),
             Col::new(
                 "ran",
-                5,
+                6,
                 each(&|p| {
                     let e = ex(p).summary;
                     format!("{}/{}", e.drove, e.executed)
                 }),
             ),
-            Col::new("ok", 7, each(&|p| pct2(ex(p).summary.success_rate))),
-            Col::new("time s", 8, each(&|p| pm(&ex(p).summary.time_taken_s, 2))),
+            Col::new("ok", MAIN, each(&|p| pct2(ex(p).summary.success_rate))),
+            Col::main(
+                "time s",
+                each(&|p| pm(&ex(p).summary.time_taken_s, 2)),
+                each(&|p| mean(&ex(p).summary.time_taken_s, 2)),
+            ),
             Col::new(
                 "Δtime%",
-                6,
+                5,
                 each(&|p| pct(ex(p).improvement_pct.time_taken_s)),
             ),
-            Col::new("dist m", 4, each(&|p| pm(&ex(p).summary.distance_m, 3))),
+            Col::main(
+                "dist m",
+                each(&|p| pm(&ex(p).summary.distance_m, 3)),
+                each(&|p| mean(&ex(p).summary.distance_m, 3)),
+            ),
             Col::new(
                 "Δdist%",
                 3,
@@ -332,10 +368,10 @@ impl MetricsView<'_> {
             <[Vec<String>; 5]>::try_from(cols).expect("five columns");
         (
             vec![
-                Col::new("metric, table", 9, names),
-                Col::new("planner", 8, planner),
-                Col::new("paper", 7, paper),
-                Col::new("amrlab", 7, amrlab),
+                Col::new("metric, table", MAIN, names),
+                Col::new("planner", MAIN, planner),
+                Col::new("paper", MAIN, paper),
+                Col::new("amrlab", MAIN, amrlab),
                 Col::new("paper Δ%", 6, paper_imp),
                 Col::new("amrlab Δ%", 6, amrlab_imp),
             ],
@@ -350,15 +386,6 @@ impl MetricsView<'_> {
         } else {
             2 * self.planners.len() as u16 + 2
         }
-    }
-}
-
-/// A rate or plain value with two decimals; `n/a` unmeasured.
-fn pct2(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.2}")
-    } else {
-        "n/a".into()
     }
 }
 
@@ -386,41 +413,42 @@ fn ours(p: &PlannerResult, level: Level, key: &str) -> (f64, f64) {
 
 pub fn render(view: &MetricsView, area: Rect, buf: &mut Buffer) {
     let inner_w = area.width.saturating_sub(2);
-    let mut hidden = 0;
-    let title;
-    let block;
     if view.paper_view {
         let (cols, styles) = view.paper();
-        let (cols, h) = fit(cols, inner_w);
-        hidden += h;
+        let (cols, done) = fit(cols, inner_w);
         let mut parts = vec!["paper vs amrlab".to_string()];
         if styles.is_empty() {
             parts.push("this experiment has no [paper] values".into());
         } else {
             parts.push(format!("Δ% vs {}", view.reference));
         }
-        parts.extend(hidden_note(hidden));
+        parts.extend(notes(&done));
         parts.push("p: back".into());
-        title = super::title(&parts, area.width);
-        block = Block::bordered().title(Line::from(title));
+        let block = Block::bordered().title(Line::from(super::title(&parts, area.width)));
         let inner = block.inner(area);
         block.render(area, buf);
         table(&cols, &styles, inner, buf);
         return;
     }
-    let (planning, h1) = fit(view.planning(), inner_w);
-    let (execution, h2) = fit(view.execution(), inner_w);
-    hidden += h1 + h2;
+    let (planning, a) = fit(view.planning(), inner_w);
+    let (execution, b) = fit(view.execution(), inner_w);
+    let done = Fitted {
+        hidden: a.hidden + b.hidden,
+        means_only: a.means_only || b.means_only,
+    };
     let mut parts = vec!["metrics".to_string()];
-    parts.extend(hidden_note(hidden));
+    parts.extend(notes(&done));
     parts.extend([
-        "mean±std of finished runs".into(),
+        if done.means_only {
+            "means of finished runs".into()
+        } else {
+            "mean±std of finished runs".into()
+        },
         format!("Δ% vs {}", view.reference),
         format!("A* optimum {:.2} cells", view.optimal_length),
         "p: paper".into(),
     ]);
-    title = super::title(&parts, area.width);
-    block = Block::bordered().title(Line::from(title));
+    let block = Block::bordered().title(Line::from(super::title(&parts, area.width)));
     let inner = block.inner(area);
     block.render(area, buf);
     let n = view.planners.len() as u16;
@@ -436,12 +464,18 @@ pub fn render(view: &MetricsView, area: Rect, buf: &mut Buffer) {
     table(&execution, &dim, bottom, buf);
 }
 
-fn hidden_note(hidden: usize) -> Option<String> {
-    match hidden {
-        0 => None,
-        1 => Some("1 column hidden".into()),
-        n => Some(format!("{n} columns hidden")),
+/// What the title says of the columns left out or shortened.
+fn notes(done: &Fitted) -> Vec<String> {
+    let mut out = Vec::new();
+    match done.hidden {
+        0 => {}
+        1 => out.push("1 column hidden".into()),
+        n => out.push(format!("{n} columns hidden")),
     }
+    if done.means_only {
+        out.push("means only".into());
+    }
+    out
 }
 
 #[cfg(test)]
@@ -449,33 +483,32 @@ mod tests {
     use super::*;
 
     #[test]
-    fn readable_seconds() {
-        assert_eq!(seconds(0.0401), "40.1 ms");
-        assert_eq!(seconds(0.000198), "198 µs");
-        assert_eq!(seconds(2.5), "2.50 s");
-        let s = Stat::of([0.040, 0.042]);
-        assert_eq!(pm_seconds(&s), "41.0±1.41 ms");
-        assert_eq!(pm(&Stat::of([674.0]), 0), "674");
-        assert_eq!(pm(&Stat::of([]), 2), "n/a");
-    }
-
-    #[test]
-    fn columns_go_whole_least_important_first() {
-        let cols = vec![
-            Col::new("planner", 9, vec!["• DMMTQL".into()]),
-            Col::new("path", 8, vec!["674.35±35.20".into()]),
-            Col::new("turns", 2, vec!["29.0±2.8".into()]),
-        ];
-        let (kept, hidden) = fit(cols, 22);
-        assert_eq!(hidden, 1);
-        assert_eq!(kept[1].cells[0], "674.35±35.20", "numbers are never cut");
-        assert_eq!(kept.len(), 2);
+    fn minor_columns_go_whole_then_the_main_ones_show_means_only() {
+        let cols = || {
+            vec![
+                Col::new("planner", MAIN, vec!["• DMMTQL".into()]),
+                Col::main("path", vec!["674.35±35.20".into()], vec!["674.35".into()]),
+                Col::new("turns", 2, vec!["29.0±2.8".into()]),
+            ]
+        };
+        let (kept, done) = fit(cols(), 22);
         assert_eq!(
-            kept[0].cells[0], "• DMMTQL",
-            "a minor column goes before a name is cut"
+            done,
+            Fitted {
+                hidden: 1,
+                means_only: false
+            }
         );
-        let (kept, _) = fit(kept, 19);
-        assert_eq!(kept[0].cells[0], "• DMM…");
-        assert_eq!(kept[1].cells[0], "674.35±35.20");
+        assert_eq!(kept[1].cells[0], "674.35±35.20", "numbers are never cut");
+        let (kept, done) = fit(cols(), 16);
+        assert_eq!(
+            done,
+            Fitted {
+                hidden: 1,
+                means_only: true
+            }
+        );
+        assert_eq!(kept[0].cells[0], "• DMMTQL", "names are never cut");
+        assert_eq!(kept[1].cells[0], "674.35");
     }
 }

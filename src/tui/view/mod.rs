@@ -1,5 +1,6 @@
-//! Drawing: the layout splits the screen and hands each part to its panel's `render`.
-//! Panels only borrow the state.
+//! Drawing: each screen lays out its panels (`component::Screen`), each panel draws
+//! itself; the help overlay and the too-small notice are drawn over any screen. Panels
+//! only borrow the state.
 
 pub mod browser;
 pub mod chart;
@@ -7,19 +8,32 @@ pub mod grid;
 pub mod help;
 pub mod legend;
 pub mod log;
+pub mod map;
 pub mod metrics;
+pub mod numbers;
+mod replay_screen;
+mod run_screen;
+pub mod runs;
 pub mod status;
+pub mod timeline;
 
-use super::app::{App, MIN_SIZE, RunView, Screen, Zoom, zoom_label};
-use super::theme;
-use grid::{GridView, PathLayer};
-use metrics::MetricsView;
+pub use replay_screen::replay_screen;
+pub use run_screen::run_screen;
+
+use super::app::{App, MIN_SIZE, Shown};
+use super::catalog::Catalog;
+use super::component::{Screen, Slot};
 use ratatui::Frame;
 use ratatui::buffer::Buffer;
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Stylize;
 use ratatui::text::Line;
-use ratatui::widgets::{Block, Paragraph, Widget, Wrap};
+use ratatui::widgets::{Paragraph, Widget, Wrap};
+
+/// The browser: one panel over the whole screen.
+pub fn browser_screen(cat: Catalog) -> Screen<Catalog> {
+    Screen::new(cat, 100, vec![(Slot::Map, Box::new(browser::BrowserPanel))])
+}
 
 /// Draw the whole console.
 pub fn draw(frame: &mut Frame, app: &App) {
@@ -33,12 +47,13 @@ pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
         too_small(area, buf);
         return;
     }
-    match &app.screen {
-        Screen::Browser(cat) => browser::render(cat, area, buf),
-        Screen::Run(v) => run_view(v, app.opts.frozen_clock, area, buf),
+    match &app.shown {
+        Shown::Browser(s) => s.render(area, buf),
+        Shown::Run(s) => s.render(area, buf),
+        Shown::Replay(s) => s.render(area, buf),
     }
     if app.help {
-        help::render(area, buf);
+        help::render(&app.help_sections(), area, buf);
     }
 }
 
@@ -61,105 +76,6 @@ fn too_small(area: Rect, buf: &mut Buffer) {
         .centered()
         .wrap(Wrap { trim: true })
         .render(mid, buf);
-}
-
-fn run_view(v: &RunView, frozen_clock: bool, area: Rect, buf: &mut Buffer) {
-    let m = &v.model;
-    let [main, status_area] = area.layout(&Layout::vertical([
-        Constraint::Fill(1),
-        Constraint::Length(1),
-    ]));
-    let [left, right] = main.layout(&Layout::horizontal([
-        Constraint::Percentage(50),
-        Constraint::Fill(1),
-    ]));
-    let [grid_area, legend_area] = left.layout(&Layout::vertical([
-        Constraint::Fill(1),
-        Constraint::Length(5),
-    ]));
-    let names: Vec<(String, u32)> = m
-        .planners
-        .iter()
-        .map(|p| (p.name.clone(), p.runs_done))
-        .collect();
-    let mv = MetricsView {
-        results: m.results.as_ref(),
-        planners: names,
-        runs: m.runs,
-        reference: &v.exp.planners[v.exp.reference].name,
-        optimal_length: v.exp.optimal_length,
-        selected: v.selected,
-        frozen_clock,
-        paper_view: v.paper_view,
-    };
-    // The log keeps 8 rows and the chart at least 3; the metrics take what they need.
-    let metrics_h = (mv.height() + 2).min(right.height.saturating_sub(11).max(4));
-    let [metrics_area, chart_area, log_area] = right.layout(&Layout::vertical([
-        Constraint::Length(metrics_h),
-        Constraint::Fill(1),
-        Constraint::Length(8),
-    ]));
-
-    // Grid.
-    let g = &v.exp.world.grid;
-    let block = Block::bordered();
-    let inner = block.inner(grid_area);
-    let fit = grid::fit_level(g.width(), g.height(), inner.width, inner.height);
-    v.last_fit.set(fit);
-    v.last_grid_size.set((inner.width, inner.height));
-    let level = match v.zoom {
-        Zoom::Fit => fit,
-        Zoom::Level(k) => k,
-    };
-    let (ox, oy, vw, vh) = grid::viewport(g, level, v.scroll, inner.width, inner.height);
-    let mut parts = vec![
-        format!("x {}-{} y {}-{}", ox, ox + vw - 1, oy, oy + vh - 1),
-        format!("{} {}x{}", v.exp.name, g.width(), g.height()),
-    ];
-    if let Some(mode) = &m.overlay.mode {
-        parts.push(format!("mode: {mode}"));
-    }
-    parts.push(zoom_label(level));
-    let title = self::title(&parts, grid_area.width);
-    let mut order: Vec<usize> = (0..m.planners.len()).filter(|&i| i != v.selected).collect();
-    order.push(v.selected);
-    let paths: Vec<PathLayer> = order
-        .iter()
-        .filter_map(|&i| {
-            m.planners
-                .get(i)
-                .and_then(|p| p.plan.as_ref())
-                .map(|(_, plan)| PathLayer {
-                    cells: &plan.path,
-                    colour: theme::planner_colour(i),
-                    glyph: theme::planner_glyph(i),
-                    // The selected planner's own trail, and the one being driven now.
-                    trail: if i == v.selected || m.executing == Some(i) {
-                        &m.planners[i].trail
-                    } else {
-                        &[]
-                    },
-                })
-        })
-        .collect();
-    let view = GridView {
-        grid: g,
-        start: Some(v.exp.world.start),
-        goal: Some(v.exp.world.goal),
-        paths,
-        overlay: &m.overlay,
-        level,
-        scroll: v.scroll,
-    };
-    block.title(title).render(grid_area, buf);
-    grid::render(&view, inner, buf);
-
-    legend::render(&m.planners, level, legend_area, buf);
-
-    metrics::render(&mv, metrics_area, buf);
-    chart::render(&m.planners, v.selected, chart_area, buf);
-    log::render(&m.log, v.log_scroll, log_area, buf);
-    status::render(v, frozen_clock, status_area, buf);
 }
 
 /// Parts of a line joined by `sep`, as many as fit `width` from the first; when some are

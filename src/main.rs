@@ -19,6 +19,7 @@ use cli::run::{RunArgs, cmd_check, cmd_run};
 use cli::scen::{ScenArgs, cmd_scen};
 use cli::track::{TrackArgs, cmd_track};
 use cli::tui_failure;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -228,8 +229,9 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            // Messages quote input; none may flood the terminal.
-            eprintln!("error: {}", excerpt(&f.message, 4000));
+            // Messages quote input; none may flood the terminal. A stderr that is gone (the
+            // console's terminal, lost) must not turn the exit code into a panic's.
+            let _ = writeln!(std::io::stderr(), "error: {}", excerpt(&f.message, 4000));
             ExitCode::from(f.code)
         }
     }

@@ -111,9 +111,10 @@ where
 {
     loop {
         app.pump();
+        // A screen that cannot be written is a terminal that is gone.
         terminal
             .draw(|f| view::draw(f, app))
-            .map_err(|e| TuiError::Failed(format!("cannot draw: {e}")))?;
+            .map_err(|e| TuiError::Lost(format!("cannot draw on the terminal: {e}")))?;
         if app.quit {
             return Ok(());
         }
@@ -124,7 +125,7 @@ where
             Input::Redraw => {}
             Input::Repaint => terminal
                 .clear()
-                .map_err(|e| TuiError::Failed(format!("cannot draw: {e}")))?,
+                .map_err(|e| TuiError::Lost(format!("cannot draw on the terminal: {e}")))?,
             Input::End => return Ok(()),
             Input::Lost(why) => return Err(TuiError::Lost(why)),
         }

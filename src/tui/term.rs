@@ -63,7 +63,7 @@ pub fn enter() -> std::io::Result<()> {
 /// Restore the terminal, stop this process as the shell's Ctrl-Z would, and set the
 /// terminal up again once continued (`fg`).
 pub fn suspend(signals: &TermSignals) -> std::io::Result<()> {
-    ratatui::restore();
+    ratatui::try_restore()?;
     let _ = std::io::stdout().flush();
     signal_hook::low_level::raise(signal_hook::consts::SIGSTOP)?;
     // Continued: the SIGCONT that woke us needs no second set-up.
@@ -178,7 +178,14 @@ pub fn run_terminal(mut app: App) -> Result<(), TuiError> {
         &mut TerminalInput::new(signals.clone(), tty),
     );
     app.quit();
-    ratatui::restore();
+    // Not `ratatui::restore`, nor the terminal's drop: on a terminal that is gone both
+    // report the failure on stderr, which panics (and there is nothing to restore).
+    if matches!(result, Err(TuiError::Lost(_))) {
+        std::mem::forget(terminal);
+    } else {
+        drop(terminal);
+    }
+    let _ = ratatui::try_restore();
     running.store(false, Ordering::SeqCst);
     let _ = std::panic::take_hook();
     if let Some(sig) = signals.stop() {

@@ -31,6 +31,7 @@ mod plots;
 mod scen;
 mod tui_fixtures;
 mod tui_keys;
+mod tui_lost;
 mod tui_replay;
 mod tui_signals;
 mod tui_snapshots;

@@ -8,7 +8,14 @@ use std::path::Path;
 
 fn run_out(dir: &Path, extra: &[&str]) {
     let d = dir.display().to_string();
-    let mut args = vec!["run", "experiments/paper-dynamic.toml", "--runs", "2", "--out", &d];
+    let mut args = vec![
+        "run",
+        "experiments/paper-dynamic.toml",
+        "--runs",
+        "2",
+        "--out",
+        &d,
+    ];
     args.extend(extra);
     let (code, _, err) = amrlab(&args);
     assert_eq!(code, 0, "{err}");
@@ -36,19 +43,35 @@ fn a_run_folder_replays_picked_scrubbed_and_compared() {
     run_out(&d, &[]);
     let (code, screen, err) = replay(&d, &["--planner", "DOQL", "--run", "2", "--tick", "40"], "");
     assert_eq!(code, 0, "{err}");
-    assert!(screen.contains("DOQL run 2 · seed 1 · t 2.00 s"), "{screen}");
+    assert!(
+        screen.contains("DOQL run 2 · seed 1 · t 2.00 s"),
+        "{screen}"
+    );
     assert!(screen.contains("tick 40/"), "{screen}");
     // One second on is 20 ticks of 50 ms; `c` puts QL's run 2 beside it, at the same tick.
-    let (_, screen, _) = replay(&d, &["--planner", "DOQL", "--run", "2", "--tick", "40"], "]\nc\n");
+    let (_, screen, _) = replay(
+        &d,
+        &["--planner", "DOQL", "--run", "2", "--tick", "40"],
+        "]\nc\n",
+    );
     assert!(screen.contains("DOQL run 2 · seed 1"), "{screen}");
     assert!(screen.contains("QL run 2 · seed 1"), "{screen}");
-    assert!(screen.contains("tick 0/"), "a new comparison starts at its first tick: {screen}");
+    assert!(
+        screen.contains("tick 0/"),
+        "a new comparison starts at its first tick: {screen}"
+    );
     let (_, screen, _) = replay(&d, &["--compare", "DOQL"], "]\n]\n");
     assert!(screen.contains("QL run 1 · seed 1 · t 2.00 s"), "{screen}");
-    assert!(screen.contains("DOQL run 1 · seed 1 · t 2.00 s"), "{screen}");
+    assert!(
+        screen.contains("DOQL run 1 · seed 1 · t 2.00 s"),
+        "{screen}"
+    );
     // Playing: `wait N` plays N ticks; it stops at the end.
     let (_, screen, _) = replay(&d, &[], "space\nwait 100000\n");
-    assert!(screen.contains("‖ paused") && screen.contains("(end)"), "{screen}");
+    assert!(
+        screen.contains("‖ paused") && screen.contains("(end)"),
+        "{screen}"
+    );
 }
 
 #[test]
@@ -57,10 +80,22 @@ fn replay_errors_say_what_is_recorded() {
     let d = tmp.path().join("pd");
     run_out(&d, &[]);
     for (options, says) in [
-        (&["--planner", "DQL"][..], "no planner `DQL` in the recording; it has QL, DOQL"),
-        (&["--run", "9"][..], "run 9 of QL is not recorded (seed 1: runs 1..=2)"),
-        (&["--seed", "7"][..], "no run of seed 7 is recorded; the seeds are 1"),
-        (&["--compare", "QL"][..], "--compare QL: the run shown is QL's"),
+        (
+            &["--planner", "DQL"][..],
+            "no planner `DQL` in the recording; it has QL, DOQL",
+        ),
+        (
+            &["--run", "9"][..],
+            "run 9 of QL is not recorded (seed 1: runs 1..=2)",
+        ),
+        (
+            &["--seed", "7"][..],
+            "no run of seed 7 is recorded; the seeds are 1",
+        ),
+        (
+            &["--compare", "QL"][..],
+            "--compare QL: the run shown is QL's",
+        ),
     ] {
         let (code, _, err) = replay(&d, options, "");
         assert_eq!(code, 2, "{options:?}: {err}");
@@ -98,7 +133,11 @@ fn sweeps_and_shards_replay_the_same_recording() {
     ]);
     assert_eq!(code, 0, "{err}");
     let bytes = |d: &Path| std::fs::read(d.join("replay.jsonl")).expect("a recording");
-    assert_eq!(bytes(&merged), bytes(&whole), "merged shards record what one run records");
+    assert_eq!(
+        bytes(&merged),
+        bytes(&whole),
+        "merged shards record what one run records"
+    );
     // Four threads finish runs in another order: the finished file is the same.
     let threads = tmp.path().join("threads");
     run_out(&threads, &["--seeds", "1..2", "--threads", "4"]);
@@ -121,6 +160,12 @@ fn an_svg_screen_dump_is_a_picture_of_the_screen() {
     ]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&svg).unwrap();
-    assert!(text.starts_with("<svg") && text.trim_end().ends_with("</svg>"), "{text}");
-    assert!(text.contains(">QL</tspan>") || text.contains("QL run 1"), "{text}");
+    assert!(
+        text.starts_with("<svg") && text.trim_end().ends_with("</svg>"),
+        "{text}"
+    );
+    assert!(
+        text.contains(">QL</tspan>") || text.contains("QL run 1"),
+        "{text}"
+    );
 }

@@ -9,14 +9,14 @@ use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_amrlab");
 
-struct Tmux {
+pub struct Tmux {
     socket: String,
     dir: tempfile::TempDir,
 }
 
 impl Tmux {
     /// A tmux server of its own, or None (and why) when tmux is not there.
-    fn start(name: &str) -> Option<Tmux> {
+    pub fn start(name: &str) -> Option<Tmux> {
         let probe = Command::new("tmux").arg("-V").output();
         if !probe.is_ok_and(|o| o.status.success()) {
             assert!(
@@ -32,7 +32,7 @@ impl Tmux {
         })
     }
 
-    fn tmux(&self, args: &[&str]) -> String {
+    pub fn tmux(&self, args: &[&str]) -> String {
         let out = Command::new("tmux")
             .args(["-L", &self.socket])
             .args(args)
@@ -41,16 +41,21 @@ impl Tmux {
         String::from_utf8_lossy(&out.stdout).trim().to_string()
     }
 
-    fn file(&self, name: &str) -> PathBuf {
+    pub fn file(&self, name: &str) -> PathBuf {
         self.dir.path().join(name)
     }
 
     /// A pane that saves `stty -a` to B, runs the console (its pid in P), then saves its
     /// exit code to C and `stty -a` to A.
     fn console(&self) -> u32 {
+        self.console_with("tui experiments/paper-static.toml")
+    }
+
+    /// [`Tmux::console`] running `amrlab ARGS`.
+    pub fn console_with(&self, args: &str) -> u32 {
         let f = |n: &str| self.file(n).display().to_string();
         let script = format!(
-            "stty -a > {b}; sh -c 'echo $$ > {p}; exec {BIN} tui experiments/paper-static.toml'; echo $? > {c}; stty -a > {a}; sleep 60",
+            "stty -a > {b}; sh -c 'echo $$ > {p}; exec {BIN} {args}'; echo $? > {c}; stty -a > {a}; sleep 60",
             b = f("B"),
             p = f("P"),
             c = f("C"),
@@ -77,7 +82,7 @@ impl Tmux {
         })
     }
 
-    fn alternate(&self) -> bool {
+    pub fn alternate(&self) -> bool {
         self.tmux(&["display", "-p", "-t", "t", "#{alternate_on}"]) == "1"
     }
 
@@ -98,7 +103,7 @@ impl Drop for Tmux {
     }
 }
 
-fn wait_for<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
+pub fn wait_for<T>(what: &str, mut f: impl FnMut() -> Option<T>) -> T {
     let t0 = Instant::now();
     loop {
         if let Some(v) = f() {

@@ -40,6 +40,12 @@ fn hex(c: Color) -> Option<String> {
     Some(named.to_string())
 }
 
+/// A length in px, one decimal at most.
+fn px(v: f64) -> String {
+    let t = format!("{v:.1}");
+    t.strip_suffix(".0").map_or(t.clone(), str::to_string)
+}
+
 fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -77,7 +83,10 @@ fn look(cell: &ratatui::buffer::Cell) -> Look {
 /// `buf` as an SVG document.
 pub fn svg(buf: &Buffer) -> String {
     let a = buf.area;
-    let (w, h) = (f64::from(a.width) * CELL_W, f64::from(a.height) * CELL_H);
+    let (w, h) = (
+        px(f64::from(a.width) * CELL_W),
+        px(f64::from(a.height) * CELL_H),
+    );
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -106,29 +115,35 @@ pub fn svg(buf: &Buffer) -> String {
             if let Some(bg) = bg {
                 let _ = writeln!(
                     out,
-                    r#"<rect x="{}" y="{y}" width="{}" height="{CELL_H}" fill="{bg}"/>"#,
-                    start as f64 * CELL_W,
-                    (col - start) as f64 * CELL_W
+                    r#"<rect x="{}" y="{}" width="{}" height="{CELL_H}" fill="{bg}"/>"#,
+                    px(start as f64 * CELL_W),
+                    px(y),
+                    px((col - start) as f64 * CELL_W)
                 );
             }
         }
-        // Text, a stretched span per run of one look (blanks end a run).
+        // Text, a stretched span per run of one look; blanks, whose colour shows nowhere,
+        // join the run they are in, and are left off its end.
         let base = y + CELL_H * 0.78;
-        let _ = write!(out, r#"<text y="{base}" xml:space="preserve">"#);
+        let _ = write!(out, r#"<text y="{}" xml:space="preserve">"#, px(base));
+        let blank = |c: &ratatui::buffer::Cell| c.symbol().trim().is_empty();
         let mut col = 0;
         while col < cells.len() {
-            let blank = |c: &ratatui::buffer::Cell| c.symbol().trim().is_empty();
             if blank(cells[col].0) {
                 col += 1;
                 continue;
             }
             let l = cells[col].1.clone();
             let start = col;
-            let mut text = String::new();
-            while col < cells.len() && cells[col].1 == l && !blank(cells[col].0) {
-                text.push_str(cells[col].0.symbol());
+            let mut end = col;
+            while col < cells.len() && (blank(cells[col].0) || cells[col].1 == l) {
+                if !blank(cells[col].0) {
+                    end = col + 1;
+                }
                 col += 1;
             }
+            col = end;
+            let text: String = cells[start..end].iter().map(|(c, _)| c.symbol()).collect();
             let mut attrs = format!(r#"fill="{}""#, l.fg);
             if l.bold {
                 attrs.push_str(r#" font-weight="bold""#);
@@ -142,8 +157,8 @@ pub fn svg(buf: &Buffer) -> String {
             let _ = write!(
                 out,
                 r#"<tspan x="{}" textLength="{}" lengthAdjust="spacingAndGlyphs" {attrs}>{}</tspan>"#,
-                start as f64 * CELL_W,
-                (col - start) as f64 * CELL_W,
+                px(start as f64 * CELL_W),
+                px((end - start) as f64 * CELL_W),
                 escape(&text)
             );
         }
@@ -162,14 +177,18 @@ mod tests {
     #[test]
     fn runs_of_one_look_become_one_span_each() {
         let mut buf = Buffer::empty(Rect::new(0, 0, 10, 1));
-        buf.set_string(0, 0, "ab<c", Style::new().fg(Color::Red));
-        buf.set_string(5, 0, "de", Style::new().add_modifier(Modifier::REVERSED));
+        buf.set_string(0, 0, "a b<c", Style::new().fg(Color::Red));
+        buf.set_string(6, 0, "de", Style::new().add_modifier(Modifier::REVERSED));
         let s = svg(&buf);
         assert!(s.starts_with("<svg"), "{s}");
-        assert!(s.contains(r##"textLength="33.6" lengthAdjust="spacingAndGlyphs" fill="#cd3131">ab&lt;c</tspan>"##), "{s}");
+        // One span over the blank between `a` and `b`, none for the blank after `c`.
+        assert!(
+            s.contains(r##"<tspan x="0" textLength="42" lengthAdjust="spacingAndGlyphs" fill="#cd3131">a b&lt;c</tspan>"##),
+            "{s}"
+        );
         // Reversed: the default colours swapped, the background drawn.
         assert!(
-            s.contains(r##"<rect x="42" y="0" width="16.8" height="17" fill="#d4d4d4"/>"##),
+            s.contains(r##"<rect x="50.4" y="0" width="16.8" height="17" fill="#d4d4d4"/>"##),
             "{s}"
         );
         assert!(s.contains(r##"fill="#1c1c1c">de</tspan>"##), "{s}");

@@ -277,3 +277,26 @@ fn esc_goes_back_to_the_browser_and_r_reloads_it() {
     assert!(text.contains("experiments in experiments"), "{text}");
     assert!(text.contains("paper-dynamic"), "{text}");
 }
+
+/// The README's screenshot is remade by the command in docs/img/console.keys: it still
+/// plays, to the screen it describes.
+#[test]
+fn the_readme_screenshot_can_be_remade() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("console.svg");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
+        .args([
+            "tui",
+            "experiments/paper-dynamic.toml",
+            "--script",
+            "docs/img/console.keys",
+        ])
+        .arg("--screen-dump")
+        .arg(&svg)
+        .status()
+        .expect("runs");
+    assert!(status.success());
+    let text = std::fs::read_to_string(&svg).expect("written");
+    assert!(text.starts_with("<svg"), "{text}");
+    assert!(text.contains("DOQL run 2 tick 45"), "{text}");
+}

@@ -103,6 +103,10 @@ enum Command {
         /// Drive that link in lockstep with `amrlab emulate --lockstep`.
         #[arg(long)]
         lockstep: bool,
+        /// Record the planners' traces to show on the map (DOQL's strongest distortion,
+        /// DMMTQL's virtual target); their CPU times then include the recording.
+        #[arg(long)]
+        plan_trace: bool,
     },
     /// Replay a recorded run of an out folder in the console: scrub its ticks, pick a
     /// run, compare two planners' runs of the same world side by side.
@@ -201,13 +205,15 @@ fn main() -> ExitCode {
             screen_dump,
             port,
             lockstep,
-        }) => amrlab::tui::tui_command(
-            &experiment,
-            script.as_deref(),
-            screen_dump.as_deref(),
-            port.as_deref(),
+            plan_trace,
+        }) => amrlab::tui::tui_command(&amrlab::tui::TuiRequest {
+            experiment,
+            script,
+            screen_dump,
+            port,
             lockstep,
-        )
+            plan_trace,
+        })
         .map_err(tui_failure),
         Some(Command::Plot { dir, out, run }) => cmd_plot(&dir, out.as_deref(), run),
         Some(Command::Map {

@@ -86,30 +86,39 @@ fn dump(buf: &Buffer, out: Option<&Path>) -> Result<(), TuiError> {
         .map_err(|e| TuiError::Failed(format!("cannot write {}: {e}", out.display())))
 }
 
-/// `amrlab tui EXP.toml [--script FILE] [--screen-dump OUT] [--port PATH] [--lockstep]`;
-/// `port` is the serial port the `b` key switches to, driven in lockstep with an emulator
-/// when `lockstep`.
-pub fn tui_command(
-    experiment: &Path,
-    script: Option<&Path>,
-    screen_dump: Option<&Path>,
-    port: Option<&Path>,
-    lockstep: bool,
-) -> Result<(), TuiError> {
+/// What `amrlab tui` opens, and how.
+#[derive(Debug, Clone, Default)]
+pub struct TuiRequest {
+    pub experiment: PathBuf,
+    pub script: Option<PathBuf>,
+    pub screen_dump: Option<PathBuf>,
+    /// The serial port the `b` key switches to.
+    pub port: Option<PathBuf>,
+    /// Drive that link in lockstep with an emulator.
+    pub lockstep: bool,
+    /// Record the planners' traces for the map ([`Options::plan_trace`]).
+    pub plan_trace: bool,
+}
+
+/// `amrlab tui EXP.toml [--script FILE] [--screen-dump OUT] [--port PATH] [--lockstep]
+/// [--plan-trace]`.
+pub fn tui_command(req: &TuiRequest) -> Result<(), TuiError> {
+    let (experiment, script, screen_dump) = (
+        req.experiment.as_path(),
+        req.script.as_deref(),
+        req.screen_dump.as_deref(),
+    );
+    let with = |base: Options| Options {
+        port: req.port.clone(),
+        lockstep: req.lockstep,
+        plan_trace: req.plan_trace,
+        ..base
+    };
     if script.is_none() && screen_dump.is_none() {
-        let opts = Options {
-            port: port.map(Path::to_path_buf),
-            lockstep,
-            ..Options::default()
-        };
-        return run_terminal(App::run_view(load(experiment)?, opts));
+        return run_terminal(App::run_view(load(experiment)?, with(Options::default())));
     }
     let script = read_script(script)?;
-    let opts = Options {
-        port: port.map(Path::to_path_buf),
-        lockstep,
-        ..scripted_options()
-    };
+    let opts = with(scripted_options());
     let mut exp = load(experiment)?;
     if let Some(r) = script.runs {
         exp.runs = r;

@@ -1,21 +1,23 @@
-//! The runner on its own named thread, behind a gate.
+//! The runner on its own named thread, and the pace at which the console shows it.
 //!
-//! [`GateObserver`] forwards every [`RunEvent`] over a std mpsc channel to the console and,
-//! after a *step* event (an `Episode` now; a `Tick` once execution lands, see
-//! [`is_step`]), blocks until the console has released it over the control channel. The
-//! console releases steps at the chosen speed (or all of them at full speed), one for
-//! `n`, none while paused. So the runner never runs ahead of what the user asked for, and
-//! the console never waits for learning.
+//! Learning runs free: a planner learning on the grid moves no robot, so it never waits
+//! for the console, and its CPU time is what a headless run measures. The console keeps
+//! what arrived in a queue and shows it at the chosen pace: every event up to the next
+//! *step* ([`is_step`]: an episode or a control tick), then one step per credit (the
+//! speed's credits each frame, one for `n`, none while paused, all at full speed).
 //!
-//! Determinism: after the console has released `r` steps in total, the runner stops
-//! inside step event number `r` (0-based), having sent exactly the events before it; the
-//! scripted console waits for that point ([`Runner::settle`]), so a script always sees
-//! the same events.
+//! Execution is gated: after a `Tick` ([`is_gated`]) the runner ([`GateObserver`]) waits
+//! until the console has shown it, so the robots never drive ahead of the screen.
 //!
-//! Skipping ([`Control::Skip`]): the gate lets every step pass until the next plan
-//! (`PlanReady`: the rest of an execution and the next learning at full speed), then
-//! stops inside the first step after it (the first control tick of that plan's
-//! execution, or the next run's first episode), whatever was released before.
+//! Determinism: which events are shown after `r` credits is a function of the event
+//! stream alone (the runner's own pace does not show); the scripted console waits for
+//! that point ([`Runner::settle`]), so a script always sees the same screen.
+//!
+//! Skipping ([`Runner::skip`]): everything up to the next plan (`PlanReady`) is shown at
+//! once, the ticks of an execution in between let through at the gate, and the console
+//! stops at the first step after that plan (the first control tick of its execution, or
+//! the next run's first episode). The gate counts the plans it passed, so a skip sent
+//! while the runner is already past that plan lets nothing more through.
 //!
 //! Cancelling (restart, quit): the gate sets the run's [`Cancel`] flag and lets every
 //! later event pass; the runner sees the flag at its next episode or control tick, stops
@@ -23,13 +25,20 @@
 
 use amrlab_engine::experiment::runner::{self, Cancel, Observer, RunEvent, RunOptions};
 use amrlab_engine::experiment::spec::Experiment;
+use std::collections::VecDeque;
 use std::sync::Mutex;
 use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 
-/// Whether the runner waits for a release after this event. The lead adds `Tick` here.
+/// Whether the console shows this event one credit at a time.
 pub fn is_step(event: &RunEvent) -> bool {
     matches!(event, RunEvent::Episode { .. } | RunEvent::Tick { .. })
+}
+
+/// Whether the runner waits, after this event, until the console has shown it: a control
+/// tick (the robots drive); learning never waits.
+pub fn is_gated(event: &RunEvent) -> bool {
+    matches!(event, RunEvent::Tick { .. })
 }
 
 /// The runner thread's name: the console's panic hook tells it apart by this.
@@ -52,22 +61,25 @@ pub fn take_runner_panic() -> Option<String> {
 /// From the console to the gate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Control {
-    /// Let this many more step events pass.
-    Release(u64),
-    /// Let every step pass (full speed) or go back to counted releases.
+    /// The console has shown this many ticks in all: the runner may pass them.
+    Allow(u64),
+    /// Let every tick pass (full speed) or go back to counted releases.
     Unlimited(bool),
-    /// Let every step pass up to the next plan, then stop at the step after it.
-    Skip,
+    /// Let every tick pass until the gate has passed this many plans in all.
+    SkipTo(u64),
     /// Stop the runner.
     Cancel,
 }
 
 struct GateState {
     control: Receiver<Control>,
-    budget: u64,
+    /// Ticks the runner may pass (the console has shown them), and ticks sent so far.
+    allowed: u64,
+    ticks: u64,
     unlimited: bool,
-    /// Passing every step until the next plan.
-    skipping: bool,
+    /// Ticks pass freely while fewer plans than this have been passed.
+    skip_to: u64,
+    plans: u64,
 }
 
 /// The observer the console hands to the runner.
@@ -81,23 +93,21 @@ impl GateObserver {
     /// Apply a control; false when it cancels.
     fn apply(st: &mut GateState, c: Control) -> bool {
         match c {
-            Control::Release(n) => st.budget = st.budget.saturating_add(n),
+            Control::Allow(n) => st.allowed = st.allowed.max(n),
             Control::Unlimited(u) => st.unlimited = u,
-            Control::Skip => {
-                st.skipping = true;
-                st.budget = 0;
-            }
+            Control::SkipTo(n) => st.skip_to = st.skip_to.max(n),
             Control::Cancel => return false,
         }
         true
     }
 
-    /// Wait at the gate until this step is released; false when the run is cancelled (or
-    /// the console is gone).
+    /// Wait at the gate until the console has shown the tick just sent; false when the
+    /// run is cancelled (or the console is gone).
     fn pass(&self) -> bool {
         let Ok(mut st) = self.gate.lock() else {
             return false;
         };
+        st.ticks += 1;
         loop {
             loop {
                 match st.control.try_recv() {
@@ -106,11 +116,7 @@ impl GateObserver {
                     Err(TryRecvError::Empty) => break,
                 }
             }
-            if st.unlimited || st.skipping {
-                return true;
-            }
-            if st.budget > 0 {
-                st.budget -= 1;
+            if st.unlimited || st.plans < st.skip_to || st.allowed >= st.ticks {
                 return true;
             }
             match st.control.recv() {
@@ -126,52 +132,53 @@ impl Observer for GateObserver {
         if self.cancel.is_cancelled() {
             return;
         }
-        let step = is_step(&event);
         if matches!(event, RunEvent::PlanReady { .. })
             && let Ok(mut st) = self.gate.lock()
         {
-            // The skip ends here: the next step waits for a release.
-            while let Ok(c) = st.control.try_recv() {
-                if !Self::apply(&mut st, c) {
-                    self.cancel.cancel();
-                    return;
-                }
-            }
-            st.skipping = false;
+            st.plans += 1;
         }
+        let gated = is_gated(&event);
         let sent = self
             .events
             .lock()
             .map(|tx| tx.send(event).is_ok())
             .unwrap_or(false);
-        if !sent || (step && !self.pass()) {
+        if !sent || (gated && !self.pass()) {
             self.cancel.cancel();
         }
     }
 }
 
-/// A runner thread and the console's ends of its two channels.
+/// A runner thread, the console's ends of its two channels, and what arrived but is not
+/// shown yet.
 pub struct Runner {
     events: Receiver<RunEvent>,
     control: Sender<Control>,
     handle: Option<JoinHandle<()>>,
-    /// Steps released so far (counted releases only).
-    pub released: u64,
-    /// Step events received so far.
-    pub steps_seen: u64,
-    /// Whether `Finished` has arrived.
-    pub finished: bool,
-    /// Full speed: every step is released.
+    arrived: VecDeque<RunEvent>,
+    /// Steps the console may still show.
+    credit: u64,
+    /// Full speed: every step is shown as it arrives.
     unlimited: bool,
-    /// A skip was sent and its plan has not arrived yet.
-    pub skipping: bool,
+    /// While a skip is on: the number of plans shown at which it ends.
+    skip_to: Option<u64>,
+    /// Plans and ticks shown so far.
+    plans_shown: u64,
+    ticks_shown: u64,
+    /// Steps shown so far.
+    pub steps_shown: u64,
+    /// Whether `Finished` has been shown.
+    pub finished: bool,
+    /// Whether the runner thread is gone (its channel closed).
+    ended: bool,
     cancel: Cancel,
 }
 
 impl Runner {
     /// Start `exp` on a thread named `amrlab-runner`, one job at a time and with episode
-    /// events, gated (nothing is released yet).
-    pub fn start(exp: Experiment) -> std::io::Result<Runner> {
+    /// events; with `plan_trace`, the planners record their traces (what they did at
+    /// each step, shown on the map), which their CPU times then include.
+    pub fn start(exp: Experiment, plan_trace: bool) -> std::io::Result<Runner> {
         let (etx, erx) = mpsc::channel();
         let (ctx, crx) = mpsc::channel();
         let cancel = Cancel::default();
@@ -179,9 +186,11 @@ impl Runner {
             events: Mutex::new(etx),
             gate: Mutex::new(GateState {
                 control: crx,
-                budget: 0,
+                allowed: 0,
+                ticks: 0,
                 unlimited: false,
-                skipping: false,
+                skip_to: 0,
+                plans: 0,
             }),
             cancel: cancel.clone(),
         };
@@ -192,7 +201,7 @@ impl Runner {
                 let opts = RunOptions {
                     threads: 1,
                     episode_events: true,
-                    trace: true,
+                    trace: plan_trace,
                     tick_events: true,
                     cancel: run_cancel,
                 };
@@ -219,83 +228,137 @@ impl Runner {
             events: erx,
             control: ctx,
             handle: Some(handle),
-            released: 0,
-            steps_seen: 0,
-            finished: false,
+            arrived: VecDeque::new(),
+            // The first step shows at once: an experiment opens at its first episode.
+            credit: 1,
             unlimited: false,
-            skipping: false,
+            skip_to: None,
+            plans_shown: 0,
+            ticks_shown: 0,
+            steps_shown: 0,
+            finished: false,
+            ended: false,
             cancel,
         })
     }
 
-    pub fn send(&mut self, c: Control) {
-        match c {
-            Control::Release(n) => self.released = self.released.saturating_add(n),
-            Control::Unlimited(u) => self.unlimited = u,
-            Control::Skip => self.skipping = true,
-            Control::Cancel => {}
-        }
-        let _ = self.control.send(c);
+    /// Let `n` more steps be shown.
+    pub fn release(&mut self, n: u64) {
+        self.credit = self.credit.saturating_add(n);
     }
 
-    /// Steps released but not yet seen.
-    pub fn outstanding(&self) -> u64 {
-        self.released.saturating_sub(self.steps_seen)
+    /// Steps the console may still show.
+    pub fn credit(&self) -> u64 {
+        self.credit
     }
 
-    fn note(&mut self, e: &RunEvent) {
-        if is_step(e) {
-            self.steps_seen += 1;
-        }
-        match e {
-            RunEvent::PlanReady { .. } if self.skipping => {
-                // Every step so far passed; the runner stops inside the next one.
-                self.skipping = false;
-                self.released = self.steps_seen;
-            }
-            RunEvent::Finished => {
-                self.finished = true;
-                self.skipping = false;
-            }
-            _ => {}
-        }
+    /// Show every step as it arrives (full speed), or count them again.
+    pub fn set_unlimited(&mut self, on: bool) {
+        self.unlimited = on;
+        let _ = self.control.send(Control::Unlimited(on));
     }
 
-    /// Every event that has arrived, without waiting.
-    pub fn drain(&mut self, max: usize) -> Vec<RunEvent> {
-        let mut out = Vec::new();
-        while out.len() < max {
+    /// Show everything up to the next plan, and stop at the first step after it.
+    pub fn skip(&mut self) {
+        self.credit = 0;
+        let target = self.plans_shown + 1;
+        self.skip_to = Some(target);
+        let _ = self.control.send(Control::SkipTo(target));
+    }
+
+    fn skipping(&self) -> bool {
+        self.skip_to.is_some()
+    }
+
+    /// Move what has arrived into the queue; with `wait`, wait for one event if none
+    /// has.
+    fn receive(&mut self, wait: bool) {
+        loop {
             match self.events.try_recv() {
-                Ok(e) => {
-                    self.note(&e);
-                    out.push(e);
+                Ok(e) => self.arrived.push_back(e),
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    self.ended = true;
+                    return;
                 }
-                Err(_) => break,
             }
+        }
+        if wait && self.arrived.is_empty() {
+            match self.events.recv() {
+                Ok(e) => self.arrived.push_back(e),
+                Err(_) => self.ended = true,
+            }
+        }
+    }
+
+    /// Whether the next event waits for a credit.
+    fn held(&self) -> bool {
+        self.arrived
+            .front()
+            .is_some_and(|e| is_step(e) && !self.unlimited && !self.skipping() && self.credit == 0)
+    }
+
+    /// The queued events the pace allows, at most `max`.
+    fn show(&mut self, max: usize) -> Vec<RunEvent> {
+        let mut out = Vec::new();
+        while out.len() < max && !self.held() {
+            let Some(e) = self.arrived.pop_front() else {
+                break;
+            };
+            if is_step(&e) {
+                self.steps_shown += 1;
+                if !self.unlimited && !self.skipping() {
+                    self.credit -= 1;
+                }
+            }
+            if is_gated(&e) {
+                // The runner waits in this tick until it is shown.
+                self.ticks_shown += 1;
+                let _ = self.control.send(Control::Allow(self.ticks_shown));
+            }
+            match &e {
+                RunEvent::PlanReady { .. } => {
+                    self.plans_shown += 1;
+                    if self.skip_to.is_some_and(|t| self.plans_shown >= t) {
+                        // The skip ends showing the step after its plan.
+                        self.skip_to = None;
+                        self.credit = 1;
+                    }
+                }
+                RunEvent::Finished => {
+                    self.finished = true;
+                    self.skip_to = None;
+                }
+                _ => {}
+            }
+            out.push(e);
         }
         out
     }
 
-    /// Wait until the runner has stopped at the gate after the released steps (or has
-    /// finished), and return every event up to there. Used by the scripted console only:
-    /// only it may wait for the runner.
+    /// What may be shown of what has arrived, without waiting (at most `max` events).
+    pub fn drain(&mut self, max: usize) -> Vec<RunEvent> {
+        self.receive(false);
+        self.show(max)
+    }
+
+    /// Wait until the next event waits for a credit (or the run finished), and return
+    /// every event shown up to there. Used by the scripted console only: only it may
+    /// wait for the runner.
     pub fn settle(&mut self) -> Vec<RunEvent> {
         let mut out = Vec::new();
-        while !self.finished
-            && (self.unlimited || self.skipping || self.steps_seen <= self.released)
-        {
-            match self.events.recv() {
-                Ok(e) => {
-                    self.note(&e);
-                    out.push(e);
-                }
-                Err(_) => {
-                    self.finished = true;
-                }
+        loop {
+            self.receive(false);
+            out.extend(self.show(usize::MAX));
+            if self.finished || self.held() {
+                return out;
             }
+            if self.ended {
+                self.finished = true;
+                return out;
+            }
+            self.receive(true);
         }
-        out.extend(self.drain(usize::MAX));
-        out
     }
 }
 
@@ -323,15 +386,15 @@ mod tests {
 
     #[test]
     fn released_steps_are_exact() {
-        let mut r = Runner::start(fig1(1)).expect("thread");
+        let mut r = Runner::start(fig1(1), false).expect("thread");
         let first = r.settle();
         assert!(matches!(first[0], RunEvent::Started { .. }));
         assert_eq!(first.iter().filter(|e| is_step(e)).count(), 1);
-        r.send(Control::Release(5));
+        r.release(5);
         let more = r.settle();
         assert_eq!(more.iter().filter(|e| is_step(e)).count(), 5);
-        assert_eq!(r.steps_seen, 6);
-        r.send(Control::Unlimited(true));
+        assert_eq!(r.steps_shown, 6);
+        r.set_unlimited(true);
         let rest = r.settle();
         assert!(r.finished);
         assert!(matches!(rest.last(), Some(RunEvent::Finished)));
@@ -339,10 +402,10 @@ mod tests {
 
     #[test]
     fn a_skip_stops_at_the_first_step_after_the_next_plan() {
-        let mut r = Runner::start(fig1(2)).expect("thread");
+        let mut r = Runner::start(fig1(2), false).expect("thread");
         r.settle();
-        r.send(Control::Release(3));
-        r.send(Control::Skip);
+        r.release(3);
+        r.skip();
         let events = r.settle();
         let plan = events
             .iter()
@@ -356,15 +419,15 @@ mod tests {
             "stopped inside the first step after the plan"
         );
         assert!(matches!(after[0], RunEvent::Episode { run: 2, .. }));
-        assert_eq!(r.outstanding(), 0);
-        r.send(Control::Release(2));
+        assert_eq!(r.credit(), 0);
+        r.release(2);
         let more = r.settle();
         assert_eq!(more.iter().filter(|e| is_step(e)).count(), 2);
     }
 
     #[test]
     fn dropping_cancels_the_thread() {
-        let mut r = Runner::start(fig1(3)).expect("thread");
+        let mut r = Runner::start(fig1(3), false).expect("thread");
         r.settle();
         let handle = r.handle.take().expect("handle");
         drop(r);

@@ -29,7 +29,7 @@ mod tty;
 pub mod view;
 
 pub use commands::{
-    ReplayRequest, ScriptInput, browse, open, play, play_app, play_buffer, play_with,
+    ReplayRequest, ScriptInput, TuiRequest, browse, open, play, play_app, play_buffer, play_with,
     replay_command, replay_view, tui_command,
 };
 pub use term::{TerminalInput, run_terminal};

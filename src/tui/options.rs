@@ -22,6 +22,10 @@ pub struct Options {
     pub port: Option<PathBuf>,
     /// Drive the link `b` opens in lockstep with an emulator (`amrlab tui --lockstep`).
     pub lockstep: bool,
+    /// Record the planners' traces to show on the map (`amrlab tui --plan-trace`): DOQL's
+    /// strongest distortion on the grid walk, DMMTQL's virtual target. Off, the CPU times
+    /// are those of a headless run; on, they include the recording.
+    pub plan_trace: bool,
 }
 
 impl Default for Options {
@@ -33,6 +37,7 @@ impl Default for Options {
             find_ports: microbit_ports,
             port: None,
             lockstep: false,
+            plan_trace: false,
         }
     }
 }

@@ -4,7 +4,7 @@
 //! (zoom, the paper view, the log's scrollback) and only borrow this.
 
 use super::component::Live;
-use super::driver::{Control, Runner};
+use super::driver::Runner;
 use super::model::RunModel;
 use super::options::Options;
 use amrlab_engine::exec::RobotSpec;
@@ -87,12 +87,12 @@ impl RunView {
         self.paused_since = self.paused.then(Instant::now);
         self.finished_after = None;
         self.credit = 0.0;
-        match Runner::start(self.exp.clone()) {
+        match Runner::start(self.exp.clone(), self.opts.plan_trace) {
             Ok(r) => self.runner = Some(r),
             Err(e) => self.say(format!("cannot start the runner thread: {e}")),
         }
         if !self.opts.sync && SPEEDS[self.speed].is_none() && !self.paused {
-            self.control(Control::Unlimited(true));
+            self.set_unlimited(true);
         }
         self.settle();
     }
@@ -102,10 +102,14 @@ impl RunView {
         self.message = Some(msg);
     }
 
-    fn control(&mut self, c: Control) {
+    fn runner(&mut self, f: impl FnOnce(&mut Runner)) {
         if let Some(r) = &mut self.runner {
-            r.send(c);
+            f(r);
         }
+    }
+
+    fn set_unlimited(&mut self, on: bool) {
+        self.runner(|r| r.set_unlimited(on));
     }
 
     /// Fold every event that has arrived into the model, without waiting.
@@ -141,7 +145,7 @@ impl RunView {
 
     fn release(&mut self, n: u64) {
         if n > 0 {
-            self.control(Control::Release(n));
+            self.runner(|r| r.release(n));
             self.settle();
         }
     }
@@ -161,12 +165,12 @@ impl RunView {
         self.credit += f64::from(rate) * dt.as_secs_f64();
         let want = self.credit.floor();
         self.credit -= want;
-        // Never let releases pile up ahead of a slow runner: pausing must stop it soon.
+        // Never let credits pile up ahead of a slow runner: pausing must stop it soon.
         let cap = u64::from((rate / 10).max(2));
-        let outstanding = self.runner.as_ref().map_or(0, |r| r.outstanding());
-        let n = (want as u64).min(cap.saturating_sub(outstanding));
+        let left = self.runner.as_ref().map_or(0, |r| r.credit());
+        let n = (want as u64).min(cap.saturating_sub(left));
         if n > 0 {
-            self.control(Control::Release(n));
+            self.runner(|r| r.release(n));
         }
     }
 
@@ -182,7 +186,7 @@ impl RunView {
         self.clock_pause(self.paused);
         let full = SPEEDS[self.speed].is_none() && !self.opts.sync;
         if full {
-            self.control(Control::Unlimited(!self.paused));
+            self.set_unlimited(!self.paused);
         }
         self.say(if self.paused { "paused" } else { "resumed" }.into());
     }
@@ -205,7 +209,7 @@ impl RunView {
             self.paused = true;
             self.clock_pause(true);
             if SPEEDS[self.speed].is_none() && !self.opts.sync {
-                self.control(Control::Unlimited(false));
+                self.set_unlimited(false);
             }
         }
     }
@@ -228,7 +232,7 @@ impl RunView {
             self.say("finished: nothing to skip (r restarts)".into());
             return;
         }
-        self.control(Control::Skip);
+        self.runner(Runner::skip);
         self.settle();
         self.say(
             if self.exp.execution.is_some() {
@@ -255,7 +259,7 @@ impl RunView {
         }
         let full = SPEEDS[self.speed].is_none();
         if !self.opts.sync && !self.paused && was_full != full {
-            self.control(Control::Unlimited(full));
+            self.set_unlimited(full);
         }
         self.say(format!("speed {}", speed_label(self.speed)));
     }

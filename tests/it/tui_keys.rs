@@ -300,3 +300,23 @@ fn the_readme_screenshot_can_be_remade() {
     assert!(text.starts_with("<svg"), "{text}");
     assert!(text.contains("DOQL run 2 tick 45"), "{text}");
 }
+
+/// Off by default, the planners' traces (and their cost in CPU time) are taken only with
+/// `--plan-trace`.
+#[test]
+fn plan_traces_only_when_asked() {
+    for (plan_trace, logged) in [(false, false), (true, true)] {
+        let opts = amrlab::tui::app::Options {
+            plan_trace,
+            ..scripted_options()
+        };
+        let mut e = spec::load(Path::new("experiments/paper-dynamic.toml")).expect("loads");
+        e.runs = 1;
+        let mut app = App::run_view(e, opts);
+        play(&mut app, "e\n");
+        let lines = log_lines(&app);
+        let traced = lines.iter().any(|l| l.contains("grid steps by mode"));
+        assert_eq!(traced, logged, "plan_trace {plan_trace}: {lines:?}");
+        app.quit();
+    }
+}

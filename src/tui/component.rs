@@ -3,6 +3,44 @@
 //! plus its line in a screen's panel list ([`Screen::new`]). A screen is a state shared
 //! by its panels and the panels laid out around it: the map column on the left, a stack
 //! of panels on the right, the status bar below.
+//!
+//! A new panel of the run view, whole (its file), and its line in `view/run_screen.rs`:
+//! ```
+//! use amrlab::tui::component::{Binding, Component, Help, Reply, Screen, Slot, find, help_of};
+//! use amrlab::tui::input::Key;
+//! use amrlab::tui::run_view::RunView;
+//! use ratatui::{buffer::Buffer, layout::Rect, widgets::{Paragraph, Widget}};
+//!
+//! /// Episodes seen, counted in tens or ones.
+//! #[derive(Default)]
+//! struct Episodes { tens: bool }
+//!
+//! const KEYS: &[Binding<()>] = &[Binding { keys: &[Key::Char('T')], label: "T", help: "tens / ones", action: () }];
+//!
+//! impl Component<RunView> for Episodes {
+//!     fn name(&self) -> &'static str { "episodes" }
+//!     fn help(&self) -> Vec<Help> { help_of(KEYS) }
+//!     fn on_key(&mut self, key: Key, _: &mut RunView) -> Reply {
+//!         if find(KEYS, key).is_none() { return Reply::Ignored }
+//!         self.tens = !self.tens;
+//!         Reply::Handled
+//!     }
+//!     fn height(&self, _: &RunView, _: Rect) -> Option<u16> { Some(1) }
+//!     fn render(&self, v: &RunView, area: Rect, buf: &mut Buffer) {
+//!         let n = v.model.episodes_seen / if self.tens { 10 } else { 1 };
+//!         Paragraph::new(format!("episodes {n}")).render(area, buf);
+//!     }
+//! }
+//!
+//! # let opts = amrlab::tui::scripted_options();
+//! # let exp = amrlab_engine::experiment::spec::load("experiments/fig1.toml".as_ref()).unwrap();
+//! # let view = RunView::detached(exp, &opts);
+//! let screen = Screen::new(view, 50, vec![
+//!     // ... the run view's panels, then the new one's line:
+//!     (Slot::Side, Box::new(Episodes::default())),
+//! ]);
+//! assert_eq!(screen.help()[0].0, "episodes");
+//! ```
 
 use super::input::Key;
 use amrlab_engine::experiment::spec::Experiment;

@@ -230,12 +230,9 @@ fn paper_static_runs() -> RunView {
     )
 }
 
-/// paper-dynamic's QL and DOQL, one run each, mid-execution: patrols where they are,
-/// cells DOQL distorted around the first one.
-pub fn paper_dynamic() -> RunView {
-    let exp = experiment("experiments/paper-dynamic.toml", 1);
-    let ql = route(&[(2, 14), (34, 14)]);
-    let doql = route(&[
+/// A route for DOQL on paper-dynamic's map, around the patrols.
+fn doql_route() -> Vec<Cell> {
+    route(&[
         (2, 14),
         (6, 18),
         (12, 18),
@@ -245,7 +242,15 @@ pub fn paper_dynamic() -> RunView {
         (27, 11),
         (30, 14),
         (34, 14),
-    ]);
+    ])
+}
+
+/// paper-dynamic's QL and DOQL, one run each, mid-execution: patrols where they are,
+/// cells DOQL distorted around the first one.
+pub fn paper_dynamic() -> RunView {
+    let exp = experiment("experiments/paper-dynamic.toml", 1);
+    let ql = route(&[(2, 14), (34, 14)]);
+    let doql = doql_route();
     let one = |path_cells, cpu_s, episodes, drove| {
         vec![Made {
             path_cells,
@@ -369,17 +374,7 @@ pub fn recording() -> Replay {
     let exp = experiment("experiments/paper-dynamic.toml", 2);
     let header = ReplayHeader::of(&exp, "fixture");
     let ql = route(&[(2, 14), (34, 14)]);
-    let doql = route(&[
-        (2, 14),
-        (6, 18),
-        (12, 18),
-        (16, 14),
-        (20, 14),
-        (23, 11),
-        (27, 11),
-        (30, 14),
-        (34, 14),
-    ]);
+    let doql = doql_route();
     let runs = vec![
         recorded(&header, 0, 1, ql.clone()),
         recorded(&header, 0, 2, ql),

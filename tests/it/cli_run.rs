@@ -107,6 +107,7 @@ fn out_takes_a_folder_relative_to_the_working_directory() {
             "curves.csv",
             "map.map",
             "paths.csv",
+            "replay.jsonl",
             "results.csv",
             "results.json",
             "runs.jsonl"
@@ -155,8 +156,8 @@ fn out_writes_csv_and_json() {
         .collect();
     assert_eq!(
         leftovers.len(),
-        6,
-        "the run log and the five results files, no temporary files: {leftovers:?}"
+        7,
+        "the run log, the replay and the five results files, no temporary files: {leftovers:?}"
     );
     let map = std::fs::read_to_string(out.join("map.map")).unwrap();
     assert_eq!(

@@ -37,7 +37,20 @@ fn browser_lists_files_and_subfolders_with_clean_paths() {
     let cat = Catalog::scan(Path::new("experiments"));
     let mut app = App::browser(cat, scripted_options());
     let text = screen(&mut app, "size 120x36\nj\n");
-    assert!(text.contains("▸ generalisation/  20 experiments"), "{text}");
+    let n = std::fs::read_dir("experiments/generalisation")
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "toml")
+        })
+        .count();
+    assert!(
+        text.contains(&format!("▸ generalisation/  {n} experiments")),
+        "{text}"
+    );
     assert!(text.contains("fig1.toml"), "{text}");
     assert!(text.contains("map      maps/fig1-20x20.map"), "{text}");
     assert!(!text.contains(".."), "{text}");

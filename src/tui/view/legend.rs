@@ -29,19 +29,21 @@ pub struct Legend {
 }
 
 impl Legend {
-    /// The layers the planners of these kinds draw.
+    /// The layers the planners of these kinds draw; the virtual target comes from their
+    /// traces only (`traced`).
     pub fn of(
         planners: Vec<(usize, String)>,
         kinds: &[String],
         execution: bool,
         patrols: bool,
+        traced: bool,
     ) -> Legend {
         Legend {
             planners,
             execution,
             patrols,
             distortion: kinds.iter().any(|k| k == "doql"),
-            virtual_target: kinds.iter().any(|k| k == "dmmtql"),
+            virtual_target: traced && kinds.iter().any(|k| k == "dmmtql"),
         }
     }
 }

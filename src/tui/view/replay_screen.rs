@@ -125,6 +125,7 @@ impl MapSource for ReplayView {
             &kinds,
             true,
             !h.patrols.is_empty(),
+            false,
         )
     }
 }

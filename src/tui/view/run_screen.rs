@@ -95,6 +95,7 @@ impl MapSource for RunView {
             &kinds,
             self.exp.execution.is_some(),
             !self.exp.obstacles.is_empty(),
+            self.opts.plan_trace,
         )
     }
 }

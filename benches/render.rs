@@ -5,7 +5,7 @@
 use amrlab::tui::app::App;
 use amrlab::tui::input::Key;
 use amrlab::tui::overlay::RobotView;
-use amrlab::tui::{scripted_options, view};
+use amrlab::tui::scripted_options;
 use amrlab_engine::experiment::spec;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
@@ -41,9 +41,6 @@ fn run_view_512_at_200x60(bencher: divan::Bencher) {
     let app = app();
     let mut terminal = Terminal::new(TestBackend::new(200, 60)).expect("test backend");
     bencher.bench_local(|| {
-        terminal
-            .draw(|f| view::draw(f, &app))
-            .map(|_| ())
-            .expect("draws");
+        terminal.draw(|f| app.draw(f)).map(|_| ()).expect("draws");
     });
 }

@@ -9,6 +9,12 @@ use super::replay::ReplayView;
 use super::run_view::RunView;
 use super::view::{replay_screen, run_screen};
 use amrlab_engine::experiment::spec::Experiment;
+use ratatui::Frame;
+use ratatui::buffer::Buffer;
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::Stylize;
+use ratatui::text::Line;
+use ratatui::widgets::{Paragraph, Widget, Wrap};
 use std::time::Duration;
 
 pub use super::options::{MIN_SIZE, Options, microbit_ports};
@@ -188,6 +194,29 @@ impl App {
         }
     }
 
+    /// Draw the whole console.
+    pub fn draw(&self, frame: &mut Frame) {
+        let area = frame.area();
+        self.render(area, frame.buffer_mut());
+    }
+
+    /// Draw the whole console into a buffer: the screen shown, the help over it, or the
+    /// notice of a window too small.
+    pub fn render(&self, area: Rect, buf: &mut Buffer) {
+        if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
+            too_small(area, buf);
+            return;
+        }
+        match &self.shown {
+            Shown::Browser(s) => s.render(area, buf),
+            Shown::Run(s) => s.render(area, buf),
+            Shown::Replay(s) => s.render(area, buf),
+        }
+        if self.help {
+            super::view::help::render(&self.help_sections(), area, buf);
+        }
+    }
+
     /// `esc`: from a run, back to the browser it was opened from (or the experiment's own
     /// folder), the run stopped; in the browser, a folder up; else quit.
     pub fn back(&mut self) {
@@ -214,6 +243,27 @@ impl App {
             }
         }
     }
+}
+
+fn too_small(area: Rect, buf: &mut Buffer) {
+    let text = vec![
+        Line::from("amrlab needs a bigger window").bold(),
+        Line::from(format!(
+            "at least {}x{}; this one is {}x{}",
+            MIN_SIZE.0, MIN_SIZE.1, area.width, area.height
+        )),
+        Line::from("enlarge it, or press q to quit"),
+    ];
+    let h = 3.min(area.height);
+    let [_, mid, _] = area.layout(&Layout::vertical([
+        Constraint::Fill(1),
+        Constraint::Length(h),
+        Constraint::Fill(1),
+    ]));
+    Paragraph::new(text)
+        .centered()
+        .wrap(Wrap { trim: true })
+        .render(mid, buf);
 }
 
 #[cfg(test)]

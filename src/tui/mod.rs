@@ -113,7 +113,7 @@ where
         app.pump();
         // A screen that cannot be written is a terminal that is gone.
         terminal
-            .draw(|f| view::draw(f, app))
+            .draw(|f| app.draw(f))
             .map_err(|e| TuiError::Lost(format!("cannot draw on the terminal: {e}")))?;
         if app.quit {
             return Ok(());

@@ -1,6 +1,7 @@
-//! Drawing: each screen lays out its panels (`component::Screen`), each panel draws
-//! itself; the help overlay and the too-small notice are drawn over any screen. Panels
-//! only borrow the state.
+//! The panels, one file each (each draws itself and answers its own keys), the panel
+//! lists of the screens, and the helpers they share. Panels only borrow the state; the
+//! app above draws the screen shown, the help and the too-small notice
+//! (`app::App::draw`).
 
 pub mod browser;
 pub mod chart;
@@ -20,62 +21,13 @@ pub mod timeline;
 pub use replay_screen::replay_screen;
 pub use run_screen::run_screen;
 
-use super::app::{App, MIN_SIZE, Shown};
 use super::catalog::Catalog;
 use super::component::{Screen, Slot};
-use ratatui::Frame;
 use ratatui::buffer::Buffer;
-use ratatui::layout::{Constraint, Layout, Rect};
-use ratatui::style::Stylize;
-use ratatui::text::Line;
-use ratatui::widgets::{Paragraph, Widget, Wrap};
 
 /// The browser: one panel over the whole screen.
 pub fn browser_screen(cat: Catalog) -> Screen<Catalog> {
     Screen::new(cat, 100, vec![(Slot::Map, Box::new(browser::BrowserPanel))])
-}
-
-/// Draw the whole console.
-pub fn draw(frame: &mut Frame, app: &App) {
-    let area = frame.area();
-    render(app, area, frame.buffer_mut());
-}
-
-/// Draw the whole console into a buffer (the bench and tests call this directly).
-pub fn render(app: &App, area: Rect, buf: &mut Buffer) {
-    if area.width < MIN_SIZE.0 || area.height < MIN_SIZE.1 {
-        too_small(area, buf);
-        return;
-    }
-    match &app.shown {
-        Shown::Browser(s) => s.render(area, buf),
-        Shown::Run(s) => s.render(area, buf),
-        Shown::Replay(s) => s.render(area, buf),
-    }
-    if app.help {
-        help::render(&app.help_sections(), area, buf);
-    }
-}
-
-fn too_small(area: Rect, buf: &mut Buffer) {
-    let text = vec![
-        Line::from("amrlab needs a bigger window").bold(),
-        Line::from(format!(
-            "at least {}x{}; this one is {}x{}",
-            MIN_SIZE.0, MIN_SIZE.1, area.width, area.height
-        )),
-        Line::from("enlarge it, or press q to quit"),
-    ];
-    let h = 3.min(area.height);
-    let [_, mid, _] = area.layout(&Layout::vertical([
-        Constraint::Fill(1),
-        Constraint::Length(h),
-        Constraint::Fill(1),
-    ]));
-    Paragraph::new(text)
-        .centered()
-        .wrap(Wrap { trim: true })
-        .render(mid, buf);
 }
 
 /// Parts of a line joined by `sep`, as many as fit `width` from the first; when some are

@@ -14,10 +14,12 @@ use cli::map_image::{FromImageArgs, cmd_map_from_image};
 use cli::merge::{MergeArgs, cmd_merge};
 use cli::new::cmd_new;
 use cli::plot::cmd_plot;
+use cli::replay::{ReplayArgs, cmd_replay};
 use cli::run::{RunArgs, cmd_check, cmd_run};
 use cli::scen::{ScenArgs, cmd_scen};
 use cli::track::{TrackArgs, cmd_track};
 use cli::tui_failure;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -91,7 +93,8 @@ enum Command {
         /// Play these keys (one per line; `wait N` lets N runner steps pass) off-screen.
         #[arg(long)]
         script: Option<PathBuf>,
-        /// Write the final screen as text here (stdout when only --script is given).
+        /// Write the final screen here: an SVG picture for a .svg file, else text (stdout
+        /// when only --script is given).
         #[arg(long)]
         screen_dump: Option<PathBuf>,
         /// Serial port of the micro:bit relay that `b` switches to (else the first found).
@@ -100,7 +103,14 @@ enum Command {
         /// Drive that link in lockstep with `amrlab emulate --lockstep`.
         #[arg(long)]
         lockstep: bool,
+        /// Record the planners' traces to show on the map (DOQL's strongest distortion,
+        /// DMMTQL's virtual target); their CPU times then include the recording.
+        #[arg(long)]
+        plan_trace: bool,
     },
+    /// Replay a recorded run of an out folder in the console: scrub its ticks, pick a
+    /// run, compare two planners' runs of the same world side by side.
+    Replay(ReplayArgs),
     /// Track the cars' marker LEDs in camera frames (a directory, or a command's raw
     /// video) and print their poses (CSV) or a summary (JSON).
     Track(TrackArgs),
@@ -195,13 +205,15 @@ fn main() -> ExitCode {
             screen_dump,
             port,
             lockstep,
-        }) => amrlab::tui::tui_command(
-            &experiment,
-            script.as_deref(),
-            screen_dump.as_deref(),
-            port.as_deref(),
+            plan_trace,
+        }) => amrlab::tui::tui_command(&amrlab::tui::TuiRequest {
+            experiment,
+            script,
+            screen_dump,
+            port,
             lockstep,
-        )
+            plan_trace,
+        })
         .map_err(tui_failure),
         Some(Command::Plot { dir, out, run }) => cmd_plot(&dir, out.as_deref(), run),
         Some(Command::Map {
@@ -216,14 +228,16 @@ fn main() -> ExitCode {
         Some(Command::Map {
             command: MapCommand::FromImage(args),
         }) => cmd_map_from_image(&args),
+        Some(Command::Replay(args)) => cmd_replay(&args),
         Some(Command::Track(args)) => cmd_track(&args),
         Some(Command::Calibrate(args)) => cmd_calibrate(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            // Messages quote input; none may flood the terminal.
-            eprintln!("error: {}", excerpt(&f.message, 4000));
+            // Messages quote input; none may flood the terminal. A stderr that is gone (the
+            // console's terminal, lost) must not turn the exit code into a panic's.
+            let _ = writeln!(std::io::stderr(), "error: {}", excerpt(&f.message, 4000));
             ExitCode::from(f.code)
         }
     }

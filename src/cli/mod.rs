@@ -11,6 +11,7 @@ pub mod new;
 pub mod outdir;
 pub mod plot;
 pub mod progress;
+pub mod replay;
 pub mod run;
 pub mod scen;
 pub mod signals;
@@ -41,7 +42,7 @@ pub fn failed(message: impl std::fmt::Display) -> Failure {
 pub fn tui_failure(e: amrlab::tui::TuiError) -> Failure {
     Failure {
         code: e.exit_code(),
-        message: e.to_string(),
+        message: amrlab_engine::text::printable_lines(&e.to_string()),
     }
 }
 

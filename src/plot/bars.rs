@@ -3,9 +3,9 @@
 //! stays inside 0..1 and is not zero-width at 0 or 1).
 
 use super::PlotError;
-use super::data::{PlannerIn, PlotData, StatIn};
+use super::data::{PlannerIn, PlotData, StatIn, SummaryIn};
 use super::figure::{Figure, centred, draw_err, font, planner_colour, short};
-use amrlab_engine::experiment::metrics::t975;
+use amrlab_engine::experiment::metrics::{Level, Metric, t975};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -52,110 +52,46 @@ impl Bar {
             symmetric: false,
         })
     }
+
+    /// The bar of metric `m` for planner `p` of results with `runs` runs per planner.
+    pub fn of_metric(p: &PlannerIn, m: &Metric, runs: u32) -> Option<Bar> {
+        match p.summary(m)? {
+            SummaryIn::Stat(s) => Bar::of_stat(&s),
+            SummaryIn::Rate(rate) => {
+                let n = match m.level {
+                    Level::Planning => runs,
+                    Level::Execution => p.execution.as_ref()?.executed,
+                };
+                Bar::of_rate(rate, n)
+            }
+        }
+    }
 }
 
-/// A metric the bar charts show.
-pub struct BarMetric {
-    /// File stem: `bars-<key>`.
-    pub key: &'static str,
-    pub title: &'static str,
-    pub unit: &'static str,
-    pub bar: fn(&PlannerIn, u32) -> Option<Bar>,
-    /// Only for experiments with an execution level / dynamic obstacles.
-    pub needs_execution: bool,
-    pub needs_dynamic: bool,
+/// Whether results of this kind have a bar figure of `m`.
+pub fn drawn(m: &Metric, executes: bool, dynamic: bool) -> bool {
+    m.figure && m.shown(dynamic) && (m.level == Level::Planning || executes)
 }
 
-/// Every metric with a chart, planning then execution.
-pub const METRICS: &[BarMetric] = &[
-    BarMetric {
-        key: "path_length",
-        title: "Path length, successful runs",
-        unit: "cells",
-        bar: |p, _| Bar::of_stat(&p.planning.path_length),
-        needs_execution: false,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "planning_time_s",
-        title: "Planning time (learning)",
-        unit: "CPU s",
-        bar: |p, _| Bar::of_stat(&p.planning.planning_time_s),
-        needs_execution: false,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "decision_time_s",
-        title: "Online decision time",
-        unit: "CPU s per decision",
-        bar: |p, _| Bar::of_stat(&p.planning.decision_time_s),
-        needs_execution: false,
-        needs_dynamic: true,
-    },
-    BarMetric {
-        key: "episodes",
-        title: "Learning episodes",
-        unit: "episodes",
-        bar: |p, _| Bar::of_stat(&p.planning.episodes),
-        needs_execution: false,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "turns",
-        title: "Turns along the path, successful runs",
-        unit: "direction changes",
-        bar: |p, _| Bar::of_stat(&p.planning.turns),
-        needs_execution: false,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "success_rate",
-        title: "Planning success rate",
-        unit: "successful runs / runs",
-        bar: |p, runs| Bar::of_rate(p.planning.success_rate, runs),
-        needs_execution: false,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "time_taken_s",
-        title: "Execution: time taken, successful executions",
-        unit: "s",
-        bar: |p, _| Bar::of_stat(&p.execution.as_ref()?.time_taken_s),
-        needs_execution: true,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "distance_m",
-        title: "Execution: distance travelled, successful executions",
-        unit: "m",
-        bar: |p, _| Bar::of_stat(&p.execution.as_ref()?.distance_m),
-        needs_execution: true,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "execution_success_rate",
-        title: "Execution success rate",
-        unit: "target reached without collision / runs",
-        bar: |p, _| {
-            let e = p.execution.as_ref()?;
-            Bar::of_rate(e.success_rate, e.executed)
-        },
-        needs_execution: true,
-        needs_dynamic: false,
-    },
-    BarMetric {
-        key: "mean_deviation_m",
-        title: "Execution: mean deviation from the planned path",
-        unit: "m",
-        bar: |p, _| Bar::of_stat(&p.execution.as_ref()?.mean_deviation_m),
-        needs_execution: true,
-        needs_dynamic: false,
-    },
-];
+/// The figure's title: the level, the metric and the runs it is over.
+fn title(m: &Metric) -> String {
+    let mut label = m.label.to_string();
+    if let Some(first) = label.get(..1) {
+        label.replace_range(..1, &first.to_lowercase());
+    }
+    let level = match m.level {
+        Level::Planning => "Planning",
+        Level::Execution => "Execution",
+    };
+    match m.over_text() {
+        Some(over) => format!("{level}: {label}, {over}"),
+        None => format!("{level}: {label}"),
+    }
+}
 
 pub struct BarsFigure<'a> {
     pub data: &'a PlotData,
-    pub metric: &'a BarMetric,
+    pub metric: &'a Metric,
 }
 
 /// The factor and unit for a metric in seconds (the word `s` in its unit): ms or µs when
@@ -232,10 +168,11 @@ impl Figure for BarsFigure<'_> {
             .results
             .planners
             .iter()
-            .map(|p| (self.metric.bar)(p, d.results.runs))
+            .map(|p| Bar::of_metric(p, self.metric, d.results.runs))
             .collect();
         // Seconds far below one read better in ms or µs.
         let (factor, unit) = time_unit(self.metric.unit, &bars);
+        let title = title(self.metric);
         let bars: Vec<Option<Bar>> = bars
             .into_iter()
             .map(|b| {
@@ -269,7 +206,7 @@ impl Figure for BarsFigure<'_> {
         };
         let n = bars.len().max(1);
         let mut chart = ChartBuilder::on(root)
-            .caption(self.metric.title, font(17.0))
+            .caption(title, font(17.0))
             .margin(14)
             .x_label_area_size(34)
             .y_label_area_size(70)

@@ -4,7 +4,9 @@
 //! pictures.
 
 use super::PlotError;
+use amrlab_engine::experiment::metrics::{Level, METRICS, Metric, Metrics};
 use amrlab_engine::experiment::report::results_files;
+use amrlab_engine::experiment::report::series::PATH_LAYERS;
 use amrlab_engine::experiment::results::Results;
 use amrlab_engine::grid::{Cell, Grid, parse_map};
 use serde::Deserialize;
@@ -18,31 +20,41 @@ pub struct StatIn {
     pub std: Option<f64>,
 }
 
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-pub struct PlanningIn {
-    pub success_rate: Option<f64>,
-    pub path_length: StatIn,
-    pub planning_time_s: StatIn,
-    pub decision_time_s: StatIn,
-    pub episodes: StatIn,
-    pub turns: StatIn,
+/// A metric's summary as `results.json` writes it: a rate, or a statistic.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum SummaryIn {
+    Stat(StatIn),
+    Rate(Option<f64>),
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct ExecutionIn {
-    pub success_rate: Option<f64>,
+    /// Runs executed: what an execution rate is a share of.
     pub executed: u32,
-    pub time_taken_s: StatIn,
-    pub distance_m: StatIn,
-    pub mean_deviation_m: StatIn,
+    /// The summaries by key (and the improvement %, which the plots do not read).
+    #[serde(flatten)]
+    pub summaries: BTreeMap<String, serde_json::Value>,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct PlannerIn {
     pub name: String,
     pub kind: String,
-    pub planning: PlanningIn,
+    /// The planning summaries by key.
+    pub planning: BTreeMap<String, serde_json::Value>,
     pub execution: Option<ExecutionIn>,
+}
+
+impl PlannerIn {
+    /// The summary of `m`; `None` when the results do not carry it.
+    pub fn summary(&self, m: &Metric) -> Option<SummaryIn> {
+        let level = match m.level {
+            Level::Planning => &self.planning,
+            Level::Execution => &self.execution.as_ref()?.summaries,
+        };
+        SummaryIn::deserialize(level.get(m.key)?).ok()
+    }
 }
 
 /// The part of `results.json` the plots need.
@@ -59,11 +71,14 @@ pub struct ResultsIn {
     pub planners: Vec<PlannerIn>,
 }
 
-/// One run's planned and travelled paths, in cells (x right, y down; cell (x, y) covers
-/// [x, x + 1) x [y, y + 1)).
+/// One run's paths, in cells (x right, y down; cell (x, y) covers [x, x + 1) x [y, y + 1)):
+/// the layers of `paths.csv`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunPaths {
-    pub planned: Vec<(f64, f64)>,
+    /// The route the planner learned, which execution drives.
+    pub learned: Vec<(f64, f64)>,
+    /// On a dynamic map, the planning level's walk among the patrols.
+    pub walked: Vec<(f64, f64)>,
     pub travelled: Vec<(f64, f64)>,
 }
 
@@ -71,6 +86,8 @@ pub struct RunPaths {
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlotData {
     pub results: ResultsIn,
+    /// The metrics the bar figures may show.
+    pub metrics: Metrics,
     pub grid: Grid,
     /// Per planner (results order): steps of each episode, per run (run order).
     pub curves: Vec<Vec<Vec<u32>>>,
@@ -103,6 +120,17 @@ fn bad(file: &str, e: impl std::fmt::Display) -> PlotError {
 impl PlotData {
     /// Parse the four files' texts (`results.json`, `curves.csv`, `paths.csv`, `map.map`).
     pub fn parse(json: &str, curves: &str, paths: &str, map: &str) -> Result<Self, PlotError> {
+        Self::parse_with(METRICS, json, curves, paths, map)
+    }
+
+    /// [`Self::parse`], for results of the metrics of `metrics`.
+    fn parse_with(
+        metrics: Metrics,
+        json: &str,
+        curves: &str,
+        paths: &str,
+        map: &str,
+    ) -> Result<Self, PlotError> {
         let results: ResultsIn = serde_json::from_str(json).map_err(|e| bad("results.json", e))?;
         let grid = parse_map(map).map_err(|e| bad("map.map", e))?;
         let index = |name: &str, file: &str| {
@@ -132,18 +160,27 @@ impl PlotData {
             let run = paths[i].entry(row.run).or_default();
             let p = (row.x_m / cs, row.y_m / cs);
             match row.layer.as_str() {
-                "planned" => run.planned.push(p),
+                "learned" => run.learned.push(p),
+                "walked" => run.walked.push(p),
                 "travelled" => run.travelled.push(p),
+                // Folders written before the learned route was kept: their one planning
+                // layer was the walk on a dynamic map, the learned route on a static one.
+                "planned" if results.dynamic => run.walked.push(p),
+                "planned" => run.learned.push(p),
                 other => {
                     return Err(bad(
                         "paths.csv",
-                        format!("layer `{other}`; expected planned or travelled"),
+                        format!(
+                            "layer `{other}`; expected one of {}",
+                            PATH_LAYERS.join(", ")
+                        ),
                     ));
                 }
             }
         }
         Ok(PlotData {
             results,
+            metrics,
             grid,
             curves,
             paths,
@@ -162,7 +199,8 @@ impl PlotData {
                 .map(|(_, t)| t.as_str())
                 .unwrap_or_default()
         };
-        Self::parse(
+        Self::parse_with(
+            results.metrics,
             text("results.json"),
             text("curves.csv"),
             text("paths.csv"),

@@ -102,14 +102,13 @@ fn figures(
         ),
     ];
     let executes = r.planners.iter().any(|p| p.execution.is_some());
-    for metric in bars::METRICS {
-        if (metric.needs_execution && !executes) || (metric.needs_dynamic && !r.dynamic) {
-            continue;
+    for &metric in data.metrics {
+        if bars::drawn(metric, executes, r.dynamic) {
+            out.push((
+                metric.figure_stem(),
+                ExperimentFigure::Bars(bars::BarsFigure { data, metric }),
+            ));
         }
-        out.push((
-            format!("bars-{}", metric.key),
-            ExperimentFigure::Bars(bars::BarsFigure { data, metric }),
-        ));
     }
     Ok(out)
 }

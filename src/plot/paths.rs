@@ -1,7 +1,8 @@
-//! Planned and travelled paths over the map, one panel per planner, for one run: the form
-//! of the paper's Tables 5 and 12 (the planned path black, the path the robot travelled
-//! red). Obstacles dark grey, patrol lines of the dynamic obstacles dashed blue, start a
-//! green dot, goal a red ring.
+//! A run's paths over the map, one panel per planner: the form of the paper's Tables 5
+//! and 12 (the learned route black, the path the robot travelled red). On a dynamic map
+//! the planning level's walk among the patrols is dashed orange, a cross where it stopped
+//! short of the goal. Obstacles dark grey, patrol lines of the dynamic obstacles dashed
+//! blue, start a green dot, goal a red ring.
 
 use super::PlotError;
 use super::data::PlotData;
@@ -21,6 +22,8 @@ pub struct PathsFigure<'a> {
 }
 
 const MARGIN: u32 = 30;
+/// The grid walk's colour.
+const WALK: RGBColor = RGBColor(230, 130, 0);
 const TITLE: u32 = 30;
 
 impl PathsFigure<'_> {
@@ -89,12 +92,29 @@ impl PathsFigure<'_> {
         if let Some(p) = paths {
             chart
                 .draw_series(LineSeries::new(
-                    p.planned.iter().copied(),
+                    p.learned.iter().copied(),
                     BLACK.stroke_width(2),
                 ))
                 .map_err(draw_err)?
-                .label("planned")
+                .label("learned route (driven)")
                 .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.stroke_width(2)));
+            if !p.walked.is_empty() {
+                let walk = ShapeStyle::from(&WALK).stroke_width(2);
+                chart
+                    .draw_series(DashedLineSeries::new(p.walked.iter().copied(), 5, 3, walk))
+                    .map_err(draw_err)?
+                    .label("grid walk (planning)")
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], walk));
+                // A walk that stops short of the goal met a patrol (or ran out of steps).
+                let goal = centre(&d.results.goal);
+                if let Some(&end) = p.walked.last().filter(|&&e| e != goal) {
+                    chart
+                        .draw_series([Cross::new(end, 6, WALK.stroke_width(3))])
+                        .map_err(draw_err)?
+                        .label("walk stopped")
+                        .legend(|(x, y)| Cross::new((x + 8, y), 5, WALK.stroke_width(2)));
+                }
+            }
             chart
                 .draw_series(LineSeries::new(
                     p.travelled.iter().copied(),

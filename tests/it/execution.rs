@@ -4,6 +4,7 @@
 //! finished.
 
 use amrlab_engine::Rng;
+use amrlab_engine::experiment::metrics::descriptor;
 use amrlab_engine::experiment::report::json;
 use amrlab_engine::experiment::results::Results;
 use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};
@@ -130,9 +131,9 @@ fn every_run_is_executed_and_a_run_without_a_plan_fails_as_no_plan() {
     assert_eq!(ql.name, "QL");
     let failed = ql.runs.iter().filter(|r| !r.planning.success).count();
     assert!(failed > 0, "QL planned every run with 40 episodes");
-    let summary = &ql.execution.as_ref().expect("executed").summary;
-    assert_eq!(summary.executed, 6);
-    assert_eq!(summary.drove as usize, 6 - failed);
+    let execution = ql.execution.as_ref().expect("executed");
+    assert_eq!(execution.executed, 6);
+    assert_eq!(execution.drove as usize, 6 - failed);
     for r in ql.runs.iter().filter(|r| !r.planning.success) {
         let why = r
             .execution
@@ -149,7 +150,8 @@ fn every_run_is_executed_and_a_run_without_a_plan_fails_as_no_plan() {
         .iter()
         .filter(|r| r.execution.as_ref().unwrap().success)
         .count();
-    assert!((summary.success_rate - ok as f64 / 6.0).abs() < 1e-12);
+    let rate = ql.mean(&descriptor::EXECUTION_SUCCESS);
+    assert!((rate - ok as f64 / 6.0).abs() < 1e-12);
 }
 
 /// A planner of this crate: straight toward the goal along the row, then the column.
@@ -220,7 +222,7 @@ fn a_planner_of_another_crate_runs_through_the_registry() {
     let l = &res.planners[0];
     assert_eq!(l.kind, "lroute");
     assert_eq!(l.params["column_first"], true);
-    assert_eq!(l.planning.success_rate, 1.0);
+    assert_eq!(l.mean(&descriptor::PLANNING_SUCCESS), 1.0);
     assert!(l.runs.iter().all(|r| r.execution.as_ref().unwrap().success));
     // The built-in loader does not know it, and says what it knows.
     let err = spec::parse(&file, toml).unwrap_err().to_string();

@@ -59,14 +59,14 @@ fn svg_structure_of_the_deterministic_figures() {
         [
             "paths-run2",
             "curves",
+            "bars-success_rate",
             "bars-path_length",
             "bars-planning_time_s",
             "bars-episodes",
             "bars-turns",
-            "bars-success_rate",
+            "bars-execution_success_rate",
             "bars-time_taken_s",
             "bars-distance_m",
-            "bars-execution_success_rate",
             "bars-mean_deviation_m"
         ]
     );

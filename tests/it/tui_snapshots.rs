@@ -7,6 +7,7 @@ use amrlab::tui::catalog::Catalog;
 use amrlab::tui::script::{self, Script};
 use amrlab::tui::view::metrics::pm;
 use amrlab::tui::{play_app, scripted_options};
+use amrlab_engine::experiment::metrics::descriptor;
 use amrlab_engine::experiment::spec::{self, Experiment};
 use std::path::Path;
 
@@ -102,14 +103,13 @@ fn assert_no_clipped_numbers(app: &App, text: &str) {
     let v = app.run().expect("run view");
     let results = v.model.results.as_ref().expect("finished runs");
     for p in &results.planners {
-        let path = pm(&p.planning.path_length, 2);
+        let path = pm(&p.stat(&descriptor::PATH_LENGTH), 2);
         assert!(
             text.contains(&path),
             "{}'s path {path} whole:\n{text}",
             p.name
         );
-        let e = p.execution.as_ref().expect("executed");
-        let time = pm(&e.summary.time_taken_s, 2);
+        let time = pm(&p.stat(&descriptor::TIME_TAKEN), 2);
         assert!(
             text.contains(&time),
             "{}'s time {time} whole:\n{text}",

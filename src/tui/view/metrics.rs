@@ -8,6 +8,7 @@
 
 use crate::tui::theme;
 use amrlab_engine::experiment::metrics::Stat;
+use amrlab_engine::experiment::metrics::descriptor::{self as m, METRICS, find};
 use amrlab_engine::experiment::paper::Level;
 use amrlab_engine::experiment::results::{PlannerResult, Results};
 use ratatui::buffer::Buffer;
@@ -219,21 +220,21 @@ impl MetricsView<'_> {
                     .map(|(_, d)| format!("{d}/{}", self.runs))
                     .collect(),
             ),
-            Col::new("ok", 7, each(&|p| pct2(p.planning.success_rate))),
-            Col::new("path", 8, each(&|p| pm(&p.planning.path_length, 2))),
-            Col::new("Δpath%", 6, each(&|p| pct(p.improvement_pct.path_length))),
+            Col::new("ok", 7, each(&|p| pct2(p.mean(&m::PLANNING_SUCCESS)))),
+            Col::new("path", 8, each(&|p| pm(&p.stat(&m::PATH_LENGTH), 2))),
+            Col::new("Δpath%", 6, each(&|p| pct(p.improvement(&m::PATH_LENGTH)))),
             Col::new(
                 "CPU",
                 5,
-                each(&|p| self.masked(pm_seconds(&p.planning.planning_time_s))),
+                each(&|p| self.masked(pm_seconds(&p.stat(&m::PLANNING_TIME)))),
             ),
-            Col::new("episodes", 4, each(&|p| pm(&p.planning.episodes, 0))),
+            Col::new("episodes", 4, each(&|p| pm(&p.stat(&m::EPISODES), 0))),
             Col::new(
                 "Δcpu%",
                 3,
-                each(&|p| self.masked(pct(p.improvement_pct.planning_time_s))),
+                each(&|p| self.masked(pct(p.improvement(&m::PLANNING_TIME)))),
             ),
-            Col::new("turns", 2, each(&|p| pm(&p.planning.turns, 1))),
+            Col::new("turns", 2, each(&|p| pm(&p.stat(&m::TURNS), 1))),
         ]
     }
 
@@ -262,23 +263,15 @@ impl MetricsView<'_> {
                 "ran",
                 5,
                 each(&|p| {
-                    let e = ex(p).summary;
+                    let e = ex(p);
                     format!("{}/{}", e.drove, e.executed)
                 }),
             ),
-            Col::new("ok", 7, each(&|p| pct2(ex(p).summary.success_rate))),
-            Col::new("time s", 8, each(&|p| pm(&ex(p).summary.time_taken_s, 2))),
-            Col::new(
-                "Δtime%",
-                6,
-                each(&|p| pct(ex(p).improvement_pct.time_taken_s)),
-            ),
-            Col::new("dist m", 4, each(&|p| pm(&ex(p).summary.distance_m, 3))),
-            Col::new(
-                "Δdist%",
-                3,
-                each(&|p| pct(ex(p).improvement_pct.distance_m)),
-            ),
+            Col::new("ok", 7, each(&|p| pct2(p.mean(&m::EXECUTION_SUCCESS)))),
+            Col::new("time s", 8, each(&|p| pm(&p.stat(&m::TIME_TAKEN), 2))),
+            Col::new("Δtime%", 6, each(&|p| pct(p.improvement(&m::TIME_TAKEN)))),
+            Col::new("dist m", 4, each(&|p| pm(&p.stat(&m::DISTANCE), 3))),
+            Col::new("Δdist%", 3, each(&|p| pct(p.improvement(&m::DISTANCE)))),
         ]
     }
 
@@ -364,24 +357,7 @@ fn pct2(v: f64) -> String {
 
 /// Our mean and improvement % for a paper key.
 fn ours(p: &PlannerResult, level: Level, key: &str) -> (f64, f64) {
-    let pl = &p.planning;
-    let imp = &p.improvement_pct;
-    match (level, key) {
-        (Level::Planning, "planning_time_s") => (pl.planning_time_s.mean, imp.planning_time_s),
-        (Level::Planning, "decision_time_s") => (pl.decision_time_s.mean, imp.decision_time_s),
-        (Level::Planning, "path_length") => (pl.path_length.mean, imp.path_length),
-        (Level::Planning, "success_rate") => (pl.success_rate, f64::NAN),
-        (Level::Execution, key) => match &p.execution {
-            Some(e) => match key {
-                "time_taken_s" => (e.summary.time_taken_s.mean, e.improvement_pct.time_taken_s),
-                "distance_px" => (e.summary.distance_px.mean, e.improvement_pct.distance_m),
-                "success_rate" => (e.summary.success_rate, f64::NAN),
-                _ => (f64::NAN, f64::NAN),
-            },
-            None => (f64::NAN, f64::NAN),
-        },
-        _ => (f64::NAN, f64::NAN),
-    }
+    find(METRICS, level, key).map_or((f64::NAN, f64::NAN), |m| (p.mean(m), p.improvement(m)))
 }
 
 pub fn render(view: &MetricsView, area: Rect, buf: &mut Buffer) {

@@ -2,8 +2,7 @@
 //! maps), then drive the plan on the experiment's robots with the planner in the loop.
 
 use super::events::{LINK_EVENT_TICKS, Observer, RunEvent, RunOptions};
-use super::metrics::PlanningRecord;
-use super::results::RunRecord;
+use super::record::{GridLevel, PlanningRecord, RunRecord};
 use super::seeds::{execution_seed, noise_seed, phase_seed, planner_seed};
 use super::spec::Experiment;
 use crate::Rng;
@@ -11,7 +10,6 @@ use crate::exec::{
     Drive, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord, execute,
     start_poses,
 };
-use crate::grid::{path_length, path_turns};
 use crate::plan::dynamic::{self, world_phases};
 use crate::plan::{Plan, Planner, TraceStep};
 use crate::robot::{Backend, BackendError, Collision, LinkStatus, MotorCommand, Observation, Pose};
@@ -100,11 +98,8 @@ pub(crate) fn run_one(
     }
     let phases = world_phases(&exp.obstacles, phase_seed(exp.seed, index));
     let mut trace = Vec::new();
-    let (planning, path) = grid_level(exp, p.as_mut(), &plan, &phases, &mut rng, opts, &mut trace);
-    let planning = PlanningRecord {
-        planning_time_s,
-        ..planning
-    };
+    let level = grid_level(exp, p.as_mut(), &plan, &phases, &mut rng, opts, &mut trace);
+    let planning = PlanningRecord::measure(&level, planning_time_s, plan.episodes);
     if opts.trace && exp.obstacles.is_empty() {
         trace = p
             .learning_trace()
@@ -141,7 +136,8 @@ pub(crate) fn run_one(
         learning_seed: seed,
         planning,
         execution,
-        path,
+        path: level.path,
+        learned: plan.path.clone(),
         episode_steps,
     };
     obs.on_event(RunEvent::RunFinished {
@@ -150,9 +146,8 @@ pub(crate) fn run_one(
     Some(record)
 }
 
-/// The planning-level record (without the learning time) and the cells walked: on a
-/// dynamic map the planner decides online among the patrols on the grid (seed sec. 3.4),
-/// and the walk is its path.
+/// The planning level: on a static map the learned route, on a dynamic map the walk on
+/// the grid among the patrols, the planner deciding online (seed sec. 3.4).
 fn grid_level(
     exp: &Experiment,
     p: &mut dyn Planner,
@@ -161,44 +156,35 @@ fn grid_level(
     rng: &mut Rng,
     opts: &RunOptions,
     trace: &mut Vec<TraceStep>,
-) -> (PlanningRecord, Vec<crate::grid::Cell>) {
-    let (success, path, collisions, failure, decision_time_s) = if exp.obstacles.is_empty() {
-        (
-            plan.success,
-            plan.path.clone(),
-            0,
-            plan.failure.clone(),
-            None,
-        )
-    } else {
-        let cells = dynamic::grid_phases(&exp.obstacles, phases);
-        let t0 = thread_cpu_s();
-        let o = dynamic::execute(
-            p,
-            &exp.world,
-            plan,
-            &exp.obstacles,
-            &cells,
-            rng,
-            opts.trace.then_some(trace),
-        );
-        let per = (thread_cpu_s() - t0) / o.decisions.len().max(1) as f64;
-        (o.success, o.path, o.collisions, o.failure, Some(per))
-    };
-    // Waits repeat a cell; they are neither distance nor a turn.
-    let mut moved = path.clone();
-    moved.dedup();
-    let record = PlanningRecord {
-        success,
-        path_length: success.then(|| path_length(&moved)),
-        planning_time_s: 0.0,
-        decision_time_s,
-        episodes: plan.episodes,
-        turns: success.then(|| path_turns(&moved)),
-        collisions,
-        failure,
-    };
-    (record, path)
+) -> GridLevel {
+    if exp.obstacles.is_empty() {
+        return GridLevel {
+            success: plan.success,
+            path: plan.path.clone(),
+            collisions: 0,
+            failure: plan.failure.clone(),
+            decision_time_s: None,
+        };
+    }
+    let cells = dynamic::grid_phases(&exp.obstacles, phases);
+    let t0 = thread_cpu_s();
+    let o = dynamic::execute(
+        p,
+        &exp.world,
+        plan,
+        &exp.obstacles,
+        &cells,
+        rng,
+        opts.trace.then_some(trace),
+    );
+    let per = (thread_cpu_s() - t0) / o.decisions.len().max(1) as f64;
+    GridLevel {
+        success: o.success,
+        path: o.path,
+        collisions: o.collisions,
+        failure: o.failure,
+        decision_time_s: Some(per),
+    }
 }
 
 /// The execution of one run.

@@ -7,6 +7,7 @@ pub mod events;
 mod job;
 pub mod metrics;
 pub mod paper;
+pub mod record;
 pub mod report;
 pub mod results;
 pub mod runner;

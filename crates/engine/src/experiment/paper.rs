@@ -20,43 +20,16 @@ use std::collections::BTreeMap;
 use std::ops::Range;
 use toml::Spanned;
 
-/// The level a metric belongs to, as in the results (`planning`, `execution`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Level {
-    Planning,
-    Execution,
-}
+pub use super::metrics::Level;
+use super::metrics::METRICS;
 
-impl Level {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Level::Planning => "planning",
-            Level::Execution => "execution",
-        }
-    }
-
-    /// The metrics a paper value can be given for at this level (results key names).
-    pub fn metrics(self) -> &'static [&'static str] {
-        match self {
-            Level::Planning => &[
-                "path_length",
-                "planning_time_s",
-                "decision_time_s",
-                "success_rate",
-                "collision_rate",
-                "episodes",
-                "turns",
-            ],
-            Level::Execution => &[
-                "time_taken_s",
-                "distance_m",
-                "distance_px",
-                "success_rate",
-                "collision_rate",
-            ],
-        }
-    }
+/// The keys a paper value can be given for at `level`: its metrics with a summary.
+fn keys(level: Level) -> Vec<&'static str> {
+    METRICS
+        .iter()
+        .filter(|m| m.level == level && m.summarised())
+        .map(|m| m.key)
+        .collect()
 }
 
 /// One reported value: the paper's table, the value, and the improvement % printed beside
@@ -164,13 +137,14 @@ impl PaperFile {
                     field: field.clone(),
                     message,
                 };
-                if !level.metrics().contains(&metric.as_str()) {
+                let known = keys(level);
+                if !known.contains(&metric.as_str()) {
                     return Err(fault(
                         m.span(),
                         format!(
                             "no {} metric is named `{metric}`; expected one of {}",
                             level.as_str(),
-                            level.metrics().join(", ")
+                            known.join(", ")
                         ),
                     ));
                 }
@@ -282,7 +256,8 @@ mod tests {
         let e = check("[paper.planning.speed]\ntable = 9\nvalues = { QL = 1.0 }\n").unwrap_err();
         assert_eq!(e.field, "paper.planning.speed");
         assert!(
-            e.message.contains("expected one of path_length"),
+            e.message
+                .contains("expected one of success_rate, path_length, planning_time_s"),
             "{}",
             e.message
         );

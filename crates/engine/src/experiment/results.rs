@@ -2,40 +2,12 @@
 //! whole experiment's results. The runner builds it, every reporter (table, CSV, JSON)
 //! formats it and the console shows it, with the same [`aggregate`] as runs finish.
 
-use super::metrics::{
-    ExecutionImprovement, ExecutionSummary, PlanningImprovement, PlanningRecord, PlanningSummary,
-};
+use super::metrics::{Improvement, Level, LevelSummary, METRICS, Metric, Metrics, Stat};
 use super::paper::PaperPlanner;
+pub use super::record::{PlanningRecord, RunRecord};
 use super::spec::Experiment;
-use crate::exec::ExecutionOutcome;
 use crate::grid::{Cell, Grid};
 use serde::Serialize;
-
-/// One planner x run. Read back from a run log (`runs.jsonl`), the skipped fields come
-/// from the log's own keys.
-#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
-pub struct RunRecord {
-    /// The planner's row in the experiment (results list planners in row order).
-    #[serde(skip)]
-    pub planner: usize,
-    /// The run number, from 1 (as every output shows it).
-    pub run: u32,
-    /// The random seed of the planner's learning in this run (from the experiment seed,
-    /// the planner's name and the run).
-    pub learning_seed: u64,
-    pub planning: PlanningRecord,
-    /// Present when the experiment has an `[execution]` table: every run is executed (a
-    /// run without a plan is a failed execution, "no plan").
-    pub execution: Option<ExecutionOutcome>,
-    /// The cells walked at planning level (the plan, or the walk among the patrols): the
-    /// black line of the paper's Tables 5 and 12. Written to `paths.csv`.
-    #[serde(skip)]
-    pub path: Vec<Cell>,
-    /// Moves made in each learning episode, in order (the learning curve). Written to
-    /// `curves.csv`.
-    #[serde(skip)]
-    pub episode_steps: Vec<u32>,
-}
 
 /// Per-planner aggregates and records.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -46,21 +18,58 @@ pub struct PlannerResult {
     pub params: serde_json::Value,
     /// What the paper reports for this planner (the experiment's `[paper]` table).
     pub paper: Option<PaperPlanner>,
-    pub planning: PlanningSummary,
+    pub planning: LevelSummary,
     /// Improvement % against the reference planner (paper Tables 7, 9, 14, 16).
-    pub improvement_pct: PlanningImprovement,
+    pub improvement_pct: Improvement,
     /// Present when the experiment executes (paper Tables 6, 8, 10, 13, 15, 17).
     pub execution: Option<ExecutionResult>,
     /// This planner's runs, in run order.
     pub runs: Vec<RunRecord>,
 }
 
+impl PlannerResult {
+    /// The level's summaries; `None` for an execution level the experiment has not.
+    pub fn level(&self, level: Level) -> Option<&LevelSummary> {
+        match level {
+            Level::Planning => Some(&self.planning),
+            Level::Execution => self.execution.as_ref().map(|e| &e.summary),
+        }
+    }
+
+    /// The metric's statistic (one with no value when it has none).
+    pub fn stat(&self, m: &Metric) -> Stat {
+        self.level(m.level)
+            .map_or_else(|| Stat::of([]), |l| l.stat(m))
+    }
+
+    /// The metric's rate, or its mean; NaN when it has none.
+    pub fn mean(&self, m: &Metric) -> f64 {
+        self.level(m.level).map_or(f64::NAN, |l| l.mean(m))
+    }
+
+    /// The metric's improvement % against the reference; NaN when it has none.
+    pub fn improvement(&self, m: &Metric) -> f64 {
+        match m.level {
+            Level::Planning => self.improvement_pct.get(m),
+            Level::Execution => self
+                .execution
+                .as_ref()
+                .map_or(f64::NAN, |e| e.improvement_pct.get(m)),
+        }
+    }
+}
+
 /// Per-planner aggregates of the execution level.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ExecutionResult {
+    /// Executions counted: every run (a learned route that does not reach the goal is a
+    /// failed execution).
+    pub executed: u32,
+    /// Runs whose robots drove (the learned route reached the goal, and the link held).
+    pub drove: u32,
     #[serde(flatten)]
-    pub summary: ExecutionSummary,
-    pub improvement_pct: ExecutionImprovement,
+    pub summary: LevelSummary,
+    pub improvement_pct: Improvement,
 }
 
 /// The map of an experiment, as the results name it.
@@ -78,6 +87,9 @@ pub struct MapInfo {
 /// and seed give the same files.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Results {
+    /// The metrics every report of these results shows ([`METRICS`], or a caller's own).
+    #[serde(skip)]
+    pub metrics: Metrics,
     /// The amrlab version that produced the results.
     pub amrlab_version: String,
     pub experiment: String,
@@ -126,7 +138,17 @@ impl Results {
 
 /// Fold per-run records into per-planner summaries (also used by the console as runs
 /// finish, so its live table and the final report are computed the same way).
-pub fn aggregate(exp: &Experiment, mut records: Vec<RunRecord>, complete: bool) -> Results {
+pub fn aggregate(exp: &Experiment, records: Vec<RunRecord>, complete: bool) -> Results {
+    aggregate_with(METRICS, exp, records, complete)
+}
+
+/// [`aggregate`] over the metrics of `metrics`.
+pub fn aggregate_with(
+    metrics: Metrics,
+    exp: &Experiment,
+    mut records: Vec<RunRecord>,
+    complete: bool,
+) -> Results {
     records.sort_by_key(|r| (r.planner, r.run));
     let mut by_planner: Vec<Vec<RunRecord>> = vec![Vec::new(); exp.planners.len()];
     for r in records {
@@ -134,18 +156,17 @@ pub fn aggregate(exp: &Experiment, mut records: Vec<RunRecord>, complete: bool) 
             v.push(r);
         }
     }
-    let summaries: Vec<PlanningSummary> = by_planner
+    let summary = |runs: &[RunRecord], level| {
+        LevelSummary::of(metrics, level, &runs.iter().collect::<Vec<_>>())
+    };
+    let planning: Vec<LevelSummary> = by_planner
         .iter()
-        .map(|runs| PlanningSummary::of(&runs.iter().map(|r| &r.planning).collect::<Vec<_>>()))
+        .map(|runs| summary(runs, Level::Planning))
         .collect();
-    let executions: Option<Vec<ExecutionSummary>> = exp.execution.as_ref().map(|_| {
+    let executions: Option<Vec<LevelSummary>> = exp.execution.as_ref().map(|_| {
         by_planner
             .iter()
-            .map(|runs| {
-                let mine: Vec<&ExecutionOutcome> =
-                    runs.iter().filter_map(|r| r.execution.as_ref()).collect();
-                ExecutionSummary::of(&mine)
-            })
+            .map(|runs| summary(runs, Level::Execution))
             .collect()
     });
     let (sim, wall) = by_planner
@@ -172,17 +193,23 @@ pub fn aggregate(exp: &Experiment, mut records: Vec<RunRecord>, complete: bool) 
                 .paper
                 .as_ref()
                 .and_then(|p| p.planners.get(&spec.name).cloned()),
-            planning: summaries[i].clone(),
-            improvement_pct: PlanningImprovement::of(&summaries[i], &summaries[reference]),
-            execution: executions.as_ref().map(|e| ExecutionResult {
-                summary: e[i].clone(),
-                improvement_pct: ExecutionImprovement::of(&e[i], &e[reference]),
+            planning: planning[i].clone(),
+            improvement_pct: Improvement::of(&planning[i], &planning[reference]),
+            execution: executions.as_ref().map(|e| {
+                let executed: Vec<_> = runs.iter().filter_map(|r| r.execution.as_ref()).collect();
+                ExecutionResult {
+                    executed: executed.len() as u32,
+                    drove: executed.iter().filter(|e| e.drove()).count() as u32,
+                    summary: e[i].clone(),
+                    improvement_pct: Improvement::of(&e[i], &e[reference]),
+                }
             }),
             runs,
         })
         .collect();
     let grid = &exp.world.grid;
     Results {
+        metrics,
         amrlab_version: env!("CARGO_PKG_VERSION").to_string(),
         experiment: exp.name.clone(),
         experiment_sha256: exp.sha256.clone(),

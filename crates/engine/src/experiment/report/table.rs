@@ -4,8 +4,9 @@
 //! its printed improvement beside ours. Columns are as wide as their widest entry, so no
 //! number is ever cut; a value no run measured reads `n/a`.
 
-use crate::experiment::metrics::Stat;
-use crate::experiment::paper::{Level, PaperValue};
+use crate::experiment::metrics::descriptor::Fold;
+use crate::experiment::metrics::{Level, Metric};
+use crate::experiment::paper::PaperValue;
 use crate::experiment::results::{PlannerResult, Results};
 use std::fmt::Write;
 
@@ -45,56 +46,38 @@ fn render(out: &mut String, header: &[String], rows: &[Vec<String>]) {
     out.push('\n');
 }
 
-/// A planner's summary of a metric and its improvement %, if the metric has the level.
-type StatOf<'a> = &'a dyn Fn(&PlannerResult) -> Option<(Stat, Option<f64>)>;
-
-/// One metric's table: what it measures and where its numbers come from.
-struct Metric<'a> {
-    title: &'a str,
-    unit: &'a str,
-    level: Level,
-    /// The results key (also the `[paper]` key).
-    key: &'a str,
-    /// The paper's table of the same form, cited when the experiment carries no values.
-    cf_table: Option<u32>,
-    decimals: usize,
-    stat: StatOf<'a>,
-}
-
 fn title_line(out: &mut String, res: &Results, m: &Metric) {
-    let table = m
-        .level_table(res)
+    let table = level_table(res, m)
         .map(|t| format!("  [paper Table {t}]"))
         .unwrap_or_default();
-    let _ = writeln!(out, "{} ({}){table}", m.title, m.unit);
+    let unit = m.unit_text();
+    if unit.is_empty() {
+        let _ = writeln!(out, "{}{table}", m.label);
+    } else {
+        let _ = writeln!(out, "{} ({unit}){table}", m.label);
+    }
 }
 
-impl Metric<'_> {
-    fn paper(&self, p: &PlannerResult) -> Option<PaperValue> {
-        p.paper.as_ref()?.get(self.level, self.key)
-    }
+fn paper(p: &PlannerResult, m: &Metric) -> Option<PaperValue> {
+    p.paper.as_ref()?.get(m.level, m.key)
+}
 
-    fn level_table(&self, res: &Results) -> Option<u32> {
-        res.planners
-            .iter()
-            .find_map(|p| self.paper(p))
-            .map(|v| v.table)
-            .or(self.cf_table)
-    }
+/// The paper's table the values come from, else the one of the same form.
+fn level_table(res: &Results, m: &Metric) -> Option<u32> {
+    res.planners
+        .iter()
+        .find_map(|p| paper(p, m))
+        .map(|v| v.table)
+        .or(m.paper_table(res.dynamic))
 }
 
 fn stat_table(out: &mut String, res: &Results, m: &Metric) {
-    let with_paper = res.planners.iter().any(|p| m.paper(p).is_some());
-    // Deviation and clearance have no better side, so no improvement column.
-    let with_imp = res
-        .planners
-        .iter()
-        .any(|p| (m.stat)(p).is_some_and(|(_, imp)| imp.is_some()));
+    let with_paper = res.planners.iter().any(|p| paper(p, m).is_some());
     title_line(out, res, m);
     let mut header: Vec<String> = ["Algorithm", "mean", "std", "min", "max"]
         .map(String::from)
         .to_vec();
-    if with_imp {
+    if m.improvement {
         header.push("Improvement (%)".into());
     }
     if with_paper {
@@ -105,7 +88,7 @@ fn stat_table(out: &mut String, res: &Results, m: &Metric) {
         .planners
         .iter()
         .map(|p| {
-            let (s, imp) = (m.stat)(p).unwrap_or((Stat::of([]), None));
+            let s = p.stat(m);
             let mut row = vec![
                 p.name.clone(),
                 num(s.mean, m.decimals),
@@ -113,11 +96,11 @@ fn stat_table(out: &mut String, res: &Results, m: &Metric) {
                 num(s.min, m.decimals),
                 num(s.max, m.decimals),
             ];
-            if with_imp {
-                row.push(imp.map_or_else(na, |v| num(v, 2)));
+            if m.improvement {
+                row.push(num(p.improvement(m), 2));
             }
             if with_paper {
-                let v = m.paper(p);
+                let v = paper(p, m);
                 row.push(v.map_or_else(na, |v| num(v.value, m.decimals)));
                 row.push(
                     v.and_then(|v| v.improvement_pct)
@@ -130,30 +113,45 @@ fn stat_table(out: &mut String, res: &Results, m: &Metric) {
     render(out, &header, &rows);
 }
 
-/// The success-rate table (the paper's Tables 10, 11, 17, 18): the rate, the collision
-/// rate on dynamic maps, how many runs were executed, and the paper's rate.
-fn rate_table(
-    out: &mut String,
-    res: &Results,
-    m: &Metric,
-    rates: &dyn Fn(&PlannerResult) -> Vec<String>,
-    extra: &[&str],
-) {
-    let with_paper = res.planners.iter().any(|p| m.paper(p).is_some());
-    title_line(out, res, m);
-    let mut header: Vec<String> = vec!["Algorithm".into(), "Success rate".into()];
-    header.extend(extra.iter().map(|s| s.to_string()));
-    if with_paper {
-        header.push("Paper".into());
+/// A level's rates in one table (the paper's Tables 10, 11, 17, 18): each rate, how many
+/// runs drove at execution level, and the paper's rates. Titled by the first rate.
+fn rate_table(out: &mut String, res: &Results, level: Level, rates: &[&Metric]) {
+    let Some(first) = rates.first() else {
+        return;
+    };
+    title_line(out, res, first);
+    let papered: Vec<&&Metric> = rates
+        .iter()
+        .filter(|m| res.planners.iter().any(|p| paper(p, m).is_some()))
+        .collect();
+    let executed = level == Level::Execution;
+    let mut header: Vec<String> = vec!["Algorithm".into()];
+    header.extend(rates.iter().map(|m| m.label.to_string()));
+    if executed {
+        header.push("Executed".into());
+    }
+    for m in &papered {
+        header.push(if papered.len() == 1 {
+            "Paper".into()
+        } else {
+            format!("Paper {}", m.label.to_lowercase())
+        });
     }
     let rows: Vec<Vec<String>> = res
         .planners
         .iter()
         .map(|p| {
             let mut row = vec![p.name.clone()];
-            row.extend(rates(p));
-            if with_paper {
-                row.push(m.paper(p).map_or_else(|| "n/a".into(), |v| num(v.value, 2)));
+            row.extend(rates.iter().map(|m| num(p.mean(m), 2)));
+            if executed {
+                row.push(
+                    p.execution
+                        .as_ref()
+                        .map_or_else(|| "n/a".into(), |e| format!("{}/{}", e.drove, e.executed)),
+                );
+            }
+            for m in &papered {
+                row.push(paper(p, m).map_or_else(|| "n/a".into(), |v| num(v.value, 2)));
             }
             row
         })
@@ -187,258 +185,45 @@ pub fn to_string(res: &Results) -> String {
         let _ = writeln!(out, "Paper values: {source}");
     }
     out.push('\n');
-    planning_tables(&mut out, res);
+    level_tables(&mut out, res, Level::Planning);
     if res.planners.iter().any(|p| p.execution.is_some()) {
-        execution_tables(&mut out, res);
+        let _ = writeln!(out, "Execution on robots (the paper's real-world level)\n");
+        level_tables(&mut out, res, Level::Execution);
+        if let Some(x) = res.execution_time_per_wall_time {
+            let _ = writeln!(
+                out,
+                "Execution ran at {x:.0}x real time (backend seconds per wall second)\n"
+            );
+        }
     }
     failures(&mut out, res);
     out
 }
 
-fn planning_tables(out: &mut String, res: &Results) {
-    let cf = |stat: u32, dynamic: u32| Some(if res.dynamic { dynamic } else { stat });
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Planning time",
-            unit: "CPU s of learning",
-            level: Level::Planning,
-            key: "planning_time_s",
-            cf_table: cf(7, 14),
-            decimals: 6,
-            stat: &|p| {
-                Some((
-                    p.planning.planning_time_s,
-                    Some(p.improvement_pct.planning_time_s),
-                ))
-            },
-        },
-    );
-    if res.dynamic {
-        // The paper's Table 14 times its "simulated environment" without saying whether
-        // learning or the online decisions; both are shown (docs/algorithms.md).
-        stat_table(
-            out,
-            res,
-            &Metric {
-                title: "Online decision time",
-                unit: "CPU s per decision among the patrols",
-                level: Level::Planning,
-                key: "decision_time_s",
-                cf_table: Some(14),
-                decimals: 7,
-                stat: &|p| {
-                    Some((
-                        p.planning.decision_time_s,
-                        Some(p.improvement_pct.decision_time_s),
-                    ))
-                },
-            },
-        );
-    }
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Path length",
-            unit: "cells, successful runs",
-            level: Level::Planning,
-            key: "path_length",
-            cf_table: cf(9, 16),
-            decimals: 3,
-            stat: &|p| Some((p.planning.path_length, Some(p.improvement_pct.path_length))),
-        },
-    );
-    let success = Metric {
-        title: "Success rate",
-        unit: "successful runs / runs, Eq. 6",
-        level: Level::Planning,
-        key: "success_rate",
-        cf_table: cf(11, 18),
-        decimals: 2,
-        stat: &|_| None,
-    };
-    let dynamic = res.dynamic;
-    rate_table(
-        out,
-        res,
-        &success,
-        &|p| {
-            let mut v = vec![num(p.planning.success_rate, 2)];
-            if dynamic {
-                v.push(num(p.planning.collision_rate, 2));
+/// The tables of one level, in the descriptor table's order: a table per statistic, the rates
+/// together where the first of them stands.
+fn level_tables(out: &mut String, res: &Results, level: Level) {
+    let shown: Vec<&Metric> = res
+        .metrics
+        .iter()
+        .copied()
+        .filter(|m| m.level == level && m.shown(res.dynamic))
+        .collect();
+    let rates: Vec<&Metric> = shown
+        .iter()
+        .copied()
+        .filter(|m| m.fold == Fold::Rate)
+        .collect();
+    let mut rates_shown = false;
+    for m in &shown {
+        match m.fold {
+            Fold::Rate if !rates_shown => {
+                rate_table(out, res, level, &rates);
+                rates_shown = true;
             }
-            v
-        },
-        if dynamic { &["Collision rate"] } else { &[] },
-    );
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Episodes",
-            unit: "learning episodes",
-            level: Level::Planning,
-            key: "episodes",
-            cf_table: None,
-            decimals: 1,
-            stat: &|p| Some((p.planning.episodes, Some(p.improvement_pct.episodes))),
-        },
-    );
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Turns",
-            unit: "direction changes, successful runs",
-            level: Level::Planning,
-            key: "turns",
-            cf_table: None,
-            decimals: 1,
-            stat: &|p| Some((p.planning.turns, Some(p.improvement_pct.turns))),
-        },
-    );
-}
-
-/// The execution tables in the form of the paper's Tables 6, 8, 10 (static) and 13, 15,
-/// 17 (dynamic), then deviation and clearance.
-fn execution_tables(out: &mut String, res: &Results) {
-    let cf = |stat: u32, dynamic: u32| Some(if res.dynamic { dynamic } else { stat });
-    let _ = writeln!(out, "Execution on robots (the paper's real-world level)\n");
-    let exec_stat = |p: &PlannerResult, f: fn(&PlannerResult) -> (Stat, Option<f64>)| {
-        p.execution.as_ref().map(|_| f(p))
-    };
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Time taken",
-            unit: "s, successful executions",
-            level: Level::Execution,
-            key: "time_taken_s",
-            cf_table: cf(6, 13),
-            decimals: 3,
-            stat: &|p| {
-                exec_stat(p, |p| {
-                    let e = p.execution.as_ref().expect("checked by exec_stat");
-                    (e.summary.time_taken_s, Some(e.improvement_pct.time_taken_s))
-                })
-            },
-        },
-    );
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Distance travelled",
-            unit: "m, successful executions",
-            level: Level::Execution,
-            key: "distance_m",
-            cf_table: None,
-            decimals: 4,
-            stat: &|p| {
-                exec_stat(p, |p| {
-                    let e = p.execution.as_ref().expect("checked by exec_stat");
-                    (e.summary.distance_m, Some(e.improvement_pct.distance_m))
-                })
-            },
-        },
-    );
-    stat_table(
-        out,
-        res,
-        &Metric {
-            title: "Distance travelled",
-            unit: "image px, the paper's units",
-            level: Level::Execution,
-            key: "distance_px",
-            cf_table: cf(8, 15),
-            decimals: 1,
-            stat: &|p| {
-                exec_stat(p, |p| {
-                    let e = p.execution.as_ref().expect("checked by exec_stat");
-                    (e.summary.distance_px, Some(e.improvement_pct.distance_m))
-                })
-            },
-        },
-    );
-    let success = Metric {
-        title: "Success rate",
-        unit: "target reached, no collision; of all runs",
-        level: Level::Execution,
-        key: "success_rate",
-        cf_table: cf(10, 17),
-        decimals: 2,
-        stat: &|_| None,
-    };
-    rate_table(
-        out,
-        res,
-        &success,
-        &|p| match &p.execution {
-            Some(e) => vec![
-                num(e.summary.success_rate, 2),
-                num(e.summary.collision_rate, 2),
-                format!("{}/{}", e.summary.drove, e.summary.executed),
-            ],
-            None => vec!["n/a".into(), "n/a".into(), "n/a".into()],
-        },
-        &["Collision rate", "Executed"],
-    );
-    let plain = |title: &'static str, unit: &'static str, f: fn(&PlannerResult) -> Stat| {
-        let stat = move |p: &PlannerResult| p.execution.as_ref().map(|_| (f(p), None));
-        (title, unit, stat)
-    };
-    let mut extra = vec![
-        plain("Mean deviation from the planned path", "m", |p| {
-            p.execution
-                .as_ref()
-                .expect("checked")
-                .summary
-                .mean_deviation_m
-        }),
-        plain("Max deviation from the planned path", "m", |p| {
-            p.execution
-                .as_ref()
-                .expect("checked")
-                .summary
-                .max_deviation_m
-        }),
-    ];
-    if res.dynamic {
-        extra.push(plain(
-            "Minimum clearance to a dynamic obstacle",
-            "m, disc to disc",
-            |p| {
-                p.execution
-                    .as_ref()
-                    .expect("checked")
-                    .summary
-                    .min_clearance_m
-            },
-        ));
-    }
-    for (title, unit, stat) in &extra {
-        stat_table(
-            out,
-            res,
-            &Metric {
-                title,
-                unit,
-                level: Level::Execution,
-                key: "",
-                cf_table: None,
-                decimals: 4,
-                stat,
-            },
-        );
-    }
-    if let Some(x) = res.execution_time_per_wall_time {
-        let _ = writeln!(
-            out,
-            "Execution ran at {x:.0}x real time (backend seconds per wall second)\n"
-        );
+            Fold::Stat(_) => stat_table(out, res, m),
+            _ => {}
+        }
     }
 }
 

@@ -5,10 +5,10 @@
 //! its records alone, so a resumed or merged run writes exactly what the records say.
 //!
 //! A record is kept in full: the results files' own fields, plus the planner's name, the
-//! walked cells, the learning curve, the travelled trajectory and the execution's failure
-//! as data (the files show it as a sentence).
+//! planning level's cells, the learned route, the learning curve, the travelled trajectory
+//! and the execution's failure as data (the files show it as a sentence).
 
-use super::super::results::RunRecord;
+use super::super::record::RunRecord;
 use crate::exec::FailureReason;
 use crate::grid::Cell;
 use crate::robot::Collision;
@@ -128,6 +128,9 @@ struct Line {
     planner: String,
     run: u32,
     path: Vec<[i32; 2]>,
+    /// The learned route (logs written before it was kept have none).
+    #[serde(default)]
+    learned: Vec<[i32; 2]>,
     episode_steps: Vec<u32>,
     trajectory_m: Vec<[f64; 2]>,
     failure: Option<Failure>,
@@ -237,11 +240,9 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
         let mut record = line.record;
         record.planner = planner;
         record.run = line.run;
-        record.path = line
-            .path
-            .into_iter()
-            .map(|[x, y]| Cell::new(x, y))
-            .collect();
+        let cells = |c: Vec<[i32; 2]>| c.into_iter().map(|[x, y]| Cell::new(x, y)).collect();
+        record.path = cells(line.path);
+        record.learned = cells(line.learned);
         record.episode_steps = line.episode_steps;
         if let Some(e) = record.execution.as_mut() {
             e.failure = line.failure.map(FailureReason::from);
@@ -277,6 +278,7 @@ fn line_text(planners: &[String], experiment_seed: u64, record: &RunRecord) -> i
         planner: planners[record.planner].clone(),
         run: record.run,
         path: record.path.iter().map(|c| [c.x, c.y]).collect(),
+        learned: record.learned.iter().map(|c| [c.x, c.y]).collect(),
         episode_steps: record.episode_steps.clone(),
         trajectory_m: record
             .execution
@@ -352,7 +354,7 @@ impl RunLog {
 mod tests {
     use super::*;
     use crate::exec::ExecutionOutcome;
-    use crate::experiment::metrics::PlanningRecord;
+    use crate::experiment::record::PlanningRecord;
     use crate::robot::Contact;
 
     fn record(planner: usize, run: u32, x: f64) -> RunRecord {
@@ -381,6 +383,7 @@ mod tests {
             },
             execution: Some(execution),
             path: vec![Cell::new(0, 0), Cell::new(1, 1)],
+            learned: vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1)],
         }
     }
 

@@ -1,0 +1,525 @@
+//! The metric descriptors: every per-run value of the results, described once. The CSV
+//! writer, the tables, `results.json`'s summaries, the `[paper]` keys, the bar figures and
+//! `docs/metrics.md` all read [`METRICS`]; none of them names a metric of its own.
+
+use crate::experiment::record::RunRecord;
+
+/// The level a metric belongs to, as in the results (`planning`, `execution`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Level {
+    Planning,
+    Execution,
+}
+
+impl Level {
+    pub const ALL: [Level; 2] = [Level::Planning, Level::Execution];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Level::Planning => "planning",
+            Level::Execution => "execution",
+        }
+    }
+}
+
+/// How a per-run value is written in `results.csv`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// `true` / `false` (the value is 1 or 0).
+    Flag,
+    /// A whole number.
+    Count,
+    /// A real number, in full precision.
+    Real,
+}
+
+/// The runs a statistic is taken over. A metric that is only measured on some runs says so
+/// here, and every table and figure title says it too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Over {
+    /// Every run of the level that has a value.
+    All,
+    /// The runs that succeeded at the metric's own level (a failed walk has no path to
+    /// the goal, a failed execution stopped early).
+    Successful,
+    /// The executions whose robots drove (at least one control tick).
+    Drove,
+}
+
+/// How the runs' values fold into a planner's summary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fold {
+    /// The share of the level's runs whose value is not 0, over every run of the level
+    /// (success, collision): one number in 0..=1.
+    Rate,
+    /// Count, mean, sample std, min and max over the runs [`Over`] names.
+    Stat(Over),
+    /// No summary: a per-run value of `results.csv` only (a diagnostic).
+    PerRun,
+}
+
+/// Which way a metric is better.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Better {
+    Lower,
+    Higher,
+    /// Neither: a description, not a score (how far the robot strayed from its route).
+    Neither,
+}
+
+/// One metric: what it is called in every output, how it is read from a run record, and
+/// how its runs fold into a summary.
+#[derive(Debug, Clone, Copy)]
+pub struct Metric {
+    pub level: Level,
+    /// The `results.csv` column, unique over both levels.
+    pub column: &'static str,
+    /// The summary's key in `results.json` and the `[paper]` key, unique within the level.
+    pub key: &'static str,
+    /// The table and figure title.
+    pub label: &'static str,
+    /// The unit, or what the value counts.
+    pub unit: &'static str,
+    /// What the value means, for docs/metrics.md.
+    pub doc: &'static str,
+    pub kind: Kind,
+    pub fold: Fold,
+    pub better: Better,
+    /// Whether the tables and `results.json` give its improvement % against the reference.
+    pub improvement: bool,
+    /// Decimals in the tables.
+    pub decimals: usize,
+    /// Shown in the tables and figures only for maps with dynamic obstacles (the files
+    /// always carry it).
+    pub dynamic_only: bool,
+    /// Whether `amrlab plot` draws it as a bar figure.
+    pub figure: bool,
+    /// The paper's table of the same form, on a static and on a dynamic map.
+    pub paper_tables: Option<(u32, u32)>,
+    /// The run's value; `None` when the run did not measure it.
+    pub read: fn(&RunRecord) -> Option<f64>,
+}
+
+/// Two descriptors are the same metric when they name the same column.
+impl PartialEq for Metric {
+    fn eq(&self, other: &Self) -> bool {
+        self.column == other.column
+    }
+}
+
+impl Metric {
+    /// A metric with the defaults: its key is its column, no better side, no improvement,
+    /// 4 decimals, on every map, no figure, no paper table, no doc line.
+    pub const fn new(
+        level: Level,
+        column: &'static str,
+        kind: Kind,
+        fold: Fold,
+        read: fn(&RunRecord) -> Option<f64>,
+    ) -> Metric {
+        Metric {
+            level,
+            column,
+            key: column,
+            label: column,
+            unit: "",
+            doc: "",
+            kind,
+            fold,
+            better: Better::Neither,
+            improvement: false,
+            decimals: 4,
+            dynamic_only: false,
+            figure: false,
+            paper_tables: None,
+            read,
+        }
+    }
+
+    /// The summary's key, when it is not the column (`success_rate` of
+    /// `planning_success`).
+    pub const fn key(self, key: &'static str) -> Metric {
+        Metric { key, ..self }
+    }
+
+    pub const fn label(self, label: &'static str, unit: &'static str) -> Metric {
+        Metric {
+            label,
+            unit,
+            ..self
+        }
+    }
+
+    pub const fn doc(self, doc: &'static str) -> Metric {
+        Metric { doc, ..self }
+    }
+
+    pub const fn decimals(self, decimals: usize) -> Metric {
+        Metric { decimals, ..self }
+    }
+
+    /// Lower is better, with an improvement % (the paper's form).
+    pub const fn lower_better(self) -> Metric {
+        Metric {
+            better: Better::Lower,
+            improvement: true,
+            ..self
+        }
+    }
+
+    /// Higher is better; no improvement % (a rate's difference says it plainly).
+    pub const fn higher_better(self) -> Metric {
+        Metric {
+            better: Better::Higher,
+            ..self
+        }
+    }
+
+    pub const fn dynamic_only(self) -> Metric {
+        Metric {
+            dynamic_only: true,
+            ..self
+        }
+    }
+
+    pub const fn figure(self) -> Metric {
+        Metric {
+            figure: true,
+            ..self
+        }
+    }
+
+    pub const fn paper_tables(self, static_map: u32, dynamic_map: u32) -> Metric {
+        Metric {
+            paper_tables: Some((static_map, dynamic_map)),
+            ..self
+        }
+    }
+
+    /// Whether it has a summary (in the tables, `results.json` and the figures).
+    pub fn summarised(&self) -> bool {
+        self.fold != Fold::PerRun
+    }
+
+    /// Whether an experiment shows it (a dynamic-only metric needs patrols).
+    pub fn shown(&self, dynamic: bool) -> bool {
+        self.summarised() && (dynamic || !self.dynamic_only)
+    }
+
+    /// The runs its statistic is over, in words (`successful runs`); `None` for all runs.
+    pub fn over_text(&self) -> Option<&'static str> {
+        match (self.fold, self.level) {
+            (Fold::Stat(Over::Successful), Level::Planning) => Some("successful runs"),
+            (Fold::Stat(Over::Successful), Level::Execution) => Some("successful executions"),
+            (Fold::Stat(Over::Drove), _) => Some("executions that drove"),
+            _ => None,
+        }
+    }
+
+    /// The unit and the runs it is over: `cells, successful runs`.
+    pub fn unit_text(&self) -> String {
+        match self.over_text() {
+            Some(over) if self.unit.is_empty() => over.to_string(),
+            Some(over) => format!("{}, {over}", self.unit),
+            None => self.unit.to_string(),
+        }
+    }
+
+    /// The paper's table of the same form, for a static or a dynamic map.
+    pub fn paper_table(&self, dynamic: bool) -> Option<u32> {
+        self.paper_tables.map(|(s, d)| if dynamic { d } else { s })
+    }
+
+    /// The file stem of its bar figure: `bars-<key>`, with the level in front when the
+    /// other level has a metric of the same key (`bars-execution_success_rate`).
+    pub fn figure_stem(&self) -> String {
+        let shared = METRICS
+            .iter()
+            .any(|m| m.level != self.level && m.key == self.key && m.level == Level::Planning);
+        if shared {
+            format!("bars-{}_{}", self.level.as_str(), self.key)
+        } else {
+            format!("bars-{}", self.key)
+        }
+    }
+}
+
+/// A set of metrics every report of one [`Results`](crate::experiment::results::Results)
+/// reads: [`METRICS`], or a caller's own (the descriptor table with a metric of theirs added).
+pub type Metrics = &'static [&'static Metric];
+
+fn flag(b: bool) -> Option<f64> {
+    Some(f64::from(u8::from(b)))
+}
+
+fn count(n: impl Into<f64>) -> Option<f64> {
+    Some(n.into())
+}
+
+use Fold::{PerRun, Rate, Stat};
+use Kind::{Count, Flag, Real};
+use Level::{Execution, Planning};
+use Over::{All, Drove, Successful};
+
+pub const PLANNING_SUCCESS: Metric = Metric::new(Planning, "planning_success", Flag, Rate, |r| {
+    flag(r.planning.success)
+})
+.key("success_rate")
+.label("Success rate", "successful runs / runs, Eq. 6")
+.doc(
+    "reached the goal with no collision (Eq. 6): the learned route on a static map, \
+     the grid walk among the patrols on a dynamic one",
+)
+.higher_better()
+.decimals(2)
+.figure()
+.paper_tables(11, 18);
+
+pub const PATH_LENGTH: Metric = Metric::new(Planning, "path_length", Real, Stat(Successful), |r| {
+    r.planning.path_length
+})
+.label("Path length", "cells")
+.doc(
+    "Eq. 5 over the planning path (1 a straight move, sqrt 2 a diagonal one): the \
+     learned route, or on a dynamic map the walk",
+)
+.lower_better()
+.decimals(3)
+.figure()
+.paper_tables(9, 16);
+
+pub const PLANNING_TIME: Metric = Metric::new(Planning, "planning_time_s", Real, Stat(All), |r| {
+    Some(r.planning.planning_time_s)
+})
+.label("Planning time", "CPU s of learning")
+.doc("CPU time of learning")
+.lower_better()
+.decimals(6)
+.figure()
+.paper_tables(7, 14);
+
+pub const DECISION_TIME: Metric = Metric::new(Planning, "decision_time_s", Real, Stat(All), |r| {
+    r.planning.decision_time_s
+})
+.label(
+    "Online decision time",
+    "CPU s per decision among the patrols",
+)
+.doc(
+    "mean CPU time of one online decision of the grid walk among the patrols \
+     (dynamic maps; the paper's Table 14 does not say whether it times this or \
+     learning)",
+)
+.lower_better()
+.decimals(7)
+.dynamic_only()
+.figure()
+.paper_tables(14, 14);
+
+pub const EPISODES: Metric = Metric::new(Planning, "episodes", Count, Stat(All), |r| {
+    count(r.planning.episodes)
+})
+.label("Episodes", "learning episodes")
+.doc("learning episodes (0 for A*)")
+.lower_better()
+.decimals(1)
+.figure();
+
+pub const TURNS: Metric = Metric::new(Planning, "turns", Count, Stat(Successful), |r| {
+    r.planning.turns.map(f64::from)
+})
+.label("Turns", "direction changes")
+.doc("direction changes along the planning path")
+.lower_better()
+.decimals(1)
+.figure();
+
+pub const PLANNING_COLLISIONS: Metric =
+    Metric::new(Planning, "planning_collisions", Count, Rate, |r| {
+        count(r.planning.collisions)
+    })
+    .key("collision_rate")
+    .label("Collision rate", "runs whose walk met a patrol / runs")
+    .doc(
+        "collisions of the grid walk with a patrol (0 or 1: a collision ends the walk); \
+     the rate is the runs with one / runs",
+    )
+    .decimals(2)
+    .dynamic_only();
+
+pub const EXECUTION_SUCCESS: Metric =
+    Metric::new(Execution, "execution_success", Flag, Rate, |r| {
+        flag(r.execution.as_ref()?.success)
+    })
+    .key("success_rate")
+    .label("Success rate", "target reached, no collision; of all runs")
+    .doc(
+        "the robot reached the target area with no collision within the time limit, \
+     driving the learned route; a learned route that does not reach the goal is a \
+     failed execution (`no plan`)",
+    )
+    .higher_better()
+    .decimals(2)
+    .figure()
+    .paper_tables(10, 17);
+
+pub const TIME_TAKEN: Metric =
+    Metric::new(Execution, "time_taken_s", Real, Stat(Successful), |r| {
+        r.execution.as_ref()?.time_taken_s
+    })
+    .label("Time taken", "s")
+    .doc("backend clock (simulated seconds) from the first observation to the end")
+    .lower_better()
+    .decimals(3)
+    .figure()
+    .paper_tables(6, 13);
+
+pub const DISTANCE: Metric = Metric::new(Execution, "distance_m", Real, Stat(Successful), |r| {
+    r.execution.as_ref()?.distance_m
+})
+.label("Distance travelled", "m")
+.doc("Eq. 5 over the robot's observed positions")
+.lower_better()
+.decimals(4)
+.figure();
+
+pub const DISTANCE_PX: Metric =
+    Metric::new(Execution, "distance_px", Real, Stat(Successful), |r| {
+        r.execution.as_ref()?.distance_px
+    })
+    .label("Distance travelled", "image px, the paper's units")
+    .doc("the same in image pixels (the paper's units, Tables 8 and 15)")
+    .lower_better()
+    .decimals(1)
+    .paper_tables(8, 15);
+
+pub const MEAN_DEVIATION: Metric =
+    Metric::new(Execution, "mean_deviation_m", Real, Stat(Drove), |r| {
+        r.execution.as_ref()?.mean_deviation_m
+    })
+    .label("Mean deviation from the learned route", "m")
+    .doc("distance from the robot to the learned route's polyline, mean over ticks")
+    .figure();
+
+pub const MAX_DEVIATION: Metric =
+    Metric::new(Execution, "max_deviation_m", Real, Stat(Drove), |r| {
+        r.execution.as_ref()?.max_deviation_m
+    })
+    .label("Max deviation from the learned route", "m")
+    .doc("the same, the largest over ticks");
+
+pub const MIN_CLEARANCE: Metric =
+    Metric::new(Execution, "min_clearance_m", Real, Stat(Drove), |r| {
+        r.execution.as_ref()?.min_clearance_m
+    })
+    .label("Minimum clearance to a dynamic obstacle", "m, disc to disc")
+    .doc(
+        "smallest gap between the robot's disc and a patrol's (negative: they \
+     overlapped); none without patrols",
+    )
+    .higher_better()
+    .dynamic_only();
+
+pub const EXECUTION_COLLISIONS: Metric =
+    Metric::new(Execution, "execution_collisions", Count, Rate, |r| {
+        count(r.execution.as_ref()?.collisions.len() as f64)
+    })
+    .key("collision_rate")
+    .label("Collision rate", "executions with a collision / runs")
+    .doc(
+        "collisions of the robot (0 or 1: a collision ends the execution); the rate is \
+     the runs with one / runs",
+    )
+    .decimals(2);
+
+pub const TICKS: Metric = Metric::new(Execution, "ticks", Count, PerRun, |r| {
+    count(r.execution.as_ref()?.ticks as f64)
+})
+.doc("control ticks run");
+
+pub const AVOID_TICKS: Metric = Metric::new(Execution, "avoid_ticks", Count, PerRun, |r| {
+    count(r.execution.as_ref()?.avoid_ticks as f64)
+})
+.doc("ticks in which the collision cone steered (turned or slowed)");
+
+pub const DECISIONS_NORMAL: Metric =
+    Metric::new(Execution, "decisions_normal", Count, PerRun, |r| {
+        count(r.execution.as_ref()?.decisions.normal)
+    })
+    .doc("the planner's online decisions in its normal mode");
+
+pub const DECISIONS_ESCAPE: Metric =
+    Metric::new(Execution, "decisions_escape", Count, PerRun, |r| {
+        count(r.execution.as_ref()?.decisions.escape)
+    })
+    .doc("... in its escape mode");
+
+pub const DECISIONS_DISTORTION: Metric =
+    Metric::new(Execution, "decisions_distortion", Count, PerRun, |r| {
+        count(r.execution.as_ref()?.decisions.distortion)
+    })
+    .doc("... in DOQL's distortion mode");
+
+pub const DECISIONS_OPTIMIZATION: Metric =
+    Metric::new(Execution, "decisions_optimization", Count, PerRun, |r| {
+        count(r.execution.as_ref()?.decisions.optimization)
+    })
+    .doc("... in DOQL's optimization mode");
+
+pub const DECISIONS_WAIT: Metric = Metric::new(Execution, "decisions_wait", Count, PerRun, |r| {
+    count(r.execution.as_ref()?.decisions.wait)
+})
+.doc("... waiting");
+
+pub const EXECUTION_DECISION_TIME: Metric =
+    Metric::new(Execution, "execution_decision_time_s", Real, PerRun, |r| {
+        r.execution.as_ref()?.decision_time_s
+    })
+    .key("decision_time_s")
+    .doc("CPU seconds the planner's online decisions took in all, while the robot drove");
+
+pub const EXECUTION_WALL_TIME: Metric =
+    Metric::new(Execution, "execution_wall_time_s", Real, PerRun, |r| {
+        r.execution.as_ref()?.wall_time_s
+    })
+    .key("wall_time_s")
+    .doc("wall-clock seconds the execution took (simulated / wall = the speed-up)");
+
+/// Every metric, planning then execution. The order is the order of the `results.csv`
+/// columns, of the tables (a level's rates in one table, at its first rate) and of the
+/// summaries in `results.json` (a level's rates first).
+pub const METRICS: Metrics = &[
+    &PLANNING_SUCCESS,
+    &PATH_LENGTH,
+    &PLANNING_TIME,
+    &DECISION_TIME,
+    &EPISODES,
+    &TURNS,
+    &PLANNING_COLLISIONS,
+    &EXECUTION_SUCCESS,
+    &TIME_TAKEN,
+    &DISTANCE,
+    &DISTANCE_PX,
+    &MEAN_DEVIATION,
+    &MAX_DEVIATION,
+    &MIN_CLEARANCE,
+    &EXECUTION_COLLISIONS,
+    &TICKS,
+    &AVOID_TICKS,
+    &DECISIONS_NORMAL,
+    &DECISIONS_ESCAPE,
+    &DECISIONS_DISTORTION,
+    &DECISIONS_OPTIMIZATION,
+    &DECISIONS_WAIT,
+    &EXECUTION_DECISION_TIME,
+    &EXECUTION_WALL_TIME,
+];
+
+/// The metric of `key` at `level` with a summary, in `metrics`.
+pub fn find(metrics: Metrics, level: Level, key: &str) -> Option<&'static Metric> {
+    metrics
+        .iter()
+        .copied()
+        .find(|m| m.level == level && m.key == key && m.summarised())
+}

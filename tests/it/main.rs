@@ -3,6 +3,7 @@
 //! emulator on a pseudo-terminal), `mask` (timings masked out of outputs),
 //! `vision_support` (rendered camera sequences).
 
+mod accounting;
 mod cli_bad_input;
 mod cli_emulate;
 mod cli_firmware;
@@ -27,6 +28,7 @@ mod link_protocol;
 mod link_pty;
 mod link_support;
 mod mask;
+mod metric_added;
 mod plots;
 mod scen;
 mod tui_keys;

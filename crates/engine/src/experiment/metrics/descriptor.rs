@@ -159,19 +159,24 @@ impl Metric {
         Metric { decimals, ..self }
     }
 
-    /// Lower is better, with an improvement % (the paper's form).
     pub const fn lower_better(self) -> Metric {
         Metric {
             better: Better::Lower,
-            improvement: true,
             ..self
         }
     }
 
-    /// Higher is better; no improvement % (a rate's difference says it plainly).
     pub const fn higher_better(self) -> Metric {
         Metric {
             better: Better::Higher,
+            ..self
+        }
+    }
+
+    /// With its improvement % against the reference (the paper's form).
+    pub const fn improvement(self) -> Metric {
+        Metric {
+            improvement: true,
             ..self
         }
     }
@@ -285,6 +290,7 @@ pub const PATH_LENGTH: Metric = Metric::new(Planning, "path_length", Real, Stat(
      learned route, or on a dynamic map the walk",
 )
 .lower_better()
+.improvement()
 .decimals(3)
 .figure()
 .paper_tables(9, 16);
@@ -295,6 +301,7 @@ pub const PLANNING_TIME: Metric = Metric::new(Planning, "planning_time_s", Real,
 .label("Planning time", "CPU s of learning")
 .doc("CPU time of learning")
 .lower_better()
+.improvement()
 .decimals(6)
 .figure()
 .paper_tables(7, 14);
@@ -312,6 +319,7 @@ pub const DECISION_TIME: Metric = Metric::new(Planning, "decision_time_s", Real,
      learning)",
 )
 .lower_better()
+.improvement()
 .decimals(7)
 .dynamic_only()
 .figure()
@@ -323,6 +331,7 @@ pub const EPISODES: Metric = Metric::new(Planning, "episodes", Count, Stat(All),
 .label("Episodes", "learning episodes")
 .doc("learning episodes (0 for A*)")
 .lower_better()
+.improvement()
 .decimals(1)
 .figure();
 
@@ -332,6 +341,7 @@ pub const TURNS: Metric = Metric::new(Planning, "turns", Count, Stat(Successful)
 .label("Turns", "direction changes")
 .doc("direction changes along the planning path")
 .lower_better()
+.improvement()
 .decimals(1)
 .figure();
 
@@ -345,6 +355,7 @@ pub const PLANNING_COLLISIONS: Metric =
         "collisions of the grid walk with a patrol (0 or 1: a collision ends the walk); \
      the rate is the runs with one / runs",
     )
+    .lower_better()
     .decimals(2)
     .dynamic_only();
 
@@ -371,6 +382,7 @@ pub const TIME_TAKEN: Metric =
     .label("Time taken", "s")
     .doc("backend clock (simulated seconds) from the first observation to the end")
     .lower_better()
+    .improvement()
     .decimals(3)
     .figure()
     .paper_tables(6, 13);
@@ -381,6 +393,7 @@ pub const DISTANCE: Metric = Metric::new(Execution, "distance_m", Real, Stat(Suc
 .label("Distance travelled", "m")
 .doc("Eq. 5 over the robot's observed positions")
 .lower_better()
+.improvement()
 .decimals(4)
 .figure();
 
@@ -391,6 +404,7 @@ pub const DISTANCE_PX: Metric =
     .label("Distance travelled", "image px, the paper's units")
     .doc("the same in image pixels (the paper's units, Tables 8 and 15)")
     .lower_better()
+    .improvement()
     .decimals(1)
     .paper_tables(8, 15);
 
@@ -431,6 +445,7 @@ pub const EXECUTION_COLLISIONS: Metric =
         "collisions of the robot (0 or 1: a collision ends the execution); the rate is \
      the runs with one / runs",
     )
+    .lower_better()
     .decimals(2);
 
 pub const TICKS: Metric = Metric::new(Execution, "ticks", Count, PerRun, |r| {
@@ -453,24 +468,24 @@ pub const DECISIONS_ESCAPE: Metric =
     Metric::new(Execution, "decisions_escape", Count, PerRun, |r| {
         count(r.execution.as_ref()?.decisions.escape)
     })
-    .doc("... in its escape mode");
+    .doc("the planner's online decisions in its escape mode");
 
 pub const DECISIONS_DISTORTION: Metric =
     Metric::new(Execution, "decisions_distortion", Count, PerRun, |r| {
         count(r.execution.as_ref()?.decisions.distortion)
     })
-    .doc("... in DOQL's distortion mode");
+    .doc("the planner's online decisions in DOQL's distortion mode");
 
 pub const DECISIONS_OPTIMIZATION: Metric =
     Metric::new(Execution, "decisions_optimization", Count, PerRun, |r| {
         count(r.execution.as_ref()?.decisions.optimization)
     })
-    .doc("... in DOQL's optimization mode");
+    .doc("the planner's online decisions in DOQL's optimization mode");
 
 pub const DECISIONS_WAIT: Metric = Metric::new(Execution, "decisions_wait", Count, PerRun, |r| {
     count(r.execution.as_ref()?.decisions.wait)
 })
-.doc("... waiting");
+.doc("the planner's online decisions to wait");
 
 pub const EXECUTION_DECISION_TIME: Metric =
     Metric::new(Execution, "execution_decision_time_s", Real, PerRun, |r| {
@@ -522,4 +537,61 @@ pub fn find(metrics: Metrics, level: Level, key: &str) -> Option<&'static Metric
         .iter()
         .copied()
         .find(|m| m.level == level && m.key == key && m.summarised())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_descriptors_are_consistent() {
+        for (i, m) in METRICS.iter().enumerate() {
+            let later = &METRICS[i + 1..];
+            assert!(!later.iter().any(|o| o.column == m.column), "{}", m.column);
+            let same_key = |o: &&&Metric| o.level == m.level && o.key == m.key;
+            assert!(
+                !m.summarised()
+                    || !later
+                        .iter()
+                        .filter(|o| o.summarised())
+                        .any(|o| same_key(&o)),
+                "two summaries named {} at {:?}",
+                m.key,
+                m.level
+            );
+            assert!(
+                !(m.improvement && m.better == Better::Neither),
+                "{}",
+                m.column
+            );
+            assert!(m.fold != Fold::Rate || m.kind != Kind::Real, "{}", m.column);
+            assert!(!m.figure || m.summarised(), "{}", m.column);
+            assert!(!m.doc.is_empty(), "{} has no doc line", m.column);
+        }
+        // A level's metrics stand together, planning first: the CSV's layout.
+        let first_exec = METRICS.iter().position(|m| m.level == Level::Execution);
+        assert!(
+            METRICS[first_exec.unwrap()..]
+                .iter()
+                .all(|m| m.level == Level::Execution)
+        );
+    }
+
+    #[test]
+    fn titles_say_which_runs_a_statistic_is_over() {
+        assert_eq!(PATH_LENGTH.unit_text(), "cells, successful runs");
+        assert_eq!(TIME_TAKEN.unit_text(), "s, successful executions");
+        assert_eq!(MEAN_DEVIATION.unit_text(), "m, executions that drove");
+        assert_eq!(PLANNING_TIME.unit_text(), "CPU s of learning");
+        assert_eq!(
+            EXECUTION_SUCCESS.figure_stem(),
+            "bars-execution_success_rate"
+        );
+        assert_eq!(PLANNING_SUCCESS.figure_stem(), "bars-success_rate");
+        assert_eq!(
+            find(METRICS, Level::Execution, "decision_time_s"),
+            None,
+            "per run only"
+        );
+    }
 }

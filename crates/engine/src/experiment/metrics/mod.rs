@@ -43,6 +43,7 @@
 //! ```
 
 pub mod descriptor;
+pub mod reference;
 pub mod stat;
 pub mod summary;
 

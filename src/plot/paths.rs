@@ -107,7 +107,9 @@ impl PathsFigure<'_> {
                     .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], walk));
                 // A walk that stops short of the goal met a patrol (or ran out of steps).
                 let goal = centre(&d.results.goal);
-                if let Some(&end) = p.walked.last().filter(|&&e| e != goal) {
+                // paths.csv rounds to 0.1 mm: the end is the goal's centre within that.
+                let short = |e: &(f64, f64)| (e.0 - goal.0).hypot(e.1 - goal.1) > 0.01;
+                if let Some(&end) = p.walked.last().filter(|e| short(e)) {
                     chart
                         .draw_series([Cross::new(end, 6, WALK.stroke_width(3))])
                         .map_err(draw_err)?

@@ -1,6 +1,7 @@
 //! Reading the files a user names: regular files only (a FIFO would block, `/dev/zero`
 //! never ends), and no more than a size cap, so no input can hang or exhaust memory. And
-//! replacing a file without following a link planted at a predictable name.
+//! writing: every temporary file amrlab makes, and every file it replaces at once, without
+//! following a link planted at a predictable name.
 
 use std::io::{self, Read, Write};
 use std::path::Path;
@@ -13,22 +14,60 @@ pub const MAX_MAP_BYTES: u64 = 80 << 20;
 /// How amrlab's temporary files begin (a results folder's recovery removes leftovers).
 pub const TMP_PREFIX: &str = ".amrlab-";
 
-/// Replace `path` with `bytes` at once, readers seeing the old file or the new one,
-/// never a part, through a temporary of an unpredictable name created exclusively (so a
-/// link planted beside it is never followed). Not synced: for files that are made again
-/// if lost (the emulator's camera frames), where a sync per file would cost the frame
-/// rate; results go through `experiment::store::commit`.
-pub fn replace_file(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let dir = path
-        .parent()
+/// Whether a file written must be on disk before it takes its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// Synced, and its folder after the rename: results and run logs, which a crash must
+    /// leave whole.
+    Synced,
+    /// Not synced: files made again if lost (the emulator's camera frames), where a sync
+    /// per file would cost the frame rate.
+    Unsynced,
+}
+
+/// The folder `path` is in (`.` for a bare file name).
+pub fn parent_of(path: &Path) -> &Path {
+    path.parent()
         .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
+        .unwrap_or(Path::new("."))
+}
+
+/// Sync a folder, so that the renames and creations in it are on disk.
+pub fn sync_dir(dir: &Path) -> io::Result<()> {
+    std::fs::File::open(dir)?.sync_all()
+}
+
+/// A temporary file in `dir` holding `bytes`: the one place amrlab makes one. Its name
+/// (`.amrlab-*.tmp`) is unpredictable and it is created exclusively (`O_EXCL`), so a link
+/// planted beside it is never followed. It is removed when dropped, unless persisted or
+/// kept.
+pub fn temp_file(
+    dir: &Path,
+    bytes: &[u8],
+    durability: Durability,
+) -> io::Result<tempfile::NamedTempFile> {
     let mut tmp = tempfile::Builder::new()
         .prefix(TMP_PREFIX)
         .suffix(".tmp")
         .tempfile_in(dir)?;
     tmp.write_all(bytes)?;
-    tmp.persist(path).map_err(|e| e.error)?;
+    if durability == Durability::Synced {
+        tmp.as_file().sync_all()?;
+    }
+    Ok(tmp)
+}
+
+/// Replace `path` with `bytes` at once, readers seeing the old file or the new one,
+/// never a part, through a [`temp_file`] beside it. A rename replaces a link at `path`,
+/// never what it points to.
+pub fn replace_file(path: &Path, bytes: &[u8], durability: Durability) -> io::Result<()> {
+    let dir = parent_of(path);
+    temp_file(dir, bytes, durability)?
+        .persist(path)
+        .map_err(|e| e.error)?;
+    if durability == Durability::Synced {
+        sync_dir(dir)?;
+    }
     Ok(())
 }
 
@@ -112,7 +151,7 @@ mod tests {
         std::fs::write(&victim, "keep").unwrap();
         let frame = d.path().join("f00000001.png");
         std::os::unix::fs::symlink(&victim, &frame).unwrap();
-        replace_file(&frame, b"png").unwrap();
+        replace_file(&frame, b"png", Durability::Unsynced).unwrap();
         assert_eq!(std::fs::read(&victim).unwrap(), b"keep");
         assert_eq!(std::fs::read(&frame).unwrap(), b"png");
         assert!(!std::fs::symlink_metadata(&frame).unwrap().is_symlink());

@@ -1,18 +1,18 @@
 //! Writing results files so that a crash or a kill never leaves a half-written file, nor a
 //! new `results.csv` beside an old `results.json`.
 //!
-//! Every file is first written to a temporary file created with `O_EXCL` under an
-//! unpredictable name in its target's folder (`tempfile`), so a symbolic link planted
-//! there cannot redirect the write, and synced. A set of files ([`write_together`]) is then
+//! Every file is first written to a temporary file ([`crate::files::temp_file`]: `O_EXCL`,
+//! an unpredictable name in its target's folder), so a symbolic link planted there cannot
+//! redirect the write, and synced. A set of files ([`write_together`]) is then
 //! committed by a journal, `.amrlab-commit.json`, naming each temporary file and its
 //! target: once the journal is on disk the set is committed, and the renames that follow
 //! are finished by [`recover`] if the process dies among them (every command that writes
 //! into a folder recovers it first). A rename replaces a link at the target's name, never
 //! what it points to.
 
-use crate::files::TMP_PREFIX;
+use crate::files::{Durability, TMP_PREFIX, parent_of, replace_file, sync_dir, temp_file};
 use serde::{Deserialize, Serialize};
-use std::io::{self, Write};
+use std::io;
 use std::path::{Component, Path, PathBuf};
 
 /// The journal of a commit in progress.
@@ -24,39 +24,18 @@ struct Journal {
     renames: Vec<(PathBuf, PathBuf)>,
 }
 
-/// Sync a folder, so that the renames and creations in it are on disk.
-pub fn sync_dir(dir: &Path) -> io::Result<()> {
-    std::fs::File::open(dir)?.sync_all()
-}
-
-/// The folder `path` is in (`.` for a bare file name).
-fn parent_of(path: &Path) -> &Path {
-    path.parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."))
-}
-
 /// A synced temporary file in `dir` holding `bytes`, kept (not deleted on drop).
 fn temp_with(dir: &Path, bytes: &[u8]) -> io::Result<PathBuf> {
-    let mut tmp = tempfile::Builder::new()
-        .prefix(TMP_PREFIX)
-        .suffix(".tmp")
-        .tempfile_in(dir)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    let (_, path) = tmp.keep().map_err(|e| e.error)?;
+    let (_, path) = temp_file(dir, bytes, Durability::Synced)?
+        .keep()
+        .map_err(|e| e.error)?;
     Ok(path)
 }
 
-/// Write `bytes` to `path` atomically (the folder is created if needed).
+/// Write `bytes` to `path` atomically and durably (the folder is created if needed).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let dir = parent_of(path);
-    std::fs::create_dir_all(dir)?;
-    let tmp = temp_with(dir, bytes)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })?;
-    sync_dir(dir)
+    std::fs::create_dir_all(parent_of(path))?;
+    replace_file(path, bytes, Durability::Synced)
 }
 
 /// Whether a file can be created in `dir` (a temporary file is made and removed). The
@@ -69,11 +48,7 @@ pub fn check_writable_dir(dir: &Path) -> io::Result<()> {
         ));
     }
     std::fs::create_dir_all(dir)?;
-    tempfile::Builder::new()
-        .prefix(TMP_PREFIX)
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map(drop)
+    temp_file(dir, &[], Durability::Unsynced).map(drop)
 }
 
 /// Whether `file` can be written: not a folder, and its folder writable.

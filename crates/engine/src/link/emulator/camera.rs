@@ -191,7 +191,12 @@ impl CameraWriter {
         let dir = &self.opts.dir;
         let name = frame_file(self.index);
         let path = dir.join(&name);
-        crate::files::replace_file(&path, &image.encode_png()).map_err(|e| io(&path, e))?;
+        crate::files::replace_file(
+            &path,
+            &image.encode_png(),
+            crate::files::Durability::Unsynced,
+        )
+        .map_err(|e| io(&path, e))?;
         let time_us = (obs.time_s.max(0.0) * 1e6).round() as u64;
         let mut rows = String::new();
         for (k, p) in obs.poses.iter().enumerate() {

@@ -123,20 +123,6 @@ impl MicrobitSpec {
         o.radio_band = self.radio_band;
         o
     }
-
-    /// Why this table cannot be used, if it cannot.
-    pub fn validate(&self) -> Result<(), String> {
-        if self.radio_band > 83 {
-            return Err(format!(
-                "robot.radio_band must be in 0..=83 (2400 + band MHz), found {}",
-                self.radio_band
-            ));
-        }
-        if self.baud == 0 {
-            return Err("robot.baud must be a positive speed (the relay uses 115200)".into());
-        }
-        Ok(())
-    }
 }
 
 impl RobotBackend for MicrobitSpec {
@@ -239,14 +225,6 @@ impl RobotSpec {
             m.lockstep = on;
         }
         self
-    }
-
-    /// Why this table cannot be used, if it cannot.
-    pub fn validate(&self) -> Result<(), String> {
-        match self {
-            RobotSpec::Sim(_) => Ok(()),
-            RobotSpec::Microbit(m) => m.validate(),
-        }
     }
 
     pub fn is_sim(&self) -> bool {

@@ -187,6 +187,31 @@ mod tests {
         assert_eq!(err("runs = 4294967295\n").field, "runs");
     }
 
+    /// The range tables are the one check of these keys: nothing behind them checks again.
+    #[test]
+    fn the_tables_refuse_what_no_later_check_sees() {
+        for (text, field) in [
+            ("runs = 0\n", "runs"),
+            ("cell_size_m = nan\n", "cell_size_m"),
+            ("cell_size_m = -0.05\n", "cell_size_m"),
+            ("[robot]\nbackend = \"microbit\"\nbaud = 0\n", "robot.baud"),
+            (
+                "[robot]\nbackend = \"microbit\"\nradio_band = 84\n",
+                "robot.radio_band",
+            ),
+            (
+                "[[dynamic_obstacle]]\npath = [[1, 1]]\nspeed = -1\n",
+                "dynamic_obstacle.speed",
+            ),
+            (
+                "[[dynamic_obstacle]]\npath = [[1, 1]]\nspeed = inf\n",
+                "dynamic_obstacle.speed",
+            ),
+        ] {
+            assert_eq!(err(text).field, field, "{text}");
+        }
+    }
+
     #[test]
     fn values_in_range_and_unknown_kinds_pass() {
         let ok = "runs = 3\n[execution]\npacing = 0\n[[planner]]\nkind = \"nope\"\nalpha = 9\n";

@@ -285,18 +285,9 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
     if raw.name.trim().is_empty() {
         return Err(ctx.at(0..0, "name", "the experiment needs a non-empty name"));
     }
+    // `runs`, `cell_size_m` and every other number were checked against their ranges.
     let runs = *raw.runs.get_ref();
-    if runs == 0 {
-        return Err(ctx.at(raw.runs.span(), "runs", "must be at least 1"));
-    }
     let cell = *raw.cell_size_m.get_ref();
-    if !(cell.is_finite() && cell > 0.0) {
-        return Err(ctx.at(
-            raw.cell_size_m.span(),
-            "cell_size_m",
-            format!("must be a positive length in metres, found {cell}"),
-        ));
-    }
 
     let dir = file.parent().unwrap_or_else(|| Path::new("."));
     let map_path = dir.join(raw.map.get_ref());
@@ -427,15 +418,7 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         None => None,
     };
 
-    let robot = match raw.robot {
-        Some(r) => {
-            r.get_ref()
-                .validate()
-                .map_err(|why| ctx.at(r.span(), "robot", why))?;
-            r.into_inner()
-        }
-        None => RobotSpec::default(),
-    };
+    let robot = raw.robot.map(Spanned::into_inner).unwrap_or_default();
     let tracking = match raw.tracking {
         Some(t) => {
             let span = t.span();

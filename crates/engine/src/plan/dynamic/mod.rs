@@ -22,7 +22,8 @@ pub struct DynamicObstacle {
     /// Corner cells of the polyline; the obstacle starts at the first (phase 0).
     #[serde(with = "cell_list")]
     pub path: Vec<Cell>,
-    /// Cells per step along the polyline. Default 1.
+    /// Cells per step along the polyline, 0..=10 (the `[[dynamic_obstacle]]` range
+    /// table, which is what checks it in an experiment file). Default 1.
     #[serde(default = "one")]
     pub speed: f64,
     /// Start at a seeded random point of the back-and-forth cycle. Default false.
@@ -91,12 +92,6 @@ impl DynamicObstacle {
     pub fn validate(&self, grid: &Grid) -> Result<(), String> {
         if self.path.is_empty() {
             return Err("a dynamic obstacle needs at least one cell in `path`".into());
-        }
-        if !(self.speed.is_finite() && self.speed >= 0.0) {
-            return Err(format!(
-                "`speed` must be a number >= 0, found {}",
-                self.speed
-            ));
         }
         // The corners first: the track between far corners would be walked cell by cell.
         if let Some(c) = self.path.iter().find(|c| !grid.in_bounds(**c)) {

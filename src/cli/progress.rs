@@ -27,22 +27,22 @@ impl Steps {
 }
 
 /// The observer of a headless run.
-pub struct Progress {
+pub struct HeadlessObserver {
     pub bar: Option<indicatif::ProgressBar>,
     pub steps: std::sync::Arc<Steps>,
     /// (planner, run, tick) of every tick, for `--trace`.
     pub ticks: Option<Mutex<Vec<(usize, u32, TickRecord)>>>,
 }
 
-impl Progress {
+impl HeadlessObserver {
     /// A bar over `total` runs on stderr when it is a terminal (a script's log should not
     /// fill with redraws), redrawn every 100 ms.
-    pub fn new(total: u64, name: String, trace: bool) -> Progress {
+    pub fn new(total: u64, name: String, trace: bool) -> HeadlessObserver {
         let steps = std::sync::Arc::new(Steps::default());
         let bar = std::io::stderr()
             .is_terminal()
             .then(|| bar(total, name, &steps));
-        Progress {
+        HeadlessObserver {
             bar,
             steps,
             ticks: trace.then(|| Mutex::new(Vec::new())),
@@ -82,7 +82,7 @@ fn bar(total: u64, name: String, steps: &std::sync::Arc<Steps>) -> indicatif::Pr
     b
 }
 
-impl Observer for Progress {
+impl Observer for HeadlessObserver {
     fn on_event(&self, event: RunEvent) {
         match event {
             RunEvent::Tick { planner, run, tick } => {
@@ -117,7 +117,7 @@ mod tests {
 
     #[test]
     fn steps_count_between_finished_runs() {
-        let p = Progress {
+        let p = HeadlessObserver {
             bar: Some(indicatif::ProgressBar::hidden()),
             steps: Default::default(),
             ticks: None,

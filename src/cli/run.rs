@@ -1,7 +1,7 @@
 //! `amrlab run` and `amrlab check`.
 
 use super::outdir::{self, Format, Out};
-use super::progress::Progress;
+use super::progress::HeadlessObserver;
 use super::signals::{self, StopSignals};
 use super::{Failure, bad_input, failed};
 use amrlab_engine::exec::{TickRecord, TraceWriter};
@@ -212,7 +212,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
     opts.cancel = Cancel::from(Arc::clone(&flag));
     let stop =
         StopSignals::install(&flag).map_err(|e| failed(format!("cannot handle signals: {e}")))?;
-    let progress = Progress::new(jobs.len() as u64, exp.name.clone(), args.trace.is_some());
+    let progress = HeadlessObserver::new(jobs.len() as u64, exp.name.clone(), args.trace.is_some());
     opts.episode_events = progress.wants_steps();
     opts.tick_events = progress.wants_steps() || args.trace.is_some();
     let append_error: Mutex<Option<std::io::Error>> = Mutex::new(None);

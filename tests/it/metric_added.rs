@@ -3,7 +3,8 @@
 //! nothing else in those outputs moving.
 
 use amrlab::plot::{PlotData, PlotOptions, svgs};
-use amrlab_engine::experiment::metrics::descriptor::{Fold, Kind, Level, METRICS, Metric, Over};
+use amrlab_engine::experiment::metrics::descriptor::METRICS;
+use amrlab_engine::experiment::metrics::metric::{Fold, Kind, Level, Metric, Over};
 use amrlab_engine::experiment::report::{csv, json, table};
 use amrlab_engine::experiment::results::{Results, aggregate_with};
 use amrlab_engine::experiment::runner::{Quiet, RunOptions, run};

@@ -8,7 +8,8 @@
 
 use crate::tui::theme;
 use amrlab_engine::experiment::metrics::Stat;
-use amrlab_engine::experiment::metrics::descriptor::{self as m, METRICS, find};
+use amrlab_engine::experiment::metrics::descriptor::{self as m, METRICS};
+use amrlab_engine::experiment::metrics::metric::find;
 use amrlab_engine::experiment::paper::Level;
 use amrlab_engine::experiment::results::{PlannerResult, Results};
 use ratatui::buffer::Buffer;

@@ -1,5 +1,5 @@
-//! The paper's metrics (sec. 4, Eq. 5-6): each described once in the [`descriptor`] table, folded
-//! over runs into [`summary`]s, with the statistics of [`stat`].
+//! The paper's metrics (sec. 4, Eq. 5-6): what a [`metric`] is, each described once in the
+//! [`descriptor`] table, folded over runs into [`summary`]s with the statistics of [`stat`].
 //!
 //! # Adding a metric
 //! A metric is one descriptor in [`descriptor::METRICS`]: its column, key, label, unit, how
@@ -13,7 +13,8 @@
 //!
 //! ```
 //! use amrlab_engine::exec::{ExecutionOutcome, FailureReason};
-//! use amrlab_engine::experiment::metrics::descriptor::{Fold, Kind, Level, Metric, Over, METRICS};
+//! use amrlab_engine::experiment::metrics::descriptor::METRICS;
+//! use amrlab_engine::experiment::metrics::metric::{Fold, Kind, Level, Metric, Over};
 //! use amrlab_engine::experiment::metrics::summary::LevelSummary;
 //! use amrlab_engine::experiment::results::RunRecord;
 //!
@@ -43,10 +44,12 @@
 //! ```
 
 pub mod descriptor;
+pub mod metric;
 pub mod reference;
 pub mod stat;
 pub mod summary;
 
-pub use descriptor::{Level, METRICS, Metric, Metrics};
+pub use descriptor::METRICS;
+pub use metric::{Level, Metric, Metrics};
 pub use stat::{Stat, improvement_pct, t975};
 pub use summary::{Improvement, LevelSummary, Value};

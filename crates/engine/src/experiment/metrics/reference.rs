@@ -2,7 +2,7 @@
 //! execution mean, made from the table itself so the documented metrics are the ones the
 //! files carry.
 
-use super::descriptor::{Better, Fold, Level, Metrics};
+use super::metric::{Better, Fold, Level, Metrics};
 
 /// The definitions of the two levels, as every output counts them (the code's own words
 /// are in `experiment/record.rs`).

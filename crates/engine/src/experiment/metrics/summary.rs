@@ -1,7 +1,7 @@
 //! A planner's summaries of one level, folded from its run records by their descriptors: a
 //! rate or a [`Stat`] per metric, and the improvement % against the reference.
 
-use super::descriptor::{Better, Fold, Level, Metric, Metrics, Over};
+use super::metric::{Better, Fold, Level, Metric, Metrics, Over};
 use super::stat::{Stat, improvement_pct};
 use crate::experiment::record::RunRecord;
 use serde::ser::{Serialize, SerializeMap, Serializer};

@@ -3,7 +3,7 @@
 //! failure reason. A value that was not measured (no execution table, an execution that
 //! never drove) is an empty field.
 
-use crate::experiment::metrics::descriptor::Kind;
+use crate::experiment::metrics::metric::Kind;
 use crate::experiment::metrics::{Level, Metric};
 use crate::experiment::results::{Results, RunRecord};
 use serde::{Serialize, Serializer};

@@ -4,7 +4,7 @@
 //! its printed improvement beside ours. Columns are as wide as their widest entry, so no
 //! number is ever cut; a value no run measured reads `n/a`.
 
-use crate::experiment::metrics::descriptor::Fold;
+use crate::experiment::metrics::metric::Fold;
 use crate::experiment::metrics::{Level, Metric};
 use crate::experiment::paper::PaperValue;
 use crate::experiment::results::{PlannerResult, Results};

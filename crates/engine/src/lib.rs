@@ -41,3 +41,18 @@ pub(crate) fn repo_file(relative: &str) -> std::path::PathBuf {
         .join("../..")
         .join(relative)
 }
+
+/// Assert that the generated document `relative` (under the repository) is `want`; with
+/// `AMRLAB_BLESS` set, write it first. `test` is the filter that reruns the check.
+#[cfg(test)]
+pub(crate) fn assert_generated_doc(relative: &str, want: &str, test: &str) {
+    let path = repo_file(relative);
+    if std::env::var_os("AMRLAB_BLESS").is_some() {
+        std::fs::write(&path, want).unwrap();
+    }
+    let have = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        have == want,
+        "{relative} is out of date; run `AMRLAB_BLESS=1 cargo test --lib {test}`"
+    );
+}

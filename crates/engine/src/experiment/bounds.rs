@@ -280,14 +280,6 @@ mod tests {
     #[test]
     fn ranges_doc_is_up_to_date() {
         let want = reference(&Registry::builtin());
-        let path = crate::repo_file("docs/ranges.md");
-        if std::env::var_os("AMRLAB_BLESS").is_some() {
-            std::fs::write(&path, &want).unwrap();
-        }
-        let have = std::fs::read_to_string(&path).unwrap_or_default();
-        assert!(
-            have == want,
-            "docs/ranges.md is out of date; run `AMRLAB_BLESS=1 cargo test --lib ranges_doc`"
-        );
+        crate::assert_generated_doc("docs/ranges.md", &want, "ranges_doc");
     }
 }

@@ -107,15 +107,6 @@ mod tests {
 
     #[test]
     fn metrics_doc_is_up_to_date() {
-        let want = reference(METRICS);
-        let path = crate::repo_file("docs/metrics.md");
-        if std::env::var_os("AMRLAB_BLESS").is_some() {
-            std::fs::write(&path, &want).unwrap();
-        }
-        let have = std::fs::read_to_string(&path).unwrap_or_default();
-        assert!(
-            have == want,
-            "docs/metrics.md is out of date; run `AMRLAB_BLESS=1 cargo test --lib metrics_doc`"
-        );
+        crate::assert_generated_doc("docs/metrics.md", &reference(METRICS), "metrics_doc");
     }
 }

@@ -13,7 +13,7 @@ use cli::map::cmd_map_show;
 use cli::map_image::{FromImageArgs, cmd_map_from_image};
 use cli::merge::{MergeArgs, cmd_merge};
 use cli::new::cmd_new;
-use cli::plot::cmd_plot;
+use cli::plot::{PlotArgs, cmd_plot};
 use cli::run::{RunArgs, cmd_check, cmd_run};
 use cli::scen::{ScenArgs, cmd_scen};
 use cli::track::{TrackArgs, cmd_track};
@@ -106,22 +106,13 @@ enum Command {
     Track(TrackArgs),
     /// Write a camera calibration (pixel -> metres) from the map's corners in an image.
     Calibrate(CalibrateArgs),
-    /// Draw a results folder as SVG and PNG figures: planned and travelled paths (the
+    /// Draw a results folder as SVG, PNG and PDF figures: a run's paths over the map (the
     /// paper's Tables 5 and 12), learning curves, one bar chart per metric with 95 %
-    /// confidence intervals; for a folder of `scen --format json` reports, the query cost
-    /// against the map size.
-    Plot {
-        /// A folder written by `amrlab run EXP.toml --out DIR`, or holding `amrlab scen
-        /// FILE.scen --format json` reports (*.json).
-        #[arg(value_name = "RESULTS_DIR")]
-        dir: PathBuf,
-        /// Where the figures go (default: RESULTS_DIR/plots).
-        #[arg(short, long, value_name = "DIR")]
-        out: Option<PathBuf>,
-        /// The run whose paths are drawn (from 1).
-        #[arg(long, default_value_t = 1, value_name = "K")]
-        run: u32,
-    },
+    /// confidence intervals and the paper's values; for a --seeds folder or a sweep, each
+    /// folder's figures and each metric against the seed or the swept value; an animated
+    /// GIF of one execution (--animate); for a folder of `scen --format json` reports, the
+    /// query cost against the map size.
+    Plot(PlotArgs),
     /// Grid map tools.
     Map {
         #[command(subcommand)]
@@ -203,7 +194,7 @@ fn main() -> ExitCode {
             lockstep,
         )
         .map_err(tui_failure),
-        Some(Command::Plot { dir, out, run }) => cmd_plot(&dir, out.as_deref(), run),
+        Some(Command::Plot(args)) => cmd_plot(&args),
         Some(Command::Map {
             command:
                 MapCommand::Show {

@@ -50,7 +50,7 @@ pub struct RunArgs {
     /// started with): its finished runs are kept, the others run.
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Also draw the figures (SVG and PNG, as `amrlab plot`) into this folder.
+    /// Also draw the figures (SVG, PNG and PDF, as `amrlab plot`) into this folder.
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
     /// The run whose paths `--plots` draws (from 1).
@@ -265,7 +265,12 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         let drawn = amrlab::plot::plot_results(
             results,
             dir,
-            amrlab::plot::PlotOptions { run: args.plot_run },
+            &amrlab::plot::PlotOptions {
+                run: args.plot_run,
+                // The trace, written above, gives the paths figure its patrols.
+                ticks: args.trace.clone(),
+                ..amrlab::plot::PlotOptions::default()
+            },
         );
         match drawn {
             Ok(files) => super::plot::report_written(&files, dir),

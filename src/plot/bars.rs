@@ -3,11 +3,17 @@
 //! stays inside 0..1 and is not zero-width at 0 or 1).
 
 use super::PlotError;
-use super::data::{PlannerIn, PlotData, StatIn, SummaryIn};
-use super::figure::{Figure, centred, draw_err, font, planner_colour, short};
+use super::data::{PaperValue, PlannerIn, PlotData, StatIn, SummaryIn};
+use super::figure::{Figure, centred, draw_err, font, pt, short};
+use super::keys::{self, Symbol};
+use amrlab_engine::experiment::metrics::metric::Fold;
 use amrlab_engine::experiment::metrics::{Level, Metric, t975};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+/// A paper's value more than this many times our largest bar is drawn off the axis.
+const OFF_SCALE: f64 = 3.0;
 
 /// A bar: the value and its interval (lo, hi); NaN bounds when there is none.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,7 +80,7 @@ pub fn drawn(m: &Metric, executes: bool, dynamic: bool) -> bool {
 }
 
 /// The figure's title: the level, the metric and the runs it is over.
-fn title(m: &Metric) -> String {
+pub(crate) fn title(m: &Metric) -> String {
     let mut label = m.label.to_string();
     if let Some(first) = label.get(..1) {
         label.replace_range(..1, &first.to_lowercase());
@@ -89,181 +95,210 @@ fn title(m: &Metric) -> String {
     }
 }
 
+/// The factor and unit a metric reads best in: seconds below 1 as ms and below 1 ms as
+/// µs, metres below 1 as mm (the word `s` or `m` in its unit); other units as they are.
+pub(crate) fn display_unit(unit: &str, top: f64) -> (f64, String) {
+    let words: Vec<&str> = unit.split_whitespace().collect();
+    let base = |w: &str| w.trim_end_matches(',').to_string();
+    let Some(i) = words.iter().position(|w| base(w) == "s" || base(w) == "m") else {
+        return (1.0, unit.to_string());
+    };
+    let (factor, prefixed) = match (base(words[i]).as_str(), top) {
+        ("s", t) if t > 0.0 && t < 1e-3 => (1e6, "µs"),
+        ("s", t) if t > 0.0 && t < 1.0 => (1e3, "ms"),
+        ("m", t) if t > 0.0 && t < 1.0 => (1e3, "mm"),
+        _ => return (1.0, unit.to_string()),
+    };
+    let mut out: Vec<String> = words.iter().map(|w| w.to_string()).collect();
+    out[i] = words[i].replacen(&base(words[i]), prefixed, 1);
+    (factor, out.join(" "))
+}
+
+/// A linear axis tick with as many decimals as the axis' span needs.
+pub(crate) fn tick(v: f64, span: f64) -> String {
+    // About ten ticks: one decimal per factor of ten below a step of 1.
+    let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 6.0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        format!("{:.decimals$}", 0.0)
+    } else {
+        s
+    }
+}
+
+/// The label over a bar: mean ± half-width, or a rate with its interval.
+fn label(b: &Bar) -> String {
+    let interval = b.lo.is_finite() && b.hi.is_finite();
+    match (interval, b.symmetric) {
+        (true, true) => {
+            // Identical runs leave rounding noise (1e-15) as their spread.
+            let half = b.hi - b.value;
+            let half = if half <= 1e-9 * b.value.abs().max(1.0) {
+                0.0
+            } else {
+                half
+            };
+            format!("{} ± {}", short(b.value), short(half))
+        }
+        (true, false) => format!("{} [{}, {}]", short(b.value), short(b.lo), short(b.hi)),
+        (false, _) => short(b.value),
+    }
+}
+
 pub struct BarsFigure<'a> {
     pub data: &'a PlotData,
     pub metric: &'a Metric,
 }
 
-/// The factor and unit for a metric in seconds (the word `s` in its unit): ms or µs when
-/// the largest value is below 1 s or 1 ms; other metrics stay as they are.
-fn time_unit(unit: &str, bars: &[Option<Bar>]) -> (f64, String) {
-    let top = bars
-        .iter()
-        .flatten()
-        .map(|b| b.value)
-        .fold(0.0f64, f64::max);
-    let (factor, prefixed) = match top {
-        t if t > 0.0 && t < 1e-3 => (1e6, "µs"),
-        t if t > 0.0 && t < 1.0 => (1e3, "ms"),
-        _ => (1.0, "s"),
-    };
-    if !unit.split_whitespace().any(|w| w == "s") {
-        return (1.0, unit.to_string());
-    }
-    let words: Vec<&str> = unit
-        .split_whitespace()
-        .map(|w| if w == "s" { prefixed } else { w })
-        .collect();
-    (factor, words.join(" "))
-}
-
-/// A linear axis tick with as many decimals as the axis' span needs.
-fn tick(v: f64, span: f64) -> String {
-    // About ten ticks: one decimal per factor of ten below a step of 1.
-    let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 6.0) as usize;
-    format!("{v:.decimals$}")
-}
-
-/// The y scale: linear from 0, or log10 when the values span more than two orders of
-/// magnitude (a QL learning time beside A*'s would flatten every other bar).
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Scale {
-    Linear,
-    Log,
-}
-
-impl Scale {
-    fn of(bars: &[Option<Bar>]) -> Scale {
-        let values: Vec<f64> = bars.iter().flatten().map(|b| b.value).collect();
-        let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = values.iter().copied().fold(0.0f64, f64::max);
-        if lo > 0.0 && hi / lo > 100.0 {
-            Scale::Log
-        } else {
-            Scale::Linear
+impl BarsFigure<'_> {
+    /// The key: the paper's marker and its tables, when the experiment has any.
+    fn entries(papers: &[Option<PaperValue>], y1: f64, factor: f64) -> Vec<(Symbol, String)> {
+        if papers.iter().all(Option::is_none) {
+            return Vec::new();
         }
-    }
-
-    /// Where a value goes on the axis.
-    fn y(self, v: f64) -> f64 {
-        match self {
-            Scale::Linear => v,
-            Scale::Log => v.log10(),
+        let mut tables: Vec<u32> = papers.iter().flatten().filter_map(|p| p.table).collect();
+        tables.sort_unstable();
+        tables.dedup();
+        let tables = match tables.as_slice() {
+            [] => String::new(),
+            [t] => format!(" (Table {t})"),
+            ts => format!(
+                " (Tables {})",
+                ts.iter().map(u32::to_string).collect::<Vec<_>>().join(", ")
+            ),
+        };
+        let (above, on): (Vec<f64>, Vec<f64>) = papers
+            .iter()
+            .flatten()
+            .map(|p| p.value * factor)
+            .partition(|&v| v > y1);
+        let mut e = Vec::new();
+        if !on.is_empty() {
+            e.push((Symbol::Diamond, format!("the paper's value{tables}")));
         }
+        if !above.is_empty() {
+            let what = if on.is_empty() { tables } else { String::new() };
+            e.push((
+                Symbol::Triangle(BLACK),
+                format!("the paper's value{what}, far above the axis"),
+            ));
+        }
+        e
     }
 }
 
 impl Figure for BarsFigure<'_> {
     fn size(&self) -> (u32, u32) {
         (
-            (160 + 130 * self.data.results.planners.len() as u32).max(560),
-            460,
+            (160 + 120 * self.data.results.planners.len() as u32).max(560),
+            440,
         )
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
         root.fill(&WHITE).map_err(draw_err)?;
         let d = self.data;
-        let bars: Vec<Option<Bar>> = d
-            .results
-            .planners
+        let m = self.metric;
+        let planners = &d.results.planners;
+        let raw: Vec<Option<Bar>> = planners
             .iter()
-            .map(|p| Bar::of_metric(p, self.metric, d.results.runs))
+            .map(|p| Bar::of_metric(p, m, d.results.runs))
             .collect();
-        // Seconds far below one read better in ms or µs.
-        let (factor, unit) = time_unit(self.metric.unit, &bars);
-        let title = title(self.metric);
-        let bars: Vec<Option<Bar>> = bars
+        let papers: Vec<Option<PaperValue>> = planners.iter().map(|p| p.paper_value(m)).collect();
+        let top_raw = raw.iter().flatten().map(|b| b.value).fold(0.0f64, f64::max);
+        let (factor, unit) = display_unit(m.unit, top_raw);
+        let scaled = |v: f64| v * factor;
+        let bars: Vec<Option<Bar>> = raw
             .into_iter()
             .map(|b| {
                 b.map(|b| Bar {
-                    value: b.value * factor,
-                    lo: b.lo * factor,
-                    hi: b.hi * factor,
+                    value: scaled(b.value),
+                    lo: scaled(b.lo),
+                    hi: scaled(b.hi),
                     ..b
                 })
             })
             .collect();
-        let scale = Scale::of(&bars);
-        let tops = bars
-            .iter()
-            .flatten()
-            .map(|b| if b.hi.is_finite() { b.hi } else { b.value });
-        let (y0, y1) = match scale {
-            Scale::Linear => {
-                let top = tops.fold(0.0f64, f64::max);
-                (0.0, if top > 0.0 { top * 1.2 } else { 1.0 })
-            }
-            Scale::Log => {
-                let lo = bars
-                    .iter()
-                    .flatten()
-                    .map(|b| if b.lo > 0.0 { b.lo } else { b.value })
-                    .fold(f64::INFINITY, f64::min);
-                let top = tops.fold(0.0f64, f64::max);
-                ((lo.log10() - 0.5).floor(), top.log10() + 0.4)
-            }
+        // A rate's axis is the whole of 0..1; any other starts at 0 with room above.
+        let (y0, y1) = if m.fold == Fold::Rate {
+            (0.0, 1.0)
+        } else {
+            let ours = bars
+                .iter()
+                .flatten()
+                .map(|b| if b.hi.is_finite() { b.hi } else { b.value })
+                .fold(0.0f64, f64::max);
+            // The paper's values join the axis unless they would flatten our bars; those
+            // far above are drawn at the top, with their value.
+            let top = papers
+                .iter()
+                .flatten()
+                .map(|p| scaled(p.value))
+                .filter(|&v| ours <= 0.0 || v <= OFF_SCALE * ours)
+                .fold(ours, f64::max);
+            (0.0, if top > 0.0 { top * 1.15 } else { 1.0 })
         };
+        let entries = Self::entries(&papers, y1, factor);
+        let (w, h) = root.dim_in_pixel();
+        let kh = keys::height(&entries, w).min(h / 3);
+        let (plot, key) = root.split_vertically(h - kh);
         let n = bars.len().max(1);
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, font(17.0))
-            .margin(14)
-            .x_label_area_size(34)
-            .y_label_area_size(70)
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title(m), font(11.0))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
             .build_cartesian_2d((0..n - 1).into_segmented(), y0..y1)
             .map_err(draw_err)?;
-        let names: Vec<String> = d.results.planners.iter().map(|p| p.name.clone()).collect();
+        let names: Vec<String> = planners.iter().map(|p| p.name.clone()).collect();
+        let over = if bars.iter().flatten().any(|b| !b.symmetric) {
+            "rate and Wilson's 95 % interval"
+        } else {
+            "mean and 95 % confidence interval (Student's t)"
+        };
         chart
             .configure_mesh()
             .disable_x_mesh()
-            .y_desc(format!(
-                "{unit}{}",
-                if scale == Scale::Log { " (log)" } else { "" },
-            ))
-            .x_desc(format!(
-                "mean and 95 % confidence interval over {} runs{}",
-                d.results.runs,
-                if bars.iter().flatten().any(|b| !b.symmetric) {
-                    " (Wilson's for a rate)"
-                } else {
-                    ""
-                }
-            ))
+            .y_desc(unit)
+            .x_desc(format!("{over} over {} runs", d.results.runs))
             .x_label_formatter(&|v| match v {
                 SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
                 _ => String::new(),
             })
-            .y_label_formatter(&|v| match scale {
-                Scale::Linear => tick(*v, y1 - y0),
-                Scale::Log => short(10f64.powf(*v)),
-            })
-            .label_style(font(13.0))
-            .axis_desc_style(font(13.0))
-            .light_line_style(RGBColor(235, 235, 235))
+            .y_label_formatter(&|v| tick(*v, y1 - y0))
+            .label_style(font(9.0))
+            .axis_desc_style(font(9.5))
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
-        let pad = (y1 - y0) * 0.02;
+        let plot_h = f64::from(chart.plotting_area().dim_in_pixel().1.max(1));
+        // Data units per figure unit, to place labels a few units off what they label.
+        let per = (y1 - y0) / plot_h;
+        let label_h = pt(9.0) * 1.3 * per;
         for (i, bar) in bars.iter().enumerate() {
             let at = || SegmentValue::CenterOf(i);
             let Some(b) = bar else {
                 chart
-                    .draw_series([Text::new("n/a", (at(), y0 + 3.0 * pad), centred(14.0))])
+                    .draw_series([Text::new("n/a", (at(), y0 + 4.0 * per), centred(9.0))])
                     .map_err(draw_err)?;
                 continue;
             };
             let mut rect = Rectangle::new(
                 [
                     (SegmentValue::Exact(i), y0),
-                    (SegmentValue::Exact(i + 1), scale.y(b.value)),
+                    (SegmentValue::Exact(i + 1), b.value.min(y1)),
                 ],
-                planner_colour(i).mix(0.85).filled(),
+                d.colours[i].filled(),
             );
-            rect.set_margin(0, 0, 18, 18);
+            rect.set_margin(0, 0, 16, 16);
             chart.draw_series([rect]).map_err(draw_err)?;
             let interval = b.lo.is_finite() && b.hi.is_finite();
             if interval {
-                let lo = scale.y(b.lo.max(0.0)).max(y0);
-                let hi = scale.y(b.hi);
+                let (lo, hi) = (b.lo.max(y0), b.hi.min(y1));
                 let whisker = PathElement::new([(at(), lo), (at(), hi)], BLACK.stroke_width(2));
                 chart.draw_series([whisker]).map_err(draw_err)?;
                 let cap = |y: f64| {
@@ -272,25 +307,52 @@ impl Figure for BarsFigure<'_> {
                 };
                 chart.draw_series([cap(lo), cap(hi)]).map_err(draw_err)?;
             }
-            let label = match (interval, b.symmetric) {
-                (true, true) => {
-                    // Identical runs leave rounding noise (1e-15) as their spread.
-                    let half = b.hi - b.value;
-                    let half = if half <= 1e-9 * b.value.abs().max(1.0) {
-                        0.0
-                    } else {
-                        half
-                    };
-                    format!("{} ± {}", short(b.value), short(half))
+            if let Some(p) = papers[i] {
+                let v = scaled(p.value);
+                if v > y1 {
+                    chart
+                        .draw_series([EmptyElement::at((at(), y1))
+                            + TriangleMarker::new((0, 8), 7, BLACK.filled())
+                            + Text::new(
+                                format!("paper: {}", short(v)),
+                                (12, 8),
+                                font(8.5).pos(Pos::new(HPos::Left, VPos::Center)),
+                            )])
+                        .map_err(draw_err)?;
+                } else {
+                    let corners = [(0, -7), (7, 0), (0, 7), (-7, 0)];
+                    chart
+                        .draw_series([EmptyElement::at((at(), v.max(y0)))
+                            + Polygon::new(corners.to_vec(), WHITE.filled())
+                            + PathElement::new(
+                                [corners[0], corners[1], corners[2], corners[3], corners[0]],
+                                BLACK.stroke_width(2),
+                            )])
+                        .map_err(draw_err)?;
                 }
-                (true, false) => format!("{} [{}, {}]", short(b.value), short(b.lo), short(b.hi)),
-                (false, _) => short(b.value),
-            };
-            let y = scale.y(if interval { b.hi } else { b.value });
-            chart
-                .draw_series([Text::new(label, (at(), y + pad), centred(13.0))])
-                .map_err(draw_err)?;
+            }
+            // Over the whisker when it fits under the axis' top, else inside the bar on a
+            // white ground.
+            let above = if interval { b.hi } else { b.value } + 3.0 * per;
+            let text = label(b);
+            if above + label_h <= y1 {
+                chart
+                    .draw_series([Text::new(text, (at(), above), centred(9.0))])
+                    .map_err(draw_err)?;
+            } else {
+                // The label's baseline a line below the bar's top.
+                let y = (b.value.min(y1) - 5.0 * per - label_h).max(y0 + label_h);
+                let tw = super::canvas::text::Layout::new(&text, pt(9.0)).width;
+                let half = (tw / 2.0 + 3.0).round() as i32;
+                let lh = (label_h / per).round() as i32;
+                chart
+                    .draw_series([EmptyElement::at((at(), y))
+                        + Rectangle::new([(-half, -lh), (half, 3)], WHITE.mix(0.85).filled())
+                        + Text::new(text, (0, 0), centred(9.0))])
+                    .map_err(draw_err)?;
+            }
         }
+        keys::draw(&key, &entries)?;
         Ok(())
     }
 }
@@ -326,10 +388,17 @@ mod tests {
             symmetric: true,
         })];
         assert_eq!(
-            time_unit("CPU s per decision", &tiny),
+            display_unit("CPU s per decision", tiny[0].unwrap().value),
             (1e6, "CPU µs per decision".into())
         );
-        assert_eq!(time_unit("cells", &tiny), (1.0, "cells".into()));
+        assert_eq!(display_unit("cells", 2e-6), (1.0, "cells".into()));
+        assert_eq!(
+            display_unit("m, disc to disc", 0.08),
+            (1e3, "mm, disc to disc".into())
+        );
+        assert_eq!(display_unit("m", 1.9), (1.0, "m".into()));
+        assert_eq!(display_unit("s", 5.3), (1.0, "s".into()));
+        assert_eq!(tick(-0.0001, 1.0), "0.0");
         assert_eq!(
             (tick(40.0, 80.0), tick(0.4, 1.2), tick(0.02, 0.05)),
             ("40".into(), "0.4".into(), "0.020".into())

@@ -11,7 +11,8 @@
 
 use super::PlotError;
 use super::data::PlotData;
-use super::figure::{Figure, draw_err, font, legend, planner_colour};
+use super::figure::{Figure, draw_err, font};
+use super::keys::{self, Symbol};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -94,7 +95,7 @@ impl Figure for CurvesFigure<'_> {
             if d.results.runs == 1 { "" } else { "s" }
         );
         let mut chart = ChartBuilder::on(root)
-            .caption(title, font(20.0))
+            .caption(title, font(11.0))
             .margin(16)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -113,21 +114,23 @@ impl Figure for CurvesFigure<'_> {
             .y_desc("moves in the episode (log)")
             .x_label_formatter(&|v| format!("{v:.0}"))
             .y_label_formatter(&|v| format!("{v:.0}"))
-            .label_style(font(13.0))
-            .axis_desc_style(font(15.0))
-            .light_line_style(RGBColor(235, 235, 235))
+            .label_style(font(9.0))
+            .axis_desc_style(font(9.5))
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
         if bands.is_empty() {
             root.draw(&Text::new(
                 "no planner learned in episodes (A* only)",
                 (120, 240),
-                font(16.0),
+                font(10.0),
             ))
             .map_err(draw_err)?;
         }
+        let mut entries = Vec::new();
         for (i, band) in &bands {
-            let colour = planner_colour(*i);
+            let colour = d.colours[*i];
             let x = |e: usize| e as f64 + 1.0;
             let upper = band.iter().enumerate().map(|(e, &(_, _, hi))| (x(e), hi));
             let lower = band
@@ -147,15 +150,17 @@ impl Figure for CurvesFigure<'_> {
                         .map(|(e, &(m, _, _))| (x(e), m.max(1.0))),
                     colour.stroke_width(2),
                 ))
-                .map_err(draw_err)?
-                .label(format!("{name} ({} episodes at most)", band.len()))
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(3))
-                });
+                .map_err(draw_err)?;
+            entries.push((
+                Symbol::Line {
+                    colour,
+                    width: 3,
+                    dashed: false,
+                },
+                format!("{name} ({} episodes at most)", band.len()),
+            ));
         }
-        if !bands.is_empty() {
-            legend(&mut chart, SeriesLabelPosition::UpperLeft, 14.0)?;
-        }
+        keys::boxed(&chart.plotting_area().strip_coord_spec(), &entries)?;
         Ok(())
     }
 }

@@ -4,11 +4,14 @@
 //! pictures.
 
 use super::PlotError;
+use super::palette;
+use super::ticks::Ticks;
 use amrlab_engine::experiment::metrics::{Level, METRICS, Metric, Metrics};
 use amrlab_engine::experiment::report::results_files;
 use amrlab_engine::experiment::report::series::PATH_LAYERS;
 use amrlab_engine::experiment::results::Results;
 use amrlab_engine::grid::{Cell, Grid, parse_map};
+use plotters::style::RGBColor;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -37,6 +40,23 @@ pub struct ExecutionIn {
     pub summaries: BTreeMap<String, serde_json::Value>,
 }
 
+/// How one level of one run ended.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct OutcomeIn {
+    pub success: bool,
+    #[serde(default)]
+    pub failure: Option<String>,
+}
+
+/// One run's outcomes (the per-run records of `results.json`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct RunIn {
+    pub run: u32,
+    pub planning: OutcomeIn,
+    #[serde(default)]
+    pub execution: Option<OutcomeIn>,
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct PlannerIn {
     pub name: String,
@@ -44,6 +64,18 @@ pub struct PlannerIn {
     /// The planning summaries by key.
     pub planning: BTreeMap<String, serde_json::Value>,
     pub execution: Option<ExecutionIn>,
+    /// The paper's values of this planner, by level and key (`[paper]` tables).
+    #[serde(default)]
+    pub paper: Option<serde_json::Value>,
+    #[serde(default)]
+    pub runs: Vec<RunIn>,
+}
+
+/// A value the paper reports for a planner, and its table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperValue {
+    pub value: f64,
+    pub table: Option<u32>,
 }
 
 impl PlannerIn {
@@ -54,6 +86,24 @@ impl PlannerIn {
             Level::Execution => &self.execution.as_ref()?.summaries,
         };
         SummaryIn::deserialize(level.get(m.key)?).ok()
+    }
+
+    /// The paper's value of `m` for this planner, when the experiment has a `[paper]`
+    /// table that gives it.
+    pub fn paper_value(&self, m: &Metric) -> Option<PaperValue> {
+        let entry = self.paper.as_ref()?.get(m.level.as_str())?.get(m.key)?;
+        Some(PaperValue {
+            value: entry.get("value")?.as_f64()?,
+            table: entry
+                .get("table")
+                .and_then(serde_json::Value::as_u64)
+                .and_then(|t| u32::try_from(t).ok()),
+        })
+    }
+
+    /// The record of run `run`.
+    pub fn run(&self, run: u32) -> Option<&RunIn> {
+        self.runs.iter().find(|r| r.run == run)
     }
 }
 
@@ -69,10 +119,13 @@ pub struct ResultsIn {
     pub patrols: Vec<Vec<Cell>>,
     pub dynamic: bool,
     pub planners: Vec<PlannerIn>,
+    /// The seeds of pooled results (`pooled/` of a `--seeds` folder).
+    #[serde(default)]
+    pub seeds: Option<Vec<u64>>,
 }
 
-/// One run's paths, in cells (x right, y down; cell (x, y) covers [x, x + 1) x [y, y + 1)):
-/// the layers of `paths.csv`.
+/// One run's paths, in metres (x right, y down from the map's top-left corner; cell (x, y)
+/// covers [x, x + 1) x [y, y + 1) times the cell size): the layers of `paths.csv`.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RunPaths {
     /// The route the planner learned, which execution drives.
@@ -93,6 +146,10 @@ pub struct PlotData {
     pub curves: Vec<Vec<Vec<u32>>>,
     /// Per planner: run number -> paths.
     pub paths: Vec<BTreeMap<u32, RunPaths>>,
+    /// Per planner (results order): its colour, the same for its name in every figure.
+    pub colours: Vec<RGBColor>,
+    /// The execution ticks (`--ticks FILE`, or `trace.csv` beside the results), when given.
+    pub ticks: Option<Ticks>,
 }
 
 /// A row of `curves.csv` (rows come in episode order; `episode` is not needed).
@@ -153,12 +210,11 @@ impl PlotData {
             .collect();
         let paths_text = paths;
         let mut paths: Vec<BTreeMap<u32, RunPaths>> = vec![BTreeMap::new(); results.planners.len()];
-        let cs = results.cell_size_m;
         for row in csv::Reader::from_reader(paths_text.as_bytes()).deserialize() {
             let row: PathRow = row.map_err(|e| bad("paths.csv", e))?;
             let i = index(&row.planner, "paths.csv")?;
             let run = paths[i].entry(row.run).or_default();
-            let p = (row.x_m / cs, row.y_m / cs);
+            let p = (row.x_m, row.y_m);
             match row.layer.as_str() {
                 "learned" => run.learned.push(p),
                 "walked" => run.walked.push(p),
@@ -178,12 +234,16 @@ impl PlotData {
                 }
             }
         }
+        let names: Vec<&str> = results.planners.iter().map(|p| p.name.as_str()).collect();
+        let colours = palette::colours(&names);
         Ok(PlotData {
             results,
             metrics,
             grid,
             curves,
             paths,
+            colours,
+            ticks: None,
         })
     }
 
@@ -208,7 +268,12 @@ impl PlotData {
         )
     }
 
-    /// Read a results folder.
+    /// The cell size in metres.
+    pub fn cell_m(&self) -> f64 {
+        self.results.cell_size_m
+    }
+
+    /// Read a results folder (and its `trace.csv`, when it has one).
     pub fn read(dir: &std::path::Path) -> Result<Self, PlotError> {
         let read = |name: &str| {
             let path = dir.join(name);
@@ -219,12 +284,17 @@ impl PlotData {
                 ))
             })
         };
-        Self::parse(
+        let mut data = Self::parse(
             &read("results.json")?,
             &read("curves.csv")?,
             &read("paths.csv")?,
             &read("map.map")?,
-        )
+        )?;
+        let trace = dir.join("trace.csv");
+        if trace.is_file() {
+            data.ticks = Some(Ticks::read(&trace)?);
+        }
+        Ok(data)
     }
 }
 

@@ -1,22 +1,37 @@
-//! Pictures of results, as SVG and PNG (`amrlab plot RESULTS_DIR`, `amrlab run --plots`):
-//! - `paths-run<K>`: planned and travelled paths over the map, one panel per planner (the
-//!   paper's Tables 5 and 12);
+//! Pictures of results (`amrlab plot DIR`, `amrlab run --plots`), as SVG, PNG and PDF:
+//! - `paths-run<K>`: a run's learned, walked and travelled paths over the map, a panel per
+//!   planner in a grid (the paper's Tables 5 and 12);
 //! - `curves`: moves per learning episode, mean and band over runs;
-//! - `bars-<metric>`: one bar chart per metric with 95 % confidence intervals;
+//! - `bars-<metric>`: one bar chart per metric with 95 % confidence intervals and the
+//!   paper's values;
+//! - for a `--seeds` folder, the figures of `pooled/` and of each `seed-N/`, and
+//!   `seeds-<metric>`: each metric against the seed; for a folder of variants (a parameter
+//!   sweep), each variant's figures and `sweep-<metric>`: each metric against the swept
+//!   value;
+//! - `animate-<planner>-run<K>.gif` (`plot --animate K`): one execution, tick by tick;
 //! - `scen-cost`: for a folder of `amrlab scen --format json` reports, the query cost
 //!   against the map size.
 //!
-//! Every figure is drawn from files (results.json, curves.csv, paths.csv, map.map), so a
-//! results folder alone makes its pictures.
+//! Every figure is drawn from files (results.json, curves.csv, paths.csv, map.map, and a
+//! `--trace` CSV for what happened tick by tick), so a results folder alone makes its
+//! pictures. A figure is drawn once onto a [`canvas::Scene`] and each format renders it.
 
+pub mod animate;
 mod bars;
+pub(crate) mod canvas;
 pub mod curves;
 pub mod data;
-mod figure;
+pub mod figure;
+pub mod folders;
+mod keys;
+pub mod palette;
 mod paths;
 mod scen;
+mod sweep;
+pub mod ticks;
 
 pub use data::PlotData;
+pub use figure::{Format, Output, Size};
 
 use amrlab_engine::experiment::results::Results;
 use std::path::{Path, PathBuf};
@@ -35,16 +50,23 @@ pub enum PlotError {
     Draw(String),
 }
 
-/// What to draw.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What to draw and how.
+#[derive(Debug, Clone, PartialEq)]
 pub struct PlotOptions {
     /// The run whose paths are drawn, from 1.
     pub run: u32,
+    pub output: Output,
+    /// A `--trace` CSV of the results' execution (else `trace.csv` beside them, if any).
+    pub ticks: Option<PathBuf>,
 }
 
 impl Default for PlotOptions {
     fn default() -> Self {
-        PlotOptions { run: 1 }
+        PlotOptions {
+            run: 1,
+            output: Output::default(),
+            ticks: None,
+        }
     }
 }
 
@@ -76,60 +98,69 @@ impl figure::Figure for ExperimentFigure<'_> {
     }
 }
 
-/// The figures of an experiment's results, by file stem.
-fn figures(
-    data: &PlotData,
-    opts: PlotOptions,
-) -> Result<Vec<(String, ExperimentFigure<'_>)>, PlotError> {
+/// The metrics results of this kind have bar figures of.
+fn bar_metrics(data: &PlotData) -> Vec<&'static amrlab_engine::experiment::metrics::Metric> {
     let r = &data.results;
-    if opts.run == 0 || opts.run > r.runs {
+    let executes = r.planners.iter().any(|p| p.execution.is_some());
+    data.metrics
+        .iter()
+        .copied()
+        .filter(|m| bars::drawn(m, executes, r.dynamic))
+        .collect()
+}
+
+/// The figures of an experiment's results, by file stem.
+fn figures(data: &PlotData, run: u32) -> Result<Vec<(String, ExperimentFigure<'_>)>, PlotError> {
+    let r = &data.results;
+    if run == 0 || run > r.runs {
         return Err(PlotError::BadInput(format!(
-            "--run {}: the results have runs 1..={}",
-            opts.run, r.runs
+            "--run {run}: the results have runs 1..={}",
+            r.runs
         )));
     }
     let mut out = vec![
         (
-            format!("paths-run{}", opts.run),
-            ExperimentFigure::Paths(paths::PathsFigure {
-                data,
-                run: opts.run,
-            }),
+            format!("paths-run{run}"),
+            ExperimentFigure::Paths(paths::PathsFigure { data, run }),
         ),
         (
             "curves".to_string(),
             ExperimentFigure::Curves(curves::CurvesFigure { data }),
         ),
     ];
-    let executes = r.planners.iter().any(|p| p.execution.is_some());
-    for &metric in data.metrics {
-        if bars::drawn(metric, executes, r.dynamic) {
-            out.push((
-                metric.figure_stem(),
-                ExperimentFigure::Bars(bars::BarsFigure { data, metric }),
-            ));
-        }
+    for metric in bar_metrics(data) {
+        out.push((
+            metric.figure_stem(),
+            ExperimentFigure::Bars(bars::BarsFigure { data, metric }),
+        ));
     }
     Ok(out)
 }
 
-/// Draw every figure of an experiment's results into `out` (SVG and PNG each); returns the
-/// files written.
+/// Make the folder figures go to.
+fn create(out: &Path) -> Result<(), PlotError> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| PlotError::Io(format!("cannot create {}: {e}", out.display())))
+}
+
+/// Draw every figure of an experiment's results into `out`; returns the files written.
 pub fn plot_data(
     data: &PlotData,
     out: &Path,
-    opts: PlotOptions,
+    opts: &PlotOptions,
 ) -> Result<Vec<PathBuf>, PlotError> {
+    create(out)?;
     let mut files = Vec::new();
-    for (stem, fig) in figures(data, opts)? {
-        files.extend(figure::write(&fig, out, &stem)?);
+    for (stem, fig) in figures(data, opts.run)? {
+        files.extend(figure::write(&fig, out, &stem, &opts.output)?);
     }
     Ok(files)
 }
 
-/// The SVG text of every figure for `data`, by file stem (for tests and tools).
-pub fn svgs(data: &PlotData, opts: PlotOptions) -> Result<Vec<(String, String)>, PlotError> {
-    figures(data, opts)?
+/// The SVG text of every figure for `data` at its own size, by file stem (for tests and
+/// tools).
+pub fn svgs(data: &PlotData, run: u32) -> Result<Vec<(String, String)>, PlotError> {
+    figures(data, run)?
         .into_iter()
         .map(|(stem, fig)| Ok((stem, figure::svg(&fig)?)))
         .collect()
@@ -140,45 +171,54 @@ pub fn svgs(data: &PlotData, opts: PlotOptions) -> Result<Vec<(String, String)>,
 pub fn plot_results(
     results: &Results,
     out: &Path,
-    opts: PlotOptions,
+    opts: &PlotOptions,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    plot_data(&PlotData::from_results(results)?, out, opts)
+    let mut data = PlotData::from_results(results)?;
+    if let Some(t) = &opts.ticks {
+        data.ticks = Some(ticks::Ticks::read(t)?);
+    }
+    plot_data(&data, out, opts)
 }
 
-/// `amrlab plot DIR`: an experiment's results folder (it has `results.json`), or a folder
-/// of `amrlab scen --format json` reports (`*.json`).
-pub fn plot_dir(dir: &Path, out: &Path, opts: PlotOptions) -> Result<Vec<PathBuf>, PlotError> {
-    if dir.join("results.json").is_file() {
-        return plot_data(&PlotData::read(dir)?, out, opts);
+/// Read a results folder with the trace `opts` names, if any.
+pub fn read_data(dir: &Path, opts: &PlotOptions) -> Result<PlotData, PlotError> {
+    let mut data = PlotData::read(dir)?;
+    if let Some(t) = &opts.ticks {
+        data.ticks = Some(ticks::Ticks::read(t)?);
     }
-    let listing = std::fs::read_dir(dir).map_err(|e| {
-        PlotError::BadInput(format!(
-            "{}: {e}; give a folder written by `amrlab run EXP.toml --out DIR`",
-            dir.display()
-        ))
-    })?;
-    let mut files: Vec<PathBuf> = listing
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    files.sort();
-    let mut reports = Vec::new();
-    for f in &files {
-        let text = std::fs::read_to_string(f)
-            .map_err(|e| PlotError::BadInput(format!("{}: {e}", f.display())))?;
-        let report: data::ScenIn = serde_json::from_str(&text).map_err(|e| {
-            PlotError::BadInput(format!(
-                "{}: not an `amrlab scen --format json` report: {e}",
-                f.display()
-            ))
-        })?;
-        reports.push(report);
+    Ok(data)
+}
+
+/// What `amrlab plot DIR` made: the files, and a line per folder of results it found.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Plotted {
+    pub files: Vec<PathBuf>,
+    pub notes: Vec<String>,
+}
+
+/// `amrlab plot DIR`: an experiment's results folder (it has `results.json`), a `--seeds`
+/// folder (`pooled/`, `seed-N/`), a folder of sweep variants, or a folder of `amrlab scen
+/// --format json` reports (`*.json`).
+pub fn plot_dir(dir: &Path, out: &Path, opts: &PlotOptions) -> Result<Plotted, PlotError> {
+    match folders::classify(dir)? {
+        folders::Layout::Results => Ok(Plotted {
+            files: plot_data(&read_data(dir, opts)?, out, opts)?,
+            notes: Vec::new(),
+        }),
+        folders::Layout::Seeds(seeds) => sweep::plot_seeds(&seeds, out, opts),
+        folders::Layout::Sweep(variants) => sweep::plot_sweep(&variants, out, opts),
+        folders::Layout::Scen(files) => {
+            let reports = folders::read_scen(&files)?;
+            create(out)?;
+            Ok(Plotted {
+                files: figure::write(
+                    &scen::ScenFigure { reports: &reports },
+                    out,
+                    "scen-cost",
+                    &opts.output,
+                )?,
+                notes: Vec::new(),
+            })
+        }
     }
-    if reports.is_empty() {
-        return Err(PlotError::BadInput(format!(
-            "{} has neither results.json (`amrlab run EXP.toml --out DIR`) nor scenario reports (`amrlab scen FILE.scen --format json > DIR/NAME.json`)",
-            dir.display()
-        )));
-    }
-    figure::write(&scen::ScenFigure { reports: &reports }, out, "scen-cost")
 }

@@ -1,10 +1,12 @@
-//! For `amrlab scen` reports: the cost of a query (mean wall time per problem) against the
+//! For `amrlab scen` reports: the cost of a query (mean CPU time per problem) against the
 //! map's size (free cells), one point per scenario file, one series per planner, both axes
 //! logarithmic (the bundled maps run from 400 to 250 000 free cells).
 
 use super::PlotError;
 use super::data::ScenIn;
-use super::figure::{Figure, draw_err, font, legend, planner_colour, short};
+use super::figure::{Figure, draw_err, font, short};
+use super::keys::{self, Symbol};
+use super::palette;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -32,7 +34,7 @@ impl Figure for ScenFigure<'_> {
         let (x0, x1) = xs.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
         let (y0, y1) = ys.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
         let mut chart = ChartBuilder::on(root)
-            .caption("Query cost against map size (amrlab scen)", font(20.0))
+            .caption("Query cost against map size (amrlab scen)", font(11.0))
             .margin(16)
             .x_label_area_size(40)
             .y_label_area_size(70)
@@ -44,19 +46,21 @@ impl Figure for ScenFigure<'_> {
         chart
             .configure_mesh()
             .x_desc("free cells of the map (log)")
-            .y_desc("mean wall time per problem, µs (log)")
+            .y_desc("mean CPU time per query, µs (log)")
             .x_label_formatter(&|v| short(*v))
             .y_label_formatter(&|v| short(*v))
-            .label_style(font(13.0))
-            .axis_desc_style(font(15.0))
-            .light_line_style(RGBColor(235, 235, 235))
+            .label_style(font(9.0))
+            .axis_desc_style(font(9.5))
+            .bold_line_style(RGBColor(225, 225, 225))
+            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
         let mut planners: Vec<&str> = self.reports.iter().map(|r| r.planner.as_str()).collect();
         planners.sort_unstable();
         planners.dedup();
-        for (i, planner) in planners.iter().enumerate() {
-            let colour = planner_colour(i);
+        let colours = palette::colours(&planners);
+        let mut entries = Vec::new();
+        for (planner, &colour) in planners.iter().zip(&colours) {
             let mut mine: Vec<&ScenIn> = self
                 .reports
                 .iter()
@@ -72,9 +76,8 @@ impl Figure for ScenFigure<'_> {
                 .map_err(draw_err)?;
             chart
                 .draw_series(points.iter().map(|&p| Circle::new(p, 5, colour.filled())))
-                .map_err(draw_err)?
-                .label(*planner)
-                .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.filled()));
+                .map_err(draw_err)?;
+            entries.push((Symbol::Dot { colour, radius: 5 }, planner.to_string()));
             chart
                 .draw_series(mine.iter().zip(&points).map(|(r, &p)| {
                     let label = format!(
@@ -83,11 +86,11 @@ impl Figure for ScenFigure<'_> {
                         r.solved,
                         r.problems
                     );
-                    EmptyElement::at(p) + Text::new(label, (8, -14), font(11.0))
+                    EmptyElement::at(p) + Text::new(label, (8, -14), font(7.5))
                 }))
                 .map_err(draw_err)?;
         }
-        legend(&mut chart, SeriesLabelPosition::UpperLeft, 14.0)?;
+        keys::boxed(&chart.plotting_area().strip_coord_spec(), &entries)?;
         Ok(())
     }
 }

@@ -4,7 +4,7 @@
 
 use super::PlotError;
 use super::data::{PaperValue, PlannerIn, PlotData, StatIn, SummaryIn};
-use super::figure::{Figure, centred, draw_err, font, pt, short};
+use super::figure::{Figure, centred, draw_err, font, pt, short, titled};
 use super::keys::{self, Symbol};
 use amrlab_engine::experiment::metrics::metric::Fold;
 use amrlab_engine::experiment::metrics::{Level, Metric, t975};
@@ -246,9 +246,10 @@ impl Figure for BarsFigure<'_> {
         let kh = keys::height(&entries, w).min(h / 3);
         let (plot, key) = root.split_vertically(h - kh);
         let n = bars.len().max(1);
+        let plot = titled(&plot, &title(m))?;
         let mut chart = ChartBuilder::on(&plot)
-            .caption(title(m), font(11.0))
             .margin(12)
+            .margin_top(6)
             .x_label_area_size(44)
             .y_label_area_size(64)
             .build_cartesian_2d((0..n - 1).into_segmented(), y0..y1)

@@ -11,7 +11,7 @@
 
 use super::PlotError;
 use super::data::PlotData;
-use super::figure::{Figure, draw_err, font};
+use super::figure::{Figure, draw_err, font, titled};
 use super::keys::{self, Symbol};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -94,9 +94,10 @@ impl Figure for CurvesFigure<'_> {
             d.results.runs,
             if d.results.runs == 1 { "" } else { "s" }
         );
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, font(11.0))
+        let plot = titled(root, &title)?;
+        let mut chart = ChartBuilder::on(&plot)
             .margin(16)
+            .margin_top(6)
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(

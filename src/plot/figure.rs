@@ -203,6 +203,26 @@ pub fn font(points: f64) -> TextStyle<'static> {
     ("sans-serif", pt(points)).into_font().into()
 }
 
+/// Draw `title` centred in a strip across the top of `area`; returns the area under it.
+/// (plotters' own caption leaves no room between the title and the plot's top label.)
+pub fn titled<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+) -> Result<DrawingArea<DB, Shift>, PlotError> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    let size = pt(11.0);
+    let strip = (size * 2.2).round() as u32;
+    let (w, _) = area.dim_in_pixel();
+    area.draw(&Text::new(
+        title.to_string(),
+        ((w / 2) as i32, (size * 1.2).round() as i32),
+        font(11.0).pos(Pos::new(HPos::Center, VPos::Center)),
+    ))
+    .map_err(draw_err)?;
+    let (_, rest) = area.split_vertically(strip);
+    Ok(rest)
+}
+
 /// Label text centred above its anchor.
 pub fn centred(points: f64) -> TextStyle<'static> {
     use plotters::style::text_anchor::{HPos, Pos, VPos};

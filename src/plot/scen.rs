@@ -4,7 +4,7 @@
 
 use super::PlotError;
 use super::data::ScenIn;
-use super::figure::{Figure, draw_err, font, short};
+use super::figure::{Figure, draw_err, font, short, titled};
 use super::keys::{self, Symbol};
 use super::palette;
 use plotters::coord::Shift;
@@ -33,9 +33,10 @@ impl Figure for ScenFigure<'_> {
         let ys = self.reports.iter().map(|r| r.mean_time_us.max(1e-3));
         let (x0, x1) = xs.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
         let (y0, y1) = ys.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
-        let mut chart = ChartBuilder::on(root)
-            .caption("Query cost against map size (amrlab scen)", font(11.0))
+        let plot = titled(root, "Query cost against map size (amrlab scen)")?;
+        let mut chart = ChartBuilder::on(&plot)
             .margin(16)
+            .margin_top(6)
             .x_label_area_size(40)
             .y_label_area_size(70)
             .build_cartesian_2d(

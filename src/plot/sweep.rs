@@ -94,12 +94,10 @@ impl Figure for AcrossFigure<'_> {
         let kh = keys::height(&entries, w).min(h / 3);
         let (plot, key) = root.split_vertically(h - kh);
         let n = self.columns.len().max(1);
+        let plot = figure::titled(&plot, &format!("{} against {}", bars::title(m), self.axis))?;
         let mut chart = ChartBuilder::on(&plot)
-            .caption(
-                format!("{} against {}", bars::title(m), self.axis),
-                font(11.0),
-            )
             .margin(12)
+            .margin_top(6)
             .x_label_area_size(44)
             .y_label_area_size(64)
             .build_cartesian_2d((0..n - 1).into_segmented(), 0.0..y1)

@@ -2,7 +2,7 @@
 //! results.json's summary and the bar figure, with nothing else written for it, and
 //! nothing else in those outputs moving.
 
-use amrlab::plot::{PlotData, PlotOptions, svgs};
+use amrlab::plot::{PlotData, svgs};
 use amrlab_engine::experiment::metrics::descriptor::METRICS;
 use amrlab_engine::experiment::metrics::metric::{Fold, Kind, Level, Metric, Over};
 use amrlab_engine::experiment::report::{csv, json, table};
@@ -113,7 +113,7 @@ fn one_descriptor_reaches_the_csv_the_tables_the_json_and_the_figures() {
     }
 
     // The figures: a bar chart of its own, the others as they were.
-    let figures = |r: &Results| svgs(&PlotData::from_results(r).unwrap(), PlotOptions::default());
+    let figures = |r: &Results| svgs(&PlotData::from_results(r).unwrap(), 1);
     let (plain_figs, added_figs) = (figures(&plain).unwrap(), figures(&added).unwrap());
     let bars = added_figs
         .iter()

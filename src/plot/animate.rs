@@ -293,21 +293,34 @@ pub fn animate(dir: &Path, out: &Path, opts: &AnimateOptions) -> Result<PathBuf,
         let mut enc = gif::Encoder::new(&mut bytes, w, h, &flat).map_err(gif_err)?;
         enc.set_repeat(gif::Repeat::Infinite).map_err(gif_err)?;
         let mut prev_t = ticks[0].time_s;
+        let mut prev: Option<Vec<u8>> = None;
         for (k, rgb) in frames.iter().enumerate() {
             let t = ticks[at[k]].time_s;
             // A frame lasts as long as its ticks took, in hundredths of a second.
             let delay = if k == 0 { 0.0 } else { t - prev_t };
             prev_t = t;
-            let mut f = gif::Frame::from_indexed_pixels(
-                w,
-                h,
-                rgb.chunks_exact(3)
-                    .map(|p| index.get(&[p[0], p[1], p[2]]).copied().unwrap_or(0))
-                    .collect::<Vec<u8>>(),
-                None,
-            );
+            let indexed: Vec<u8> = rgb
+                .chunks_exact(3)
+                .map(|p| index.get(&[p[0], p[1], p[2]]).copied().unwrap_or(0))
+                .collect();
+            // After the first frame only the box that changed is stored, over the last.
+            let (x0, y0, fw, fh) = match &prev {
+                None => (0, 0, w, h),
+                Some(p) => changed_box(p, &indexed, w, h),
+            };
+            let mut pixels = Vec::with_capacity(usize::from(fw) * usize::from(fh));
+            for y in y0..y0 + fh {
+                let row = usize::from(y) * usize::from(w);
+                pixels
+                    .extend_from_slice(&indexed[row + usize::from(x0)..row + usize::from(x0 + fw)]);
+            }
+            let mut f = gif::Frame::from_indexed_pixels(fw, fh, pixels, None);
+            f.left = x0;
+            f.top = y0;
+            f.dispose = gif::DisposalMethod::Keep;
             f.delay = ((delay * 100.0).round() as u16).max(2);
             enc.write_frame(&f).map_err(gif_err)?;
+            prev = Some(indexed);
         }
     }
     std::fs::create_dir_all(out)
@@ -315,6 +328,28 @@ pub fn animate(dir: &Path, out: &Path, opts: &AnimateOptions) -> Result<PathBuf,
     let file = out.join(format!("animate-{}-run{}.gif", stem_part(&name), opts.run));
     super::figure::save(&file, &bytes)?;
     Ok(file)
+}
+
+/// The smallest box (left, top, width, height) holding every pixel that differs between
+/// two frames; one pixel when none does (a GIF frame cannot be empty).
+fn changed_box(a: &[u8], b: &[u8], w: u16, h: u16) -> (u16, u16, u16, u16) {
+    let (w_, h_) = (usize::from(w), usize::from(h));
+    let (mut x0, mut y0, mut x1, mut y1) = (w_, h_, 0, 0);
+    for y in 0..h_ {
+        let (ra, rb) = (&a[y * w_..(y + 1) * w_], &b[y * w_..(y + 1) * w_]);
+        if ra == rb {
+            continue;
+        }
+        let first = ra.iter().zip(rb).position(|(p, q)| p != q).unwrap_or(0);
+        let last = ra.iter().zip(rb).rposition(|(p, q)| p != q).unwrap_or(0);
+        (x0, x1, y0, y1) = (x0.min(first), x1.max(last), y0.min(y), y1.max(y));
+    }
+    if x0 > x1 || y0 > y1 {
+        return (0, 0, 1, 1);
+    }
+    // Every index fits: the box lies inside a frame of u16 sides.
+    let c = |v: usize| v as u16;
+    (c(x0), c(y0), c(x1 - x0 + 1), c(y1 - y0 + 1))
 }
 
 /// A planner name as part of a file name: `A*` as `Astar`, other non-alphanumerics `_`.
@@ -345,6 +380,11 @@ mod tests {
         assert_eq!(frame_ticks(111, 10).last(), Some(&110));
         assert_eq!(frame_ticks(3, 1), vec![0, 1, 2]);
         assert_eq!(stem_part("A*"), "Astar");
+        let (a, mut b) = (vec![0u8; 12], vec![0u8; 12]);
+        assert_eq!(changed_box(&a, &b, 4, 3), (0, 0, 1, 1));
+        b[5] = 1; // (1, 1)
+        b[10] = 2; // (2, 2)
+        assert_eq!(changed_box(&a, &b, 4, 3), (1, 1, 2, 2));
         assert_eq!(stem_part("DMMTQL no target"), "DMMTQL_no_target");
     }
 }

@@ -9,7 +9,7 @@
 
 use super::PlotError;
 use super::data::{PlotData, RunPaths};
-use super::figure::{Figure, draw_err, font};
+use super::figure::{Figure, draw_err, font, pt};
 use super::keys::{self, Symbol};
 use super::ticks::{Tick, closest_passes};
 use plotters::coord::Shift;
@@ -31,7 +31,8 @@ const MAP_BOX: (f64, f64) = (400.0, 320.0);
 /// Around each map: the y axis' labels, the x axis' labels, the title, the padding.
 const AXIS_L: u32 = 50;
 const AXIS_B: u32 = 40;
-const TITLE: u32 = 26;
+/// The title and a line under it for what failed.
+const TITLE: u32 = 38;
 const PAD: u32 = 10;
 
 pub struct PathsFigure<'a> {
@@ -146,31 +147,22 @@ impl PathsFigure<'_> {
         Some(e.failure.clone().unwrap_or_else(|| "failed".into()))
     }
 
-    fn title(&self, planner: usize) -> String {
+    /// The panel's title and, for a run that failed, what failed (one line, fitted to
+    /// the panel by the caller).
+    fn title(&self, planner: usize) -> (String, Option<String>) {
         let p = &self.data.results.planners[planner];
-        let mut t = format!("{}, run {}", p.name, self.run);
-        let cut = |s: &str| {
-            if s.chars().count() > 40 {
-                format!("{}…", s.chars().take(39).collect::<String>())
-            } else {
-                s.to_string()
-            }
-        };
+        let title = format!("{}, run {}", p.name, self.run);
         let mut notes = Vec::new();
         if let Some(r) = p.run(self.run).filter(|r| !r.planning.success) {
             notes.push(match &r.planning.failure {
-                Some(f) => format!("plan failed ({})", cut(f)),
+                Some(f) => format!("plan failed: {f}"),
                 None => "plan failed".into(),
             });
         }
         if let Some(f) = self.execution_failure(planner) {
-            notes.push(format!("execution failed ({})", cut(&f)));
+            notes.push(format!("execution failed: {f}"));
         }
-        if !notes.is_empty() {
-            t.push_str(": ");
-            t.push_str(&notes.join(", "));
-        }
-        t
+        (title, (!notes.is_empty()).then(|| notes.join("; ")))
     }
 
     /// Columns for `n` panels: the most map per panel in `area`, or at the figure's own
@@ -225,13 +217,16 @@ impl PathsFigure<'_> {
         let left = (cw.saturating_sub(bw) / 2) as i32;
         let top = (ch.saturating_sub(bh) / 2) as i32;
         let area = cell.clone().shrink((left, top), (bw.min(cw), bh.min(ch)));
-        let title_style = font(10.0).pos(Pos::new(HPos::Center, VPos::Center));
-        area.draw(&Text::new(
-            self.title(planner),
-            ((AXIS_L + (bw - AXIS_L) / 2) as i32, (TITLE / 2) as i32),
-            title_style,
-        ))
-        .map_err(draw_err)?;
+        let centre = |size| font(size).pos(Pos::new(HPos::Center, VPos::Center));
+        let mid = (AXIS_L + (bw - AXIS_L) / 2) as i32;
+        let (title, note) = self.title(planner);
+        area.draw(&Text::new(title, (mid, 11), centre(10.0)))
+            .map_err(draw_err)?;
+        if let Some(note) = note {
+            let note = fit(&note, pt(8.0), f64::from(bw - AXIS_L));
+            area.draw(&Text::new(note, (mid, 28), centre(8.0).color(&TRAVELLED)))
+                .map_err(draw_err)?;
+        }
         let chart_area = area.clone().shrink((0, TITLE as i32), (bw, bh - TITLE));
         let mut chart = ChartBuilder::on(&chart_area)
             .x_label_area_size(AXIS_B)
@@ -400,6 +395,20 @@ pub(crate) fn draw_map<DB: DrawingBackend>(
             .map_err(draw_err)?;
     }
     Ok(())
+}
+
+/// `text` cut at the end, with an ellipsis, to at most `width` units at `size`.
+fn fit(text: &str, size: f64, width: f64) -> String {
+    use super::canvas::text::Layout;
+    if Layout::new(text, size).width <= width {
+        return text.to_string();
+    }
+    let chars: Vec<char> = text.chars().collect();
+    (1..chars.len())
+        .rev()
+        .map(|n| format!("{}…", chars[..n].iter().collect::<String>().trim_end()))
+        .find(|t| Layout::new(t, size).width <= width)
+        .unwrap_or_else(|| "…".into())
 }
 
 /// A tick step of 1, 2 or 5 times a power of ten giving about five ticks over `span`.

@@ -10,10 +10,11 @@
 //! into a folder recovers it first). A rename replaces a link at the target's name, never
 //! what it points to.
 
+use crate::files::beneath::{self, is_inside};
 use crate::files::{Durability, TMP_PREFIX, parent_of, replace_file, sync_dir, temp_file};
 use serde::{Deserialize, Serialize};
 use std::io;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 
 /// The journal of a commit in progress.
 pub const JOURNAL: &str = ".amrlab-commit.json";
@@ -24,12 +25,10 @@ struct Journal {
     renames: Vec<(PathBuf, PathBuf)>,
 }
 
-/// A synced temporary file in `dir` holding `bytes`, kept (not deleted on drop).
-fn temp_with(dir: &Path, bytes: &[u8]) -> io::Result<PathBuf> {
-    let (_, path) = temp_file(dir, bytes, Durability::Synced)?
-        .keep()
-        .map_err(|e| e.error)?;
-    Ok(path)
+/// A synced temporary file in `dir` holding `bytes`, removed when dropped (it holds no
+/// open file, so a set of thousands of files needs no more descriptors than one).
+fn temp_with(dir: &Path, bytes: &[u8]) -> io::Result<tempfile::TempPath> {
+    Ok(temp_file(dir, bytes, Durability::Synced)?.into_temp_path())
 }
 
 /// Write `bytes` to `path` atomically and durably (the folder is created if needed).
@@ -62,19 +61,17 @@ pub fn check_writable_file(file: &Path) -> io::Result<()> {
     check_writable_dir(parent_of(file))
 }
 
-/// A relative path inside the folder: no root, no `..`.
-fn inside(p: &Path) -> bool {
-    p.components().all(|c| matches!(c, Component::Normal(_)))
-}
-
 /// Write every `(relative path, bytes)` into `dir`, all or none: after a crash either the
 /// old set or the new one is there (once [`recover`] has run, which this does first).
 pub fn write_together(dir: &Path, files: &[(PathBuf, Vec<u8>)]) -> io::Result<()> {
     recover(dir)?;
     let mut renames = Vec::new();
+    // Removed if anything fails before the journal is on disk: a failed write leaves
+    // nothing of its own behind.
+    let mut temps = Vec::new();
     let mut folders: Vec<PathBuf> = vec![dir.to_path_buf()];
     for (rel, bytes) in files {
-        if !inside(rel) {
+        if !is_inside(rel) {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidInput,
                 format!("{} is not a path inside the folder", rel.display()),
@@ -104,6 +101,7 @@ pub fn write_together(dir: &Path, files: &[(PathBuf, Vec<u8>)]) -> io::Result<()
             tmp.file_name()
                 .ok_or_else(|| io::Error::other(format!("{} has no file name", tmp.display())))?,
         );
+        temps.push(tmp);
         renames.push((tmp_rel, rel.clone()));
         if !folders.contains(&folder) {
             folders.push(folder);
@@ -114,41 +112,57 @@ pub fn write_together(dir: &Path, files: &[(PathBuf, Vec<u8>)]) -> io::Result<()
     }
     let journal = serde_json::to_vec(&Journal { renames }).map_err(io::Error::other)?;
     write_atomic(&dir.join(JOURNAL), &journal)?;
+    // Committed: from here the journal owns the temporaries.
+    for t in temps {
+        t.keep().map_err(|e| e.error)?;
+    }
     finish(dir)
 }
 
-/// Carry out the renames of the journal in `dir`, then remove it.
+/// Carry out the renames of the journal in `dir`, then remove it. Every path is resolved
+/// under `dir` with no link followed on the way ([`beneath`]): a journal planted beside a
+/// link cannot move a file outside the folder.
 fn finish(dir: &Path) -> io::Result<()> {
     let path = dir.join(JOURNAL);
-    let journal: Journal = serde_json::from_slice(&std::fs::read(&path)?).map_err(|e| {
+    let bytes = crate::files::read_text(&path, crate::files::MAX_TEXT_BYTES)?;
+    let journal: Journal = serde_json::from_str(&bytes).map_err(|e| {
         io::Error::new(
             io::ErrorKind::InvalidData,
             format!("{}: {e}", path.display()),
         )
     })?;
-    let mut folders: Vec<PathBuf> = vec![dir.to_path_buf()];
+    let mut folders: Vec<PathBuf> = vec![PathBuf::new()];
     for (tmp, target) in &journal.renames {
         let ours = tmp
             .file_name()
             .is_some_and(|n| n.to_string_lossy().starts_with(TMP_PREFIX));
-        if !(inside(tmp) && inside(target) && ours) {
+        if !(is_inside(tmp) && is_inside(target) && ours) {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,
                 format!("{} names a file outside the folder", path.display()),
             ));
         }
-        let (from, to) = (dir.join(tmp), dir.join(target));
         // Renamed before the crash: nothing left to do for this one.
-        if std::fs::symlink_metadata(&from).is_ok() {
-            std::fs::rename(&from, &to)?;
+        if beneath::exists(dir, tmp)? {
+            beneath::rename(dir, tmp, target).map_err(|e| {
+                io::Error::new(
+                    e.kind(),
+                    format!(
+                        "{}: cannot move {} to {} inside the folder: {e}",
+                        path.display(),
+                        tmp.display(),
+                        target.display()
+                    ),
+                )
+            })?;
         }
-        let folder = parent_of(&to).to_path_buf();
+        let folder = target.parent().map(Path::to_path_buf).unwrap_or_default();
         if !folders.contains(&folder) {
             folders.push(folder);
         }
     }
     for f in &folders {
-        sync_dir(f)?;
+        beneath::sync(dir, f)?;
     }
     std::fs::remove_file(&path)?;
     sync_dir(dir)
@@ -233,8 +247,8 @@ mod tests {
         std::fs::write(d.join("a.csv"), "old a").unwrap();
         std::fs::write(d.join("b.json"), "old b").unwrap();
         // A crash after the journal and the first rename: a is new, b is old.
-        let ta = temp_with(d, b"new a").unwrap();
-        let tb = temp_with(d, b"new b").unwrap();
+        let ta = temp_with(d, b"new a").unwrap().keep().unwrap();
+        let tb = temp_with(d, b"new b").unwrap().keep().unwrap();
         let rel = |p: &Path| p.strip_prefix(d).unwrap().to_path_buf();
         let journal = Journal {
             renames: vec![(rel(&ta), "a.csv".into()), (rel(&tb), "b.json".into())],
@@ -242,7 +256,7 @@ mod tests {
         std::fs::write(d.join(JOURNAL), serde_json::to_vec(&journal).unwrap()).unwrap();
         std::fs::rename(&ta, d.join("a.csv")).unwrap();
         // And a write that never reached its journal.
-        temp_with(d, b"lost").unwrap();
+        temp_with(d, b"lost").unwrap().keep().unwrap();
         recover(d).unwrap();
         assert_eq!(std::fs::read_to_string(d.join("a.csv")).unwrap(), "new a");
         assert_eq!(std::fs::read_to_string(d.join("b.json")).unwrap(), "new b");
@@ -265,5 +279,45 @@ mod tests {
         assert_eq!(std::fs::read_to_string(out.join("a.csv")).unwrap(), "new");
         write_atomic(&out.join("a.csv"), b"again").unwrap();
         assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_planted_journal_cannot_move_a_file_outside_the_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let elsewhere = dir.path().join("elsewhere");
+        std::fs::create_dir(&elsewhere).unwrap();
+        std::fs::write(elsewhere.join("victim.txt"), "keep").unwrap();
+        let out = dir.path().join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::os::unix::fs::symlink(&elsewhere, out.join("lnk")).unwrap();
+        std::fs::write(out.join(".amrlab-x.tmp"), "evil").unwrap();
+        std::fs::write(
+            out.join(JOURNAL),
+            r#"{"renames":[[".amrlab-x.tmp","lnk/victim.txt"]]}"#,
+        )
+        .unwrap();
+        let e = recover(&out).unwrap_err().to_string();
+        assert!(e.contains("inside the folder"), "{e}");
+        let e = write_together(&out, &[(PathBuf::from("a.csv"), b"a".to_vec())]).unwrap_err();
+        assert!(e.to_string().contains("lnk/victim.txt"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(elsewhere.join("victim.txt")).unwrap(),
+            "keep"
+        );
+        assert_eq!(std::fs::read_dir(&elsewhere).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        // The second file's folder cannot be made (a file stands at its name).
+        std::fs::write(dir.path().join("sub"), "a file").unwrap();
+        let files = vec![
+            (PathBuf::from("a.csv"), b"a".to_vec()),
+            (PathBuf::from("sub/b.json"), b"b".to_vec()),
+        ];
+        assert!(write_together(dir.path(), &files).is_err());
+        assert_eq!(names(dir.path()), ["sub"]);
     }
 }

@@ -3,6 +3,8 @@
 //! writing: every temporary file amrlab makes, and every file it replaces at once, without
 //! following a link planted at a predictable name.
 
+pub mod beneath;
+
 use std::io::{self, Read, Write};
 use std::path::Path;
 
@@ -40,16 +42,18 @@ pub fn sync_dir(dir: &Path) -> io::Result<()> {
 /// A temporary file in `dir` holding `bytes`: the one place amrlab makes one. Its name
 /// (`.amrlab-*.tmp`) is unpredictable and it is created exclusively (`O_EXCL`), so a link
 /// planted beside it is never followed. It is removed when dropped, unless persisted or
-/// kept.
+/// kept. Its mode is 0666 less the umask, as any file a user's tool writes (so results are
+/// 0644 under umask 022): the name's randomness and `O_EXCL`, not the mode, keep it safe.
 pub fn temp_file(
     dir: &Path,
     bytes: &[u8],
     durability: Durability,
 ) -> io::Result<tempfile::NamedTempFile> {
-    let mut tmp = tempfile::Builder::new()
-        .prefix(TMP_PREFIX)
-        .suffix(".tmp")
-        .tempfile_in(dir)?;
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(TMP_PREFIX).suffix(".tmp");
+    #[cfg(unix)]
+    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
+    let mut tmp = builder.tempfile_in(dir)?;
     tmp.write_all(bytes)?;
     if durability == Durability::Synced {
         tmp.as_file().sync_all()?;

@@ -172,6 +172,13 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // Past `ulimit -f` a write fails with EFBIG, which every writer reports (the run log's
+    // append stops the run with a message), instead of SIGXFSZ killing the process
+    // silently.
+    // SAFETY: as above; SIG_IGN is a valid disposition.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         None => amrlab::tui::open(cli.path.as_deref().unwrap_or(Path::new("experiments")))

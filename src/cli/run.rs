@@ -1,6 +1,6 @@
 //! `amrlab run` and `amrlab check`.
 
-use super::outdir::{self, Format, Out};
+use super::outdir::{self, Format, Opened, Out};
 use super::progress::HeadlessObserver;
 use super::signals::{self, StopSignals};
 use super::{Failure, bad_input, failed};
@@ -8,9 +8,10 @@ use amrlab_engine::exec::{TickRecord, TraceWriter};
 use amrlab_engine::experiment::bounds::MAX_RUNS;
 use amrlab_engine::experiment::runner::{self, Cancel, Job, RunOptions};
 use amrlab_engine::experiment::store::commit::{check_writable_file, write_atomic};
-use amrlab_engine::experiment::store::runlog::Logged;
+use amrlab_engine::experiment::store::runlog::{Logged, Swept};
 use amrlab_engine::experiment::sweep::{self, Shard, Sweep, parse_seeds, with_seed};
-use amrlab_engine::experiment::{budget, spec};
+use amrlab_engine::experiment::{asrun, budget, grid, spec};
+use amrlab_engine::plan::registry::Registry;
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -34,8 +35,14 @@ pub struct RunArgs {
     /// seed and pooled, files in DIR/seed-S/ and DIR/pooled/.
     #[arg(long, value_name = "SEEDS", value_parser = seed_list)]
     pub seeds: Option<SeedList>,
-    /// Run only part I of N of the (seed, run) units (1 <= I <= N), into --out DIR's run
-    /// log; `amrlab merge` combines the parts.
+    /// Sweep a parameter: KEY=V1,V2,... with KEY a dotted key of the experiment file
+    /// (planner.QL.alpha, execution.max_speed_mps); repeat for a grid. One folder per
+    /// variant (DIR/variant-K/) and DIR/sweep.csv with a column per key. Joins the file's
+    /// [sweep] table (a key in both takes these values).
+    #[arg(long = "set", value_name = "KEY=V1,V2", value_parser = set_value)]
+    pub set: Vec<Swept>,
+    /// Run only part I of N of the (variant, seed, run) units (1 <= I <= N), into --out
+    /// DIR's run log; `amrlab merge` combines the parts.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<Shard>,
     /// What to print on stdout (with --seeds: the pooled results' CSV or JSON).
@@ -46,6 +53,11 @@ pub struct RunArgs {
     /// writable before the first run).
     #[arg(long, value_name = "DIR", conflicts_with = "resume")]
     pub out: Option<PathBuf>,
+    /// With --out: replace what DIR holds (an unfinished run, or the finished run of this
+    /// or of another experiment); without it such a folder is refused, or reported
+    /// already complete.
+    #[arg(long, requires = "out")]
+    pub force: bool,
     /// Continue the interrupted run whose out folder is DIR (give the options it was
     /// started with): its finished runs are kept, the others run.
     #[arg(long, value_name = "DIR")]
@@ -97,6 +109,10 @@ fn seed_list(s: &str) -> Result<SeedList, String> {
     parse_seeds(s).map(SeedList)
 }
 
+fn set_value(s: &str) -> Result<Swept, String> {
+    grid::parse_set(s)
+}
+
 /// The `--trace` CSV, in (planner, run, tick) order.
 fn trace_csv(exp: &spec::Experiment, ticks: &[(usize, u32, TickRecord)]) -> csv::Result<Vec<u8>> {
     let mut w = TraceWriter::new(Vec::new());
@@ -108,9 +124,10 @@ fn trace_csv(exp: &spec::Experiment, ticks: &[(usize, u32, TickRecord)]) -> csv:
 
 /// The checks of the options against each other and the experiment, before anything runs.
 fn check_options(args: &RunArgs, exp: &spec::Experiment, sweep: &Sweep) -> Result<(), Failure> {
-    if sweep.seeds.len() as u64 * u64::from(exp.runs) > u64::from(MAX_RUNS) {
+    let variants = u64::from(sweep.variants());
+    if variants * sweep.seeds.len() as u64 * u64::from(exp.runs) > u64::from(MAX_RUNS) {
         return Err(bad_input(format!(
-            "{} seeds x {} runs is more than {MAX_RUNS} runs per planner; use fewer seeds or --runs",
+            "{variants} variant(s) x {} seeds x {} runs is more than {MAX_RUNS} runs per planner; use fewer values, seeds or --runs",
             sweep.seeds.len(),
             exp.runs
         )));
@@ -138,15 +155,40 @@ fn check_options(args: &RunArgs, exp: &spec::Experiment, sweep: &Sweep) -> Resul
                 args.path.display()
             )));
         }
-        if sweep.per_seed || args.resume.is_some() {
+        if sweep.per_seed || sweep.variants() > 1 || args.resume.is_some() {
             return Err(bad_input(
-                "--trace records the ticks of one seed's runs in this process: use it without --seeds and --resume",
+                "--trace records the ticks of one seed's runs in this process: use it without --seeds, --set of several values and --resume",
             ));
         }
         check_writable_file(file)
             .map_err(|e| bad_input(format!("cannot write the trace {}: {e}", file.display())))?;
     }
     Ok(())
+}
+
+/// The sweep the command line and the file's `[sweep]` table describe: the seeds of
+/// `--seeds`, else `--seed`, else the table's, else the file's seed; the table's grid with
+/// `--set`'s keys (a key in both takes `--set`'s values).
+fn sweep_of(args: &RunArgs, exp: &spec::Experiment) -> Sweep {
+    let (seeds, per_seed) = match (&args.seeds, args.seed, &exp.sweep.seeds) {
+        (Some(s), _, _) => (s.0.clone(), true),
+        (None, Some(s), _) => (vec![s], false),
+        (None, None, Some(s)) => (s.clone(), true),
+        (None, None, None) => (vec![exp.seed], false),
+    };
+    let mut grid = exp.sweep.grid.clone();
+    for k in &args.set {
+        match grid.iter_mut().find(|g| g.key == k.key) {
+            Some(g) => g.values = k.values.clone(),
+            None => grid.push(k.clone()),
+        }
+    }
+    Sweep {
+        seeds,
+        per_seed,
+        shard: args.shard,
+        grid,
+    }
 }
 
 pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
@@ -169,43 +211,79 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         }
         exp.robot = exp.robot.with_lockstep(true);
     }
-    let sweep = Sweep {
-        seeds: args.seeds.clone().map_or_else(|| vec![exp.seed], |s| s.0),
-        per_seed: args.seeds.is_some(),
-        shard: args.shard,
-    };
+    let sweep = sweep_of(args, &exp);
+    exp.seed = sweep.seeds[0];
     let mut opts = RunOptions::default();
     if let Some(t) = args.threads {
         opts.threads = usize::from(t);
     }
     check_options(args, &exp, &sweep)?;
-    budget::check(&exp, opts.threads)
-        .map_err(|e| bad_input(format!("{}: {}", args.path.display(), e.message)))?;
+    let registry = Registry::builtin();
+    let variants: Vec<spec::Experiment> = if sweep.grid.is_empty() {
+        vec![exp.clone()]
+    } else {
+        grid::variants(&sweep.grid)
+            .iter()
+            .map(|values| grid::variant(&registry, &exp, &sweep.grid, values))
+            .collect::<Result<_, _>>()
+            .map_err(bad_input)?
+    };
+    for v in &variants {
+        budget::check(v, opts.threads)
+            .map_err(|e| bad_input(format!("{}: {}", args.path.display(), e.message)))?;
+    }
 
-    let header = sweep
-        .header(&exp)
-        .map_err(|e| bad_input(format!("cannot read {} again: {e}", args.path.display())))?;
-    let out: Option<Out> = match (&args.out, &args.resume) {
-        (Some(d), _) => Some(outdir::fresh(d, &header)?),
-        (None, Some(d)) => Some(outdir::resume(d, &header)?),
+    let reread =
+        |e: std::io::Error| bad_input(format!("cannot read {} again: {e}", args.path.display()));
+    let header = sweep.header(&exp).map_err(reread)?;
+    let copy = asrun::copy_files(&exp, &sweep).map_err(reread)?;
+    let opened = match (&args.out, &args.resume) {
+        (Some(d), _) => Some(outdir::fresh(d, &header, &copy, args.force)?),
+        (None, Some(d)) => Some(outdir::resume(d, &header, &copy)?),
         (None, None) => None,
     };
+    let out: Option<Out> = match opened {
+        Some(Opened::Complete(records)) => {
+            let mut outputs = sweep::outputs(&variants, &sweep, &records, true);
+            let prov = outdir::provenance(&header);
+            for (_, r) in &mut outputs {
+                r.provenance = Some(prov.clone());
+            }
+            outdir::print(&sweep, &outputs, args.format, None);
+            return Ok(());
+        }
+        Some(Opened::Ready(o)) => Some(o),
+        None => None,
+    };
     let previous: &[Logged] = out.as_ref().map_or(&[], |o| &o.previous);
-    let finished: HashSet<(u64, usize, u32)> = previous.iter().map(Logged::key).collect();
+    let finished: HashSet<(u32, u64, usize, u32)> = previous.iter().map(Logged::key).collect();
 
-    let exps: Vec<spec::Experiment> = sweep.seeds.iter().map(|&s| with_seed(&exp, s)).collect();
+    // One experiment per (variant, seed), in the units' order.
+    let exps: Vec<spec::Experiment> = variants
+        .iter()
+        .flat_map(|v| sweep.seeds.iter().map(|&s| with_seed(v, s)))
+        .collect();
+    let of = |variant: u32, seed: u64| {
+        let s = sweep.seeds.iter().position(|&x| x == seed).unwrap_or(0);
+        &exps[(variant as usize - 1) * sweep.seeds.len() + s]
+    };
+    let variant_of = |e: &spec::Experiment| {
+        exps.iter()
+            .position(|x| std::ptr::eq(x, e))
+            .map_or(1, |i| (i / sweep.seeds.len()) as u32 + 1)
+    };
     let units = sweep.units(exp.runs);
     let jobs: Vec<Job> = units
         .iter()
-        .flat_map(|&(s, run)| {
-            let e = &exps[sweep.seeds.iter().position(|&x| x == s).unwrap_or(0)];
+        .flat_map(|&(v, s, run)| {
+            let e = of(v, s);
             (0..exp.planners.len()).map(move |planner| Job {
                 exp: e,
                 planner,
                 run,
             })
         })
-        .filter(|j| !finished.contains(&(j.exp.seed, j.planner, j.run)))
+        .filter(|j| !finished.contains(&(variant_of(j.exp), j.exp.seed, j.planner, j.run)))
         .collect();
 
     let flag = Arc::new(AtomicBool::new(false));
@@ -219,7 +297,11 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
     let log = out.as_ref().map(|o| &o.log);
     let new = runner::run_jobs(&jobs, &opts, &progress, &|job, record| {
         if let Some(log) = log {
-            if let Err(e) = log.append(job.exp.seed, record) {
+            let logged = Logged {
+                variant: variant_of(job.exp),
+                record: record.clone(),
+            };
+            if let Err(e) = log.append(&logged) {
                 append_error
                     .lock()
                     .unwrap_or_else(|p| p.into_inner())
@@ -233,13 +315,17 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
     let expected = units.len() * exp.planners.len();
     let mut records: Vec<Logged> = previous.to_vec();
     records.extend(new.into_iter().map(|(i, record)| Logged {
-        experiment_seed: jobs[i].exp.seed,
+        variant: variant_of(jobs[i].exp),
         record,
     }));
     let done = records.len();
     let all_done = done == expected;
     let complete = all_done && sweep.shard.is_none();
-    let outputs = sweep::outputs(&exp, &sweep, &records, complete);
+    let mut outputs = sweep::outputs(&variants, &sweep, &records, complete);
+    let prov = outdir::provenance(&header);
+    for (_, r) in &mut outputs {
+        r.provenance = Some(prov.clone());
+    }
 
     // A file that cannot be written is reported after the tables are printed: what ran is
     // never lost from sight (and its records are in the run log).
@@ -257,7 +343,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         }
     }
     if let (Some(o), None) = (&out, sweep.shard) {
-        if let Err(f) = outdir::write_results(&o.dir, &outputs, Vec::new()) {
+        if let Err(f) = outdir::write_results(&o.dir, &sweep, &outputs, Vec::new()) {
             write_failure.get_or_insert(f);
         }
     }
@@ -283,7 +369,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
             format!("INCOMPLETE: {done} of {expected} runs finished; the tables count these only")
         })
     };
-    outdir::print(&outputs, args.format, banner.as_deref());
+    outdir::print(&sweep, &outputs, args.format, banner.as_deref());
     if let Some(f) = write_failure {
         return Err(f);
     }

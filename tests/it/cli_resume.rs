@@ -109,7 +109,7 @@ fn killed_at_random_points_then_resumed_equals_an_uninterrupted_run() {
         let leftovers: Vec<String> = std::fs::read_dir(&dir)
             .unwrap()
             .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with('.'))
+            .filter(|n| n.starts_with('.') && n != ".amrlab-lock")
             .collect();
         assert!(leftovers.is_empty(), "trial {trial}: {leftovers:?}");
         // The final files are exactly what the records give.

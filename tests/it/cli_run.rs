@@ -4,11 +4,12 @@ use crate::common;
 use common::amrlab;
 use serde_json::Value;
 
-/// Drop every key whose name contains `time`: the only values allowed to differ.
+/// Drop every key whose name contains `time`, and the command line: the only values
+/// allowed to differ.
 fn strip_time(v: &mut Value) {
     match v {
         Value::Object(m) => {
-            m.retain(|k, _| !k.contains("time"));
+            m.retain(|k, _| !k.contains("time") && k != "command_line");
             m.values_mut().for_each(strip_time);
         }
         Value::Array(a) => a.iter_mut().for_each(strip_time),
@@ -104,8 +105,12 @@ fn out_takes_a_folder_relative_to_the_working_directory() {
     assert_eq!(
         names,
         [
+            ".amrlab-lock",
             "curves.csv",
+            "experiment.toml",
+            "index.json",
             "map.map",
+            "maps",
             "paths.csv",
             "results.csv",
             "results.json",
@@ -155,8 +160,8 @@ fn out_writes_csv_and_json() {
         .collect();
     assert_eq!(
         leftovers.len(),
-        6,
-        "the run log and the five results files, no temporary files: {leftovers:?}"
+        10,
+        "the run log, the five results files, the index, the experiment and its map, the lock, no temporary files: {leftovers:?}"
     );
     let map = std::fs::read_to_string(out.join("map.map")).unwrap();
     assert_eq!(
@@ -253,7 +258,9 @@ fn paper_experiments_write_tidy_files_with_the_paper_beside() {
         let sha = json["map_sha256"].as_str().unwrap();
         assert_eq!(sha.len(), 64);
         assert_eq!(json["map"]["sha256"], sha);
-        assert_eq!(json["experiment_sha256"].as_str().unwrap().len(), 64);
+        let prov = &json["provenance"];
+        assert_eq!(prov["fingerprint"].as_str().unwrap().len(), 32);
+        assert_eq!(prov["command_line"][1], "run");
         let ql = &json["planners"][0];
         assert_eq!(ql["runs"][0]["run"], 1);
         assert_eq!(

@@ -63,6 +63,12 @@ fn three_shards_merged_equal_the_single_run() {
     args.extend(["--out", merged.to_str().unwrap()]);
     let (code, stdout, stderr) = amrlab(&args);
     assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.is_empty(), "merge is quiet unless asked: {stdout}");
+    assert!(stderr.contains("wrote 24 files"), "{stderr}");
+    args.extend(["--format", "table"]);
+    let (code, stdout, stderr) = amrlab(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("already complete"), "{stderr}");
     assert!(stdout.contains("== pooled over seeds 1, 2, 3"), "{stdout}");
     mask::assert_same(&mask::results_under(&merged), &want, "merged vs single");
 
@@ -75,9 +81,21 @@ fn three_shards_merged_equal_the_single_run() {
     assert_eq!(pooled["planners"][0]["runs"].as_array().unwrap().len(), 6);
     let plain = tmp.path().join("plain");
     run_into(&plain, &["--seed", "2"]);
-    let seed2: Vec<(String, String)> = mask::results_under(&single.join("seed-2"));
+    // The same results of another experiment as run: only the fingerprint differs.
+    let unprinted = |v: Vec<(String, String)>| -> Vec<(String, String)> {
+        v.into_iter()
+            .map(|(p, t)| {
+                let t: Vec<&str> = t
+                    .lines()
+                    .filter(|l| !l.contains("\"fingerprint\""))
+                    .collect();
+                (p, t.join("\n"))
+            })
+            .collect()
+    };
+    let seed2 = unprinted(mask::results_under(&single.join("seed-2")));
     mask::assert_same(
-        &mask::results_under(&plain),
+        &unprinted(mask::results_under(&plain)),
         &seed2,
         "seed 2 of the sweep vs --seed 2",
     );

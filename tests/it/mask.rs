@@ -1,6 +1,6 @@
 //! Results files with their timing values masked: CPU and wall timings (the keys and
-//! columns whose name contains `time`) differ between any two runs; everything else must
-//! not. The masked text keeps the files' layout, so comparing it compares every other
+//! columns whose name contains `time`) differ between any two runs, and so does the
+//! command line that made them (`command_line`); everything else must not. The masked text keeps the files' layout, so comparing it compares every other
 //! byte.
 
 // Each test binary that includes this module uses a part of it.
@@ -31,7 +31,7 @@ pub fn json(text: &str) -> String {
         let timed = t
             .strip_prefix('"')
             .and_then(|k| k.split_once("\": "))
-            .filter(|(key, _)| key.contains("time"));
+            .filter(|(key, _)| key.contains("time") || *key == "command_line");
         match timed {
             Some((key, value)) => {
                 let value = value.trim_end();
@@ -116,11 +116,29 @@ pub fn results_under(dir: &Path) -> Vec<(String, String)> {
         .collect()
 }
 
-/// The bytes of every results file under `dir` (not the run log), sorted by path.
+/// The bytes of every results file under `dir` (not the run log), sorted by path, with
+/// only the command line that made them masked.
 pub fn raw_results_under(dir: &Path) -> Vec<(String, Vec<u8>)> {
     results_files(dir)
         .into_iter()
-        .map(|(rel, p)| (rel, std::fs::read(&p).unwrap()))
+        .map(|(rel, p)| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            let mut out: Vec<String> = Vec::new();
+            let mut skipping = false;
+            for line in text.lines() {
+                if skipping {
+                    skipping = !line.trim_start().starts_with(']');
+                    continue;
+                }
+                if line.trim_start().starts_with("\"command_line\": [") {
+                    skipping = !line.trim_end().ends_with("],");
+                    out.push("\"command_line\": C".into());
+                    continue;
+                }
+                out.push(line.to_string());
+            }
+            (rel, out.join("\n").into_bytes())
+        })
         .collect()
 }
 

@@ -22,6 +22,8 @@ pub struct Experiment {
     pub name: String,
     pub description: String,
     pub file: PathBuf,
+    /// The experiment file's text, as read.
+    pub source: Arc<str>,
     /// SHA-256 of the experiment file's text, lower-case hex.
     pub sha256: String,
     /// The `map` key as written (relative to the experiment file).
@@ -49,6 +51,8 @@ pub struct Experiment {
     pub tracking: TrackingSpec,
     /// The paper's reported values, when the file has a `[paper]` table.
     pub paper: Option<Paper>,
+    /// The file's `[sweep]` table: seeds and a parameter grid (empty without one).
+    pub sweep: super::grid::SweepTable,
 }
 
 impl Experiment {

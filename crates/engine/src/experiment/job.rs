@@ -132,6 +132,7 @@ pub(crate) fn run_one(
     }
     let record = RunRecord {
         planner,
+        seed: exp.seed,
         run,
         learning_seed: seed,
         planning,

@@ -1,9 +1,11 @@
 //! Experiments: the TOML schema, the runner, the results model and the reporters.
 
+pub mod asrun;
 pub mod bounds;
 pub mod budget;
 pub mod definition;
 pub mod events;
+pub mod grid;
 mod job;
 pub mod metrics;
 pub mod paper;

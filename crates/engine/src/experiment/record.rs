@@ -76,7 +76,9 @@ pub struct RunRecord {
     /// The planner's row in the experiment (results list planners in row order).
     #[serde(skip)]
     pub planner: usize,
-    /// The run number, from 1 (as every output shows it).
+    /// The experiment seed the run is of (a sweep over seeds pools runs of several).
+    pub seed: u64,
+    /// The run number within its seed, from 1 (as every output shows it).
     pub run: u32,
     /// The random seed of the planner's learning in this run (from the experiment seed,
     /// the planner's name and the run).

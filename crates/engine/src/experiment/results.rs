@@ -75,11 +75,51 @@ pub struct ExecutionResult {
 /// The map of an experiment, as the results name it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MapInfo {
-    /// The experiment's `map` key as written (relative to the experiment file).
+    /// The map's file name (the experiment's `map` key less its folders: an out folder's
+    /// copy keeps it, in `maps/`).
     pub file: String,
     pub sha256: String,
     pub width: usize,
     pub height: usize,
+}
+
+/// Where results come from: what the command line and the build add to the experiment.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Provenance {
+    /// The experiment as run ([`crate::experiment::asrun::fingerprint`]), as the run log's
+    /// header has it.
+    pub fingerprint: String,
+    /// The git commit amrlab was built from, when it was built from a git checkout.
+    pub source_commit: Option<String>,
+    /// The command line, its arguments one string each.
+    pub command_line: Vec<String>,
+}
+
+/// A variant of a parameter sweep: its number (from 1) and its values of the swept keys.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variant {
+    pub index: u32,
+    pub values: Vec<(String, toml::Value)>,
+}
+
+impl Serialize for Variant {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        struct Values<'a>(&'a [(String, toml::Value)]);
+        impl Serialize for Values<'_> {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                let mut m = s.serialize_map(Some(self.0.len()))?;
+                for (k, v) in self.0 {
+                    m.serialize_entry(k, v)?;
+                }
+                m.end()
+            }
+        }
+        let mut m = s.serialize_map(Some(2))?;
+        m.serialize_entry("variant", &self.index)?;
+        m.serialize_entry("values", &Values(&self.values))?;
+        m.end()
+    }
 }
 
 /// Everything a run produces; every reporter formats this one struct. Nothing in it
@@ -92,9 +132,16 @@ pub struct Results {
     pub metrics: Metrics,
     /// The amrlab version that produced the results.
     pub amrlab_version: String,
+    /// The fingerprint, commit and command line (absent from results no command made).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
     pub experiment: String,
-    /// SHA-256 of the experiment file (its text as read; `--runs`/`--seed` are below).
-    pub experiment_sha256: String,
+    /// The variant of a parameter sweep these are the results of.
+    #[serde(rename = "sweep", skip_serializing_if = "Option::is_none")]
+    pub variant: Option<Variant>,
+    /// Every resolved parameter of execution: `execution` (null without an `[execution]`
+    /// table), `robot` and `tracking`, defaults filled in (the planners' are theirs).
+    pub parameters: serde_json::Value,
     pub map: MapInfo,
     /// The grid the planners saw (obstacles inflated by `inflate_cells`): written as
     /// `map.map` beside the results, for plots.
@@ -149,7 +196,7 @@ pub fn aggregate_with(
     mut records: Vec<RunRecord>,
     complete: bool,
 ) -> Results {
-    records.sort_by_key(|r| (r.planner, r.run));
+    records.sort_by_key(|r| (r.planner, r.seed, r.run));
     let mut by_planner: Vec<Vec<RunRecord>> = vec![Vec::new(); exp.planners.len()];
     for r in records {
         if let Some(v) = by_planner.get_mut(r.planner) {
@@ -211,10 +258,19 @@ pub fn aggregate_with(
     Results {
         metrics,
         amrlab_version: env!("CARGO_PKG_VERSION").to_string(),
+        provenance: None,
         experiment: exp.name.clone(),
-        experiment_sha256: exp.sha256.clone(),
+        variant: None,
+        parameters: serde_json::json!({
+            "execution": exp.execution,
+            "robot": exp.robot,
+            "tracking": exp.tracking,
+        }),
         map: MapInfo {
-            file: exp.map_file.clone(),
+            file: exp
+                .map_path
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
             sha256: exp.map_sha256.clone(),
             width: grid.width(),
             height: grid.height(),

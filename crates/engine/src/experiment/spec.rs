@@ -60,6 +60,8 @@ struct ExperimentFile {
     tracking: Option<Spanned<TrackingSpec>>,
     /// The paper's reported values, shown beside ours (`experiment::paper`).
     paper: Option<Spanned<PaperFile>>,
+    /// A sweep over seeds and parameters (`experiment::sweep`).
+    sweep: Option<Spanned<toml::Table>>,
 }
 
 fn default_seed() -> u64 {
@@ -439,6 +441,15 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         None => TrackingSpec::default(),
     };
 
+    let sweep = match raw.sweep {
+        Some(t) => {
+            let span = t.span();
+            super::grid::SweepTable::parse(t.into_inner())
+                .map_err(|(field, why): (String, String)| ctx.at(span, &field, why))?
+        }
+        None => super::grid::SweepTable::default(),
+    };
+
     let spans = BudgetSpans {
         map: raw.map.span(),
         execution: execution_span,
@@ -448,6 +459,7 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         name: raw.name,
         description: raw.description,
         file: file.to_path_buf(),
+        source: Arc::from(text),
         sha256: sha256_hex(text.as_bytes()),
         map_file: raw.map.get_ref().clone(),
         map_path,
@@ -464,6 +476,7 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
         robot,
         tracking,
         paper,
+        sweep,
     };
     // One job at a time: over budget even so, no --threads can help; `amrlab run`
     // checks again with its own thread count.

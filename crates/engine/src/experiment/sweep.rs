@@ -1,18 +1,24 @@
-//! Sweeps: one experiment over several seeds (`--seeds`), split into shards (`--shard
-//! i/n`) for a cluster and merged back (`amrlab merge`), and the results files of a sweep,
-//! computed from its records alone.
+//! Sweeps: one experiment over several seeds (`--seeds`) and a grid of parameter values
+//! (`--set`, `[sweep]`; see [`super::grid`]), split into shards (`--shard i/n`) for a
+//! cluster and merged back (`amrlab merge`), and the results files of a sweep, computed
+//! from its records alone.
 //!
-//! A run's record is a pure function of (experiment, seed, planner, run) (see
+//! A run's record is a pure function of (experiment variant, seed, planner, run) (see
 //! [`super::seeds`]), so a record made in a shard, or before a kill, is the one a single
 //! uninterrupted run makes; only its CPU and wall timings (the keys containing `time`)
-//! differ, as they do between any two runs. The unit of a shard is a (seed, run) pair with
-//! all its planners: unit k of the sweep's units in (seed, run) order belongs to shard
-//! `k mod n + 1`.
+//! differ, as they do between any two runs. The unit of a shard is a (variant, seed, run)
+//! triple with all its planners: unit k of the sweep's units in (variant, seed, run) order
+//! belongs to shard `k mod n + 1`.
+//!
+//! The layout of an out folder ([`outputs`], listed in its `index.json`): the results of
+//! one seed at the top, or `seed-S/` per seed and `pooled/` over them; with a grid of more
+//! than one variant, each variant's in `variant-K/` (from 1) and every run of every variant
+//! in `sweep.csv`, a column per swept key in front.
 
 use super::report;
 use super::results::{Results, aggregate};
 use super::spec::Experiment;
-use super::store::runlog::{Contents, FORMAT, Header, Logged};
+use super::store::runlog::{Contents, FORMAT, Header, Logged, Swept};
 use std::collections::BTreeMap;
 use std::io;
 use std::path::{Path, PathBuf};
@@ -22,13 +28,15 @@ pub use super::store::runlog::Shard;
 /// Seeds of one sweep.
 pub const MAX_SEEDS: usize = 1000;
 
-/// What one invocation runs: the experiment over `seeds`, or one shard of that.
+/// What one invocation runs: the experiment's variants over `seeds`, or one shard of that.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sweep {
     pub seeds: Vec<u64>,
     /// Results per seed (`seed-S/`) and pooled (`pooled/`); else the one seed's results.
     pub per_seed: bool,
     pub shard: Option<Shard>,
+    /// The parameter grid; empty: the experiment as written.
+    pub grid: Vec<Swept>,
 }
 
 impl std::fmt::Display for Shard {
@@ -99,6 +107,7 @@ impl Sweep {
             seeds: vec![seed],
             per_seed: false,
             shard: None,
+            grid: Vec::new(),
         }
     }
 
@@ -108,14 +117,29 @@ impl Sweep {
             seeds: h.seeds.clone(),
             per_seed: h.per_seed,
             shard: h.shard,
+            grid: h.grid.clone(),
         }
     }
 
-    /// The (seed, run) units this invocation runs, in (seed, run) order.
-    pub fn units(&self, runs: u32) -> Vec<(u64, u32)> {
-        self.seeds
+    /// The variants of the parameter grid (1 without one).
+    pub fn variants(&self) -> u32 {
+        self.grid
             .iter()
-            .flat_map(|&s| (1..=runs).map(move |r| (s, r)))
+            .map(|k| k.values.len() as u32)
+            .product::<u32>()
+            .max(1)
+    }
+
+    /// The (variant, seed, run) units this invocation runs, in (variant, seed, run) order,
+    /// variants and runs from 1.
+    pub fn units(&self, runs: u32) -> Vec<(u32, u64, u32)> {
+        let seeds = &self.seeds;
+        (1..=self.variants())
+            .flat_map(|v| {
+                seeds
+                    .iter()
+                    .flat_map(move |&s| (1..=runs).map(move |r| (v, s, r)))
+            })
             .enumerate()
             .filter(|(k, _)| {
                 self.shard
@@ -130,13 +154,13 @@ impl Sweep {
         Ok(Header {
             amrlab_run_log: FORMAT,
             experiment: exp.name.clone(),
-            file: std::fs::canonicalize(&exp.file).unwrap_or_else(|_| exp.file.clone()),
-            fingerprint: fingerprint(exp)?,
+            fingerprint: super::asrun::fingerprint(exp, self)?,
             seeds: self.seeds.clone(),
             per_seed: self.per_seed,
             runs: exp.runs,
             planners: exp.planners.iter().map(|p| p.name.clone()).collect(),
             shard: self.shard,
+            grid: self.grid.clone(),
         })
     }
 }
@@ -146,19 +170,6 @@ pub fn expected_records(h: &Header) -> usize {
     Sweep::of_header(h).units(h.runs).len() * h.planners.len()
 }
 
-/// FNV-1a over the experiment file's and the map's bytes, as hex.
-pub fn fingerprint(exp: &Experiment) -> io::Result<String> {
-    let text = crate::files::read_text(&exp.file, crate::files::MAX_TEXT_BYTES)?;
-    let map = crate::files::read_text(&exp.map_path, crate::files::MAX_MAP_BYTES)?;
-    let h = [text.as_bytes(), &[0xff], map.as_bytes()]
-        .into_iter()
-        .flatten()
-        .fold(0xCBF2_9CE4_8422_2325u64, |h, b| {
-            (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01B3)
-        });
-    Ok(format!("{h:016x}"))
-}
-
 /// `exp` with `seed` as its experiment seed.
 pub fn with_seed(exp: &Experiment, seed: u64) -> Experiment {
     let mut e = exp.clone();
@@ -166,70 +177,93 @@ pub fn with_seed(exp: &Experiment, seed: u64) -> Experiment {
     e
 }
 
-/// The results of a sweep from its records, each with the folder (inside the out
-/// folder) its files go to: the one seed's results at the top, or `seed-S/` per seed and
-/// `pooled/` over all seeds, whose run `i * runs + k` is run k of the i-th seed.
+/// The results of a sweep from its records, each with the folder (inside the out folder)
+/// its files go to: per variant (`variant-K/` when the grid has more than one), the one
+/// seed's results, or `seed-S/` per seed and `pooled/` over all seeds, whose records keep
+/// their seed and their run within it. `variants[k]` is variant k + 1's experiment.
 pub fn outputs(
-    exp: &Experiment,
+    variants: &[Experiment],
     sweep: &Sweep,
     records: &[Logged],
     complete: bool,
 ) -> Vec<(PathBuf, Results)> {
-    let mut by_seed: BTreeMap<u64, Vec<_>> = BTreeMap::new();
+    let mut by_unit: BTreeMap<(u32, u64), Vec<_>> = BTreeMap::new();
     for l in records {
-        by_seed
-            .entry(l.experiment_seed)
+        by_unit
+            .entry((l.variant, l.record.seed))
             .or_default()
             .push(l.record.clone());
     }
-    let of_seed = |s: u64| by_seed.get(&s).cloned().unwrap_or_default();
-    if !sweep.per_seed {
-        let seed = sweep.seeds.first().copied().unwrap_or(exp.seed);
-        return vec![(
-            PathBuf::new(),
-            aggregate(&with_seed(exp, seed), of_seed(seed), complete),
-        )];
-    }
-    let mut out: Vec<(PathBuf, Results)> = sweep
-        .seeds
-        .iter()
-        .map(|&s| {
-            (
-                PathBuf::from(format!("seed-{s}")),
+    let values = super::grid::variants(&sweep.grid);
+    let mut out = Vec::new();
+    for (k, exp) in variants.iter().enumerate() {
+        let v = k as u32 + 1;
+        let of_seed = |s: u64| by_unit.get(&(v, s)).cloned().unwrap_or_default();
+        let top = if variants.len() > 1 {
+            PathBuf::from(format!("variant-{v}"))
+        } else {
+            PathBuf::new()
+        };
+        let swept: Vec<(String, toml::Value)> = sweep
+            .grid
+            .iter()
+            .zip(values.get(k).into_iter().flatten())
+            .map(|(key, value)| (key.key.clone(), (*value).clone()))
+            .collect();
+        let mut add = |dir: PathBuf, mut r: Results| {
+            r.variant = (!swept.is_empty()).then(|| super::results::Variant {
+                index: v,
+                values: swept.clone(),
+            });
+            out.push((dir, r));
+        };
+        if !sweep.per_seed {
+            let seed = sweep.seeds.first().copied().unwrap_or(exp.seed);
+            add(
+                top,
+                aggregate(&with_seed(exp, seed), of_seed(seed), complete),
+            );
+            continue;
+        }
+        for &s in &sweep.seeds {
+            add(
+                top.join(format!("seed-{s}")),
                 aggregate(&with_seed(exp, s), of_seed(s), complete),
-            )
-        })
-        .collect();
-    let mut pooled_exp = with_seed(exp, sweep.seeds[0]);
-    pooled_exp.runs = exp.runs * sweep.seeds.len() as u32;
-    let pooled_records = sweep
-        .seeds
-        .iter()
-        .enumerate()
-        .flat_map(|(i, &s)| {
-            of_seed(s).into_iter().map(move |mut r| {
-                r.run += i as u32 * exp.runs;
-                r
-            })
-        })
-        .collect();
-    let mut pooled = aggregate(&pooled_exp, pooled_records, complete);
-    pooled.seeds = Some(sweep.seeds.clone());
-    out.push((PathBuf::from("pooled"), pooled));
+            );
+        }
+        let mut pooled_exp = with_seed(exp, sweep.seeds[0]);
+        pooled_exp.runs = exp.runs * sweep.seeds.len() as u32;
+        let pooled_records = sweep.seeds.iter().flat_map(|&s| of_seed(s)).collect();
+        let mut pooled = aggregate(&pooled_exp, pooled_records, complete);
+        pooled.seeds = Some(sweep.seeds.clone());
+        add(top.join("pooled"), pooled);
+    }
     out
 }
 
 /// The results files of each output ([`report::results_files`]), as (path inside the out
-/// folder, bytes): the same reporters as `--format csv|json`.
-pub fn files(outputs: &[(PathBuf, Results)]) -> Vec<(PathBuf, Vec<u8>)> {
-    outputs
+/// folder, bytes): the same reporters as `--format csv|json`; with a grid of variants,
+/// `sweep.csv`; and the folder's `index.json`.
+pub fn files(sweep: &Sweep, outputs: &[(PathBuf, Results)]) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut files: Vec<(PathBuf, Vec<u8>)> = outputs
         .iter()
         .flat_map(|(dir, r)| {
             report::results_files(r)
                 .into_iter()
                 .map(|(name, text)| (dir.join(name), text.into_bytes()))
         })
-        .collect()
+        .collect();
+    if sweep.variants() > 1 {
+        files.push((
+            PathBuf::from(report::index::SWEEP_CSV),
+            report::index::sweep_csv(sweep, outputs).into_bytes(),
+        ));
+    }
+    files.push((
+        PathBuf::from(report::index::INDEX),
+        report::index::index_json(sweep, outputs).into_bytes(),
+    ));
+    files
 }
 
 /// Why run logs cannot be merged.
@@ -250,7 +284,8 @@ pub enum MergeError {
         b: PathBuf,
     },
     #[error(
-        "{missing} of {expected} runs are missing (the first: run {run} of {planner}, seed {seed}); merge the folders of every shard"
+        "{missing} of {expected} runs are missing (the first: run {run} of {planner}, seed {seed}{}); merge the folders of every shard",
+        if *variant > 0 { format!(", variant {variant}") } else { String::new() }
     )]
     Missing {
         missing: usize,
@@ -258,6 +293,8 @@ pub enum MergeError {
         run: u32,
         planner: String,
         seed: u64,
+        /// 0 without a grid.
+        variant: u32,
     },
     #[error("no run log to merge")]
     Empty,
@@ -274,7 +311,7 @@ pub fn header_difference(a: &Header, b: &Header) -> Option<String> {
         ));
     }
     if a.fingerprint != b.fingerprint {
-        d.push("the experiment file or its map differ".into());
+        d.push("the experiment file, its map or the options it ran with differ".into());
     }
     if a.seeds != b.seeds || a.per_seed != b.per_seed {
         d.push(format!(
@@ -285,6 +322,16 @@ pub fn header_difference(a: &Header, b: &Header) -> Option<String> {
     }
     if a.runs != b.runs {
         d.push(format!("{} vs {} runs", a.runs, b.runs));
+    }
+    if a.grid != b.grid {
+        let show = |h: &Header| {
+            h.grid
+                .iter()
+                .map(|k| k.key.as_str())
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        d.push(format!("swept keys [{}] vs [{}]", show(a), show(b)));
     }
     if a.planners != b.planners {
         d.push(format!(
@@ -313,7 +360,7 @@ pub fn merge(logs: Vec<(PathBuf, Contents)>) -> Result<(Header, Vec<Logged>), Me
     let (first_dir, first) = logs.next().ok_or(MergeError::Empty)?;
     let mut header = first.header;
     header.shard = None;
-    let mut from: BTreeMap<(u64, usize, u32), (PathBuf, Logged)> = BTreeMap::new();
+    let mut from: BTreeMap<(u32, u64, usize, u32), (PathBuf, Logged)> = BTreeMap::new();
     let names = header.planners.clone();
     let mut add = |dir: &Path, records: Vec<Logged>| {
         for l in records {
@@ -321,7 +368,7 @@ pub fn merge(logs: Vec<(PathBuf, Contents)>) -> Result<(Header, Vec<Logged>), Me
                 return Err(MergeError::Duplicate {
                     run: l.record.run,
                     planner: names[l.record.planner].clone(),
-                    seed: l.experiment_seed,
+                    seed: l.record.seed,
                     a: a.clone(),
                     b: dir.to_path_buf(),
                 });
@@ -344,19 +391,20 @@ pub fn merge(logs: Vec<(PathBuf, Contents)>) -> Result<(Header, Vec<Logged>), Me
     let expected = expected_records(&header);
     let sweep = Sweep::of_header(&header);
     let planners = header.planners.len();
-    let missing: Vec<(u64, usize, u32)> = sweep
+    let missing: Vec<(u32, u64, usize, u32)> = sweep
         .units(header.runs)
         .into_iter()
-        .flat_map(|(s, r)| (0..planners).map(move |p| (s, p, r)))
+        .flat_map(|(v, s, r)| (0..planners).map(move |p| (v, s, p, r)))
         .filter(|k| !from.contains_key(k))
         .collect();
-    if let Some(&(seed, p, run)) = missing.first() {
+    if let Some(&(v, seed, p, run)) = missing.first() {
         return Err(MergeError::Missing {
             missing: missing.len(),
             expected,
             run,
             planner: header.planners[p].clone(),
             seed,
+            variant: if header.grid.is_empty() { 0 } else { v },
         });
     }
     Ok((header, from.into_values().map(|(_, l)| l).collect()))
@@ -372,20 +420,35 @@ mod tests {
             seeds: vec![1, 2, 3],
             per_seed: true,
             shard,
+            grid: vec![super::super::grid::parse_set("planner.QL.alpha=0.1,0.2").unwrap()],
         };
-        let all = sweep(None).units(10);
+        let all = sweep(None).units(5);
         assert_eq!(all.len(), 30);
-        let mut joined: Vec<(u64, u32)> = (1..=3)
-            .flat_map(|i| sweep(Some(Shard { index: i, count: 3 })).units(10))
+        let mut joined: Vec<(u32, u64, u32)> = (1..=3)
+            .flat_map(|i| sweep(Some(Shard { index: i, count: 3 })).units(5))
             .collect();
         assert_eq!(joined.len(), 30);
         joined.sort();
         assert_eq!(joined, all);
         assert_eq!(
-            sweep(Some(Shard { index: 2, count: 3 })).units(10)[0],
-            (1, 2),
+            sweep(Some(Shard { index: 2, count: 3 })).units(5)[0],
+            (1, 1, 2),
             "runs count from 1: the second unit is seed 1's run 2"
         );
+        // The run log's check of a record's shard agrees with the units.
+        let exp =
+            crate::experiment::spec::load(std::path::Path::new("../../experiments/fig1.toml"))
+                .unwrap();
+        for i in 1..=3 {
+            let mut e = exp.clone();
+            e.runs = 5;
+            let sw = sweep(Some(Shard { index: i, count: 3 }));
+            let h = sw.header(&e).unwrap();
+            for (v, s, r) in sw.units(5) {
+                assert!(h.in_shard(h.unit_index(v, s, r).unwrap()), "{v} {s} {r}");
+            }
+            assert_eq!(expected_records(&h), 10 * 2);
+        }
     }
 
     #[test]

@@ -33,7 +33,7 @@
 //! let mut e = ExecutionOutcome::not_run(FailureReason::TimeLimit);
 //! (e.success, e.ticks, e.time_taken_s, e.distance_m) = (true, 50, Some(4.0), Some(2.0));
 //! let record = RunRecord {
-//!     planner: 0, run: 1, learning_seed: 1,
+//!     planner: 0, seed: 1, run: 1, learning_seed: 1,
 //!     planning: Default::default(),
 //!     execution: Some(e),
 //!     path: Vec::new(), learned: Vec::new(), episode_steps: Vec::new(),

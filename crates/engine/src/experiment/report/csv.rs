@@ -79,7 +79,7 @@ fn row<'a>(results: &'a Results, r: &'a RunRecord) -> Vec<Field<'a>> {
     let p = &results.planners[r.planner];
     let mut fields = vec![
         Field::Text(&results.experiment),
-        Field::Whole(results.seed),
+        Field::Whole(r.seed),
         Field::Text(&p.name),
         Field::Text(&p.kind),
         Field::Whole(u64::from(r.run)),
@@ -94,14 +94,29 @@ fn row<'a>(results: &'a Results, r: &'a RunRecord) -> Vec<Field<'a>> {
 
 /// The CSV text: a header, then the records planner by planner, runs in order.
 pub fn to_string(results: &Results) -> String {
+    with_columns(&[], &[(Vec::new(), results)])
+}
+
+/// One CSV of several results, each row led by columns of its own (`columns` their names,
+/// each results' values beside it): a parameter sweep's `sweep.csv`. The results must
+/// share their metrics (those of the first are written).
+pub fn with_columns(columns: &[String], results: &[(Vec<String>, &Results)]) -> String {
     let mut w = csv::WriterBuilder::new()
         .has_headers(false)
         .from_writer(Vec::new());
-    w.write_record(header(results))
-        .expect("writing to a Vec cannot fail");
-    for r in results.records() {
-        w.serialize(row(results, r))
-            .expect("rows of plain values always serialise");
+    let Some((_, first)) = results.first() else {
+        return String::new();
+    };
+    let mut head = columns.to_vec();
+    head.extend(header(first));
+    w.write_record(head).expect("writing to a Vec cannot fail");
+    for (lead, res) in results {
+        for r in res.records() {
+            let mut fields: Vec<Field> = lead.iter().map(|v| Field::Text(v)).collect();
+            fields.extend(row(res, r));
+            w.serialize(fields)
+                .expect("rows of plain values always serialise");
+        }
     }
     String::from_utf8(w.into_inner().expect("writing to a Vec cannot fail"))
         .expect("csv writes UTF-8")

@@ -3,6 +3,7 @@
 //! records are the same bytes.
 
 pub mod csv;
+pub mod index;
 pub mod json;
 pub mod series;
 pub mod table;

@@ -1,7 +1,7 @@
 //! The per-run series beside the results, as tidy CSV (one observation a row), for plots
 //! and for anyone's own analysis:
-//! - `curves.csv`: `planner, run, episode, steps`, the moves of every learning episode;
-//! - `paths.csv`: `planner, run, layer, point, x_m, y_m`, in metres from the map's
+//! - `curves.csv`: `planner, seed, run, episode, steps`, the moves of every learning episode;
+//! - `paths.csv`: `planner, seed, run, layer, point, x_m, y_m`, in metres from the map's
 //!   top-left corner, y downward: the route the planner learned and execution drives
 //!   (`learned`, through its cells' centres), on a dynamic map the planning level's walk
 //!   among the patrols (`walked`, ending at the collision cell when it met one), and the
@@ -14,11 +14,11 @@ use crate::experiment::results::Results;
 
 /// `curves.csv`.
 pub fn curves_csv(results: &Results) -> String {
-    let mut out = String::from("planner,run,episode,steps\n");
+    let mut out = String::from("planner,seed,run,episode,steps\n");
     for r in results.records() {
         let name = csv_field(&results.planners[r.planner].name);
         for (i, steps) in r.episode_steps.iter().enumerate() {
-            out.push_str(&format!("{name},{},{},{steps}\n", r.run, i + 1));
+            out.push_str(&format!("{name},{},{},{},{steps}\n", r.seed, r.run, i + 1));
         }
     }
     out
@@ -30,7 +30,7 @@ pub const PATH_LAYERS: [&str; 3] = ["learned", "walked", "travelled"];
 /// `paths.csv`.
 pub fn paths_csv(results: &Results) -> String {
     let cs = results.cell_size_m;
-    let mut out = String::from("planner,run,layer,point,x_m,y_m\n");
+    let mut out = String::from("planner,seed,run,layer,point,x_m,y_m\n");
     let cells = |cells: &[crate::grid::Cell]| {
         let mut moved = cells.to_vec();
         moved.dedup();
@@ -57,7 +57,8 @@ pub fn paths_csv(results: &Results) -> String {
         {
             for (i, [x, y]) in points.iter().enumerate() {
                 out.push_str(&format!(
-                    "{name},{},{layer},{},{x:.4},{y:.4}\n",
+                    "{name},{},{},{layer},{},{x:.4},{y:.4}\n",
+                    r.seed,
                     r.run,
                     i + 1
                 ));

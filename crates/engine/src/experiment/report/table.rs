@@ -227,6 +227,15 @@ fn level_tables(out: &mut String, res: &Results, level: Level) {
     }
 }
 
+/// `run 5`, or in results pooled over seeds `seed 2 run 5`.
+fn which(res: &Results, r: &crate::experiment::results::RunRecord) -> String {
+    if res.seeds.is_some() {
+        format!("seed {} run {}", r.seed, r.run)
+    } else {
+        format!("run {}", r.run)
+    }
+}
+
 /// The runs that failed, per level, with their reasons (the first ten of each).
 fn failures(out: &mut String, res: &Results) {
     const LISTED: usize = 10;
@@ -240,7 +249,11 @@ fn failures(out: &mut String, res: &Results) {
                 .failure
                 .as_deref()
                 .unwrap_or("no path to the goal");
-            format!("  {} run {}: {why}", res.planners[r.planner].name, r.run)
+            format!(
+                "  {} {}: {why}",
+                res.planners[r.planner].name,
+                which(res, r)
+            )
         })
         .collect();
     let execution: Vec<String> = res
@@ -252,8 +265,9 @@ fn failures(out: &mut String, res: &Results) {
                 .as_ref()
                 .map_or_else(|| "failed".to_string(), ToString::to_string);
             Some(format!(
-                "  {} run {}: {why}",
-                res.planners[r.planner].name, r.run
+                "  {} {}: {why}",
+                res.planners[r.planner].name,
+                which(res, r)
             ))
         })
         .collect();

@@ -1,6 +1,7 @@
 //! Where results go on disk: the run log that every finished run is appended to
-//! ([`runlog`]) and the results files written from it, atomically and together
-//! ([`commit`]).
+//! ([`runlog`]), the results files written from it, atomically and together
+//! ([`commit`]), and the lock every writer of a folder holds ([`lock`]).
 
 pub mod commit;
+pub mod lock;
 pub mod runlog;

@@ -7,6 +7,12 @@
 //! A record is kept in full: the results files' own fields, plus the planner's name, the
 //! planning level's cells, the learned route, the learning curve, the travelled trajectory
 //! and the execution's failure as data (the files show it as a sentence).
+//!
+//! Every line is `{"sum":"<32 hex>","header":{...}}` or `{"sum":"<32 hex>","run":{...}}`:
+//! the sum is the first 128 bits of the SHA-256 of the inner object's bytes, so an edited
+//! or torn line is found by its line number, not counted. A record is also checked against
+//! the header: its planner, seed, run and parameter variant must be of the sweep the header
+//! names, and of its shard.
 
 use super::super::record::RunRecord;
 use crate::exec::FailureReason;
@@ -21,7 +27,7 @@ use std::sync::Mutex;
 /// The run log's name in an out folder.
 pub const RUN_LOG: &str = "runs.jsonl";
 /// The version of the format, the header's `amrlab_run_log`.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 /// A deterministic part `index` of `count` (1-based) of a sweep's (seed, run) units.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -30,15 +36,21 @@ pub struct Shard {
     pub count: u32,
 }
 
+/// One key of a parameter sweep (`--set KEY=V1,V2`, `[sweep]`) and its values in order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Swept {
+    /// A dotted key of the experiment file: `planner.QL.alpha`, `execution.max_speed_mps`.
+    pub key: String,
+    pub values: Vec<toml::Value>,
+}
+
 /// The first line: what the records are records of.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     pub amrlab_run_log: u32,
     pub experiment: String,
-    /// The experiment file (absolute), for `amrlab merge`.
-    pub file: PathBuf,
-    /// A hash of the experiment file's and the map's bytes (not cryptographic: it tells an
-    /// edited experiment from the one the records came from).
+    /// The experiment as run ([`crate::experiment::sweep::fingerprint`]): it tells an edited
+    /// experiment, map or sweep from the one the records came from.
     pub fingerprint: String,
     pub seeds: Vec<u64>,
     /// Results per seed and pooled (`--seeds`), or of the one seed.
@@ -46,6 +58,38 @@ pub struct Header {
     pub runs: u32,
     pub planners: Vec<String>,
     pub shard: Option<Shard>,
+    /// The parameter sweep's keys; its variants are their values' grid, the last key
+    /// varying fastest. Empty: one variant, the experiment as written.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grid: Vec<Swept>,
+}
+
+impl Header {
+    /// The variants of the parameter grid (1 without one).
+    pub fn variants(&self) -> u32 {
+        self.grid
+            .iter()
+            .map(|k| k.values.len() as u32)
+            .product::<u32>()
+            .max(1)
+    }
+
+    /// The place of unit (variant, seed, run) in the sweep's order (variant, then seed in
+    /// the header's order, then run; all from 1), or None when it is not of the sweep.
+    pub fn unit_index(&self, variant: u32, seed: u64, run: u32) -> Option<u64> {
+        let s = self.seeds.iter().position(|&x| x == seed)? as u64;
+        if !(1..=self.variants()).contains(&variant) || !(1..=self.runs).contains(&run) {
+            return None;
+        }
+        let seeds = self.seeds.len() as u64;
+        Some((u64::from(variant - 1) * seeds + s) * u64::from(self.runs) + u64::from(run - 1))
+    }
+
+    /// Whether unit number `k` of the sweep belongs to this header's shard.
+    pub fn in_shard(&self, k: u64) -> bool {
+        self.shard
+            .is_none_or(|sh| k % u64::from(sh.count) == u64::from(sh.index - 1))
+    }
 }
 
 /// [`FailureReason`] as data (the results files carry its sentence only).
@@ -124,7 +168,8 @@ impl From<Failure> for FailureReason {
 /// fields `results.json` leaves out but `curves.csv` and `paths.csv` need.
 #[derive(Debug, Serialize, Deserialize)]
 struct Line {
-    experiment_seed: u64,
+    /// The parameter variant, from 1.
+    variant: u32,
     planner: String,
     run: u32,
     path: Vec<[i32; 2]>,
@@ -137,18 +182,62 @@ struct Line {
     record: RunRecord,
 }
 
-/// A record read back, with the seed of the experiment it belongs to.
+/// A record of a sweep: its parameter variant (from 1) and the record (which names its
+/// seed and run).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Logged {
-    pub experiment_seed: u64,
+    pub variant: u32,
     pub record: RunRecord,
 }
 
 impl Logged {
-    /// (experiment seed, planner, run): a record's identity in a sweep.
-    pub fn key(&self) -> (u64, usize, u32) {
-        (self.experiment_seed, self.record.planner, self.record.run)
+    /// (variant, experiment seed, planner, run): a record's identity in a sweep.
+    pub fn key(&self) -> (u32, u64, usize, u32) {
+        (
+            self.variant,
+            self.record.seed,
+            self.record.planner,
+            self.record.run,
+        )
     }
+}
+
+/// The sum of a line's inner object: SHA-256's first 16 bytes, as hex.
+fn sum(inner: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(inner)[..16]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+const SUM_OPEN: &str = "{\"sum\":\"";
+
+/// `{"sum":"…","<tag>":<inner>}` and its newline.
+fn envelope(tag: &str, inner: &str) -> String {
+    format!(
+        "{SUM_OPEN}{}\",\"{tag}\":{inner}}}\n",
+        sum(inner.as_bytes())
+    )
+}
+
+/// The inner object of a line (without its newline) whose sum is right, and its tag.
+fn open_envelope(line: &str) -> Result<(&str, &str), String> {
+    let form =
+        "not a line of an amrlab run log (expected {\"sum\":\"...\",\"header\"|\"run\":{...}})";
+    let rest = line.strip_prefix(SUM_OPEN).ok_or(form)?;
+    let (want, rest) = (rest.get(..32).ok_or(form)?, rest.get(32..).ok_or(form)?);
+    let rest = rest.strip_prefix("\",\"").ok_or(form)?;
+    let (tag, rest) = rest.split_once("\":").ok_or(form)?;
+    let inner = rest.strip_suffix('}').ok_or(form)?;
+    if sum(inner.as_bytes()) != want {
+        return Err(
+            "the line's checksum does not match its text: it was edited or damaged; \
+             remove the line (its run is made again by --resume) or restore the file"
+                .into(),
+        );
+    }
+    Ok((tag, inner))
 }
 
 /// A run log that cannot be read as one.
@@ -215,9 +304,14 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
             break;
         }
         valid_len += got as u64;
-        let text = std::str::from_utf8(&buf).map_err(|e| bad(n, e.to_string()))?;
+        let text = std::str::from_utf8(&buf)
+            .map_err(|e| bad(n, format!("not UTF-8 text (byte {})", e.valid_up_to() + 1)))?;
+        let (tag, inner) = open_envelope(text.trim_end_matches('\n')).map_err(|m| bad(n, m))?;
         let Some(h) = &header else {
-            let h: Header = serde_json::from_str(text)
+            if tag != "header" {
+                return Err(bad(n, "the first line is not the run log's header".into()));
+            }
+            let h: Header = serde_json::from_str(inner)
                 .map_err(|e| bad(n, format!("not the header of an amrlab run log ({e})")))?;
             if h.amrlab_run_log != FORMAT {
                 return Err(bad(
@@ -228,15 +322,50 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
                     ),
                 ));
             }
+            if h.seeds.is_empty() || h.planners.is_empty() || h.runs == 0 {
+                return Err(bad(n, "the header names no seed, planner or run".into()));
+            }
             header = Some(h);
             continue;
         };
-        let line: Line = serde_json::from_str(text).map_err(|e| bad(n, e.to_string()))?;
+        if tag != "run" {
+            return Err(bad(n, format!("a `{tag}` line after the header")));
+        }
+        let line: Line = serde_json::from_str(inner).map_err(|e| bad(n, e.to_string()))?;
         let planner = h
             .planners
             .iter()
             .position(|p| *p == line.planner)
             .ok_or_else(|| bad(n, format!("no planner `{}` in the header", line.planner)))?;
+        let seed = line.record.seed;
+        let unit = h
+            .unit_index(line.variant, seed, line.run)
+            .ok_or_else(|| {
+                bad(
+                    n,
+                    format!(
+                        "run {} of seed {} (variant {}) is not of this sweep ({} runs of seeds {:?}, {} variant(s))",
+                        line.run,
+                        seed,
+                        line.variant,
+                        h.runs,
+                        h.seeds,
+                        h.variants()
+                    ),
+                )
+            })?;
+        if !h.in_shard(unit) {
+            return Err(bad(
+                n,
+                format!(
+                    "run {} of seed {} is not of shard {}",
+                    line.run,
+                    seed,
+                    h.shard
+                        .map_or_else(String::new, |s| format!("{}/{}", s.index, s.count))
+                ),
+            ));
+        }
         let mut record = line.record;
         record.planner = planner;
         record.run = line.run;
@@ -249,7 +378,7 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
             e.trajectory_m = line.trajectory_m;
         }
         let logged = Logged {
-            experiment_seed: line.experiment_seed,
+            variant: line.variant,
             record,
         };
         if !seen.insert(logged.key()) {
@@ -257,7 +386,7 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
                 n,
                 format!(
                     "run {} of {} (seed {}) is logged twice",
-                    logged.record.run, line.planner, line.experiment_seed
+                    logged.record.run, line.planner, seed
                 ),
             ));
         }
@@ -272,9 +401,10 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
 }
 
 /// The line of one record, with its newline.
-fn line_text(planners: &[String], experiment_seed: u64, record: &RunRecord) -> io::Result<String> {
+fn line_text(planners: &[String], logged: &Logged) -> io::Result<String> {
+    let record = &logged.record;
     let line = Line {
-        experiment_seed,
+        variant: logged.variant,
         planner: planners[record.planner].clone(),
         run: record.run,
         path: record.path.iter().map(|c| [c.x, c.y]).collect(),
@@ -291,17 +421,21 @@ fn line_text(planners: &[String], experiment_seed: u64, record: &RunRecord) -> i
             .map(Failure::from),
         record: record.clone(),
     };
-    let mut text = serde_json::to_string(&line).map_err(io::Error::other)?;
-    text.push('\n');
-    Ok(text)
+    let text = serde_json::to_string(&line).map_err(io::Error::other)?;
+    Ok(envelope("run", &text))
+}
+
+/// The header line, with its newline.
+fn header_text(header: &Header) -> io::Result<String> {
+    let text = serde_json::to_string(header).map_err(io::Error::other)?;
+    Ok(envelope("header", &text))
 }
 
 /// A whole run log: `header`, then `records` in their order.
 pub fn encode(header: &Header, records: &[Logged]) -> io::Result<Vec<u8>> {
-    let mut out = serde_json::to_string(header).map_err(io::Error::other)?;
-    out.push('\n');
+    let mut out = header_text(header)?;
     for l in records {
-        out.push_str(&line_text(&header.planners, l.experiment_seed, &l.record)?);
+        out.push_str(&line_text(&header.planners, l)?);
     }
     Ok(out.into_bytes())
 }
@@ -316,8 +450,7 @@ pub struct RunLog {
 impl RunLog {
     /// Start a new run log in `dir` with `header` (replacing any old one atomically).
     pub fn create(dir: &Path, header: &Header) -> io::Result<RunLog> {
-        let mut line = serde_json::to_string(header).map_err(io::Error::other)?;
-        line.push('\n');
+        let line = header_text(header)?;
         super::commit::write_atomic(&dir.join(RUN_LOG), line.as_bytes())?;
         Self::append_to(dir, header, line.len() as u64)
     }
@@ -336,8 +469,8 @@ impl RunLog {
     }
 
     /// Append one finished run and sync it to disk.
-    pub fn append(&self, experiment_seed: u64, record: &RunRecord) -> io::Result<()> {
-        let text = line_text(&self.planners, experiment_seed, record)?;
+    pub fn append(&self, logged: &Logged) -> io::Result<()> {
+        let text = line_text(&self.planners, logged)?;
         let mut slot = self.file.lock().unwrap_or_else(|p| p.into_inner());
         let Some(f) = slot.as_mut() else {
             return Err(io::Error::other("an earlier append to the run log failed"));
@@ -357,7 +490,7 @@ mod tests {
     use crate::experiment::record::PlanningRecord;
     use crate::robot::Contact;
 
-    fn record(planner: usize, run: u32, x: f64) -> RunRecord {
+    fn record(planner: usize, seed: u64, run: u32, x: f64) -> Logged {
         let mut execution = ExecutionOutcome::not_run(FailureReason::Collision(Collision {
             time_s: x,
             robot: 0,
@@ -366,8 +499,9 @@ mod tests {
         execution.mean_deviation_m = Some(x);
         execution.min_clearance_m = Some(-x);
         execution.trajectory_m = vec![[x, -x], [0.1, 1e-300]];
-        RunRecord {
+        let record = RunRecord {
             planner,
+            seed,
             run,
             learning_seed: u64::MAX,
             episode_steps: vec![3, 1, u32::MAX],
@@ -384,20 +518,21 @@ mod tests {
             execution: Some(execution),
             path: vec![Cell::new(0, 0), Cell::new(1, 1)],
             learned: vec![Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1)],
-        }
+        };
+        Logged { variant: 1, record }
     }
 
     fn header() -> Header {
         Header {
             amrlab_run_log: FORMAT,
             experiment: "x".into(),
-            file: "/x.toml".into(),
             fingerprint: "0".into(),
             seeds: vec![1, 2],
             per_seed: true,
             runs: 2,
             planners: vec!["QL".into(), "A*".into()],
             shard: None,
+            grid: Vec::new(),
         }
     }
 
@@ -405,14 +540,8 @@ mod tests {
     fn records_read_back_exactly_failures_and_floats_included() {
         let dir = tempfile::tempdir().unwrap();
         let records = vec![
-            Logged {
-                experiment_seed: 2,
-                record: record(1, 1, 0.010122636208248879),
-            },
-            Logged {
-                experiment_seed: 1,
-                record: record(0, 0, 1.0 / 3.0),
-            },
+            record(1, 2, 2, 0.010122636208248879),
+            record(0, 1, 1, 1.0 / 3.0),
         ];
         std::fs::write(
             dir.path().join(RUN_LOG),
@@ -428,7 +557,7 @@ mod tests {
     fn appends_survive_a_torn_line_and_duplicates_are_refused() {
         let dir = tempfile::tempdir().unwrap();
         let log = RunLog::create(dir.path(), &header()).unwrap();
-        log.append(1, &record(0, 0, 0.5)).unwrap();
+        log.append(&record(0, 1, 1, 0.5)).unwrap();
         let path = dir.path().join(RUN_LOG);
         let whole = std::fs::metadata(&path).unwrap().len();
         // A crash in the middle of the second append.
@@ -436,15 +565,100 @@ mod tests {
             .append(true)
             .open(&path)
             .unwrap();
-        f.write_all(b"{\"experiment_seed\":1,\"pla").unwrap();
+        f.write_all(b"{\"sum\":\"0123").unwrap();
         let c = read(dir.path()).unwrap();
         assert_eq!((c.records.len(), c.valid_len), (1, whole));
         let log = RunLog::append_to(dir.path(), &c.header, c.valid_len).unwrap();
-        log.append(1, &record(0, 1, 0.5)).unwrap();
+        log.append(&record(0, 1, 2, 0.5)).unwrap();
         assert_eq!(read(dir.path()).unwrap().records.len(), 2);
-        log.append(1, &record(0, 1, 0.5)).unwrap();
+        log.append(&record(0, 1, 2, 0.5)).unwrap();
         let e = read(dir.path()).unwrap_err().to_string();
         assert!(e.contains(":4:") && e.contains("logged twice"), "{e}");
+    }
+
+    /// The log of `records` with line `n` (1-based) changed by `edit`.
+    fn tampered(records: &[Logged], n: usize, edit: impl Fn(&str) -> String) -> String {
+        let text = String::from_utf8(encode(&header(), records).unwrap()).unwrap();
+        text.lines()
+            .enumerate()
+            .map(|(i, l)| {
+                let l = if i + 1 == n { edit(l) } else { l.to_string() };
+                l + "\n"
+            })
+            .collect()
+    }
+
+    /// A line of a record in a proper envelope, its sum right: only the header check can
+    /// refuse it.
+    fn resealed(l: &str, edit: impl Fn(&str) -> String) -> String {
+        let (_, inner) = open_envelope(l).unwrap();
+        envelope("run", &edit(inner)).trim_end().to_string()
+    }
+
+    #[test]
+    fn tampered_records_are_refused_with_their_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let records = vec![record(0, 1, 1, 0.5), record(1, 1, 1, 0.5)];
+        let refused = |text: String, want: &str| {
+            std::fs::write(dir.path().join(RUN_LOG), text).unwrap();
+            let e = read(dir.path()).unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+            e
+        };
+        // An edited path length, its sum left as it was.
+        let e = refused(
+            tampered(&records, 3, |l| {
+                l.replace("\"path_length\":1.5", "\"path_length\":0.1")
+            }),
+            "checksum does not match",
+        );
+        assert!(e.contains(":3:"), "{e}");
+        // Sums made right again: run 99 of 2, a seed outside the sweep, an unknown planner,
+        // a variant of no grid.
+        refused(
+            tampered(&records, 2, |l| {
+                resealed(l, |i| i.replace("\"run\":1", "\"run\":99"))
+            }),
+            "run 99 of seed 1 (variant 1) is not of this sweep",
+        );
+        refused(
+            tampered(&records, 2, |l| {
+                resealed(l, |i| i.replace("\"seed\":1", "\"seed\":7"))
+            }),
+            "is not of this sweep",
+        );
+        refused(
+            tampered(&records, 3, |l| {
+                resealed(l, |i| i.replace("\"A*\"", "\"B\""))
+            }),
+            "no planner `B`",
+        );
+        refused(
+            tampered(&records, 2, |l| {
+                resealed(l, |i| i.replace("\"variant\":1", "\"variant\":2"))
+            }),
+            "variant 2",
+        );
+        refused(
+            tampered(&records, 2, |_| "{}".into()),
+            "not a line of an amrlab run log",
+        );
+        // A record of another shard.
+        let mut h = header();
+        h.shard = Some(Shard { index: 2, count: 2 });
+        std::fs::write(
+            dir.path().join(RUN_LOG),
+            encode(&h, &[record(0, 1, 1, 0.5)]).unwrap(),
+        )
+        .unwrap();
+        let e = read(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("not of shard 2/2"), "{e}");
+        std::fs::write(
+            dir.path().join(RUN_LOG),
+            encode(&h, &[record(0, 1, 2, 0.5)]).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(read(dir.path()).unwrap().records.len(), 1);
     }
 
     #[cfg(unix)]
@@ -456,7 +670,7 @@ mod tests {
         std::os::unix::fs::symlink(&victim, dir.path().join(RUN_LOG)).unwrap();
         assert!(read(dir.path()).is_err());
         let log = RunLog::create(dir.path(), &header()).unwrap();
-        log.append(1, &record(0, 0, 0.5)).unwrap();
+        log.append(&record(0, 1, 1, 0.5)).unwrap();
         assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
     }
 }

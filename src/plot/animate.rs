@@ -211,6 +211,7 @@ pub fn animate(dir: &Path, out: &Path, opts: &AnimateOptions) -> Result<PathBuf,
             opts.every, EVERY.0, EVERY.1
         )));
     }
+    let dir = &one_results_folder(dir, opts.run)?;
     let mut data = PlotData::read(dir)?;
     if let Some(t) = &opts.ticks {
         data.ticks = Some(super::ticks::Ticks::read(t)?);
@@ -328,6 +329,45 @@ pub fn animate(dir: &Path, out: &Path, opts: &AnimateOptions) -> Result<PathBuf,
     let file = out.join(format!("animate-{}-run{}.gif", stem_part(&name), opts.run));
     super::figure::save(&file, &bytes)?;
     Ok(file)
+}
+
+/// The results folder of `dir`: itself, or, for a folder of folders, an error that names
+/// the folders to give instead (one execution is of one seed's run).
+fn one_results_folder(dir: &Path, run: u32) -> Result<PathBuf, PlotError> {
+    use super::folders::{Layout, classify};
+    let pick = |what: &str, options: Vec<PathBuf>| {
+        let shown: Vec<String> = options
+            .iter()
+            .take(4)
+            .map(|p| p.display().to_string())
+            .collect();
+        PlotError::BadInput(format!(
+            "{} is {what}: --animate {run} draws one seed's run; give one of its results folders ({}{})",
+            dir.display(),
+            shown.join(", "),
+            if options.len() > 4 { ", ..." } else { "" }
+        ))
+    };
+    match classify(dir)? {
+        Layout::Results(r) => Ok(r),
+        Layout::Seeds(s) => Err(pick(
+            "a --seeds folder",
+            s.seeds.into_iter().map(|(_, p)| p).collect(),
+        )),
+        Layout::Sweep(vs) => Err(pick(
+            "a sweep",
+            vs.into_iter()
+                .flat_map(|v| match v.seeds {
+                    Some(s) => s.seeds.into_iter().map(|(_, p)| p).collect(),
+                    None => vec![v.results],
+                })
+                .collect(),
+        )),
+        Layout::Scen(_) => Err(PlotError::BadInput(format!(
+            "{} holds scenario reports; --animate needs the results of `amrlab run EXP.toml --out DIR --trace DIR/trace.csv`",
+            dir.display()
+        ))),
+    }
 }
 
 /// The smallest box (left, top, width, height) holding every pixel that differs between

@@ -3,13 +3,17 @@
 //! parameter variants (subfolders that are each results or a `--seeds` folder: a sweep),
 //! or `amrlab scen --format json` reports.
 //!
-//! A sweep's swept values are read from the variants' own `results.json`: a `sweep` object
-//! there (`{"key": value, ...}`) when it has one, else the parameters that differ between
-//! the variants (`planners[].params` as `planner.NAME.KEY`, and the `execution` and
-//! `robot` tables), else `KEY=VALUE` parts of the folder names, else the folder names.
+//! An out folder's `index.json` (written by `amrlab run --out`) says which: every results
+//! folder in it, with its seeds, whether it is pooled, and its sweep variant's values.
+//! A folder without one (older, or put together by hand) is told by its layout, and a
+//! sweep's swept values are read from the variants' own `results.json`: its `sweep.values`
+//! when it has them, else the parameters that differ between the variants
+//! (`planners[].params` as `planner.NAME.KEY`, and the `execution` and `robot` tables),
+//! else `KEY=VALUE` parts of the folder names, else the folder names.
 
 use super::PlotError;
 use super::data::ScenIn;
+use serde::Deserialize;
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -37,7 +41,8 @@ pub struct Variant {
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Layout {
-    Results,
+    /// One experiment's results, in this folder.
+    Results(PathBuf),
     Seeds(Seeds),
     Sweep(Vec<Variant>),
     Scen(Vec<PathBuf>),
@@ -86,8 +91,12 @@ fn seeds_of(dir: &Path) -> Result<Option<Seeds>, PlotError> {
 
 /// What `dir` holds.
 pub fn classify(dir: &Path) -> Result<Layout, PlotError> {
+    let index = dir.join(INDEX);
+    if index.is_file() {
+        return from_index(dir, &index);
+    }
     if is_results(dir) {
-        return Ok(Layout::Results);
+        return Ok(Layout::Results(dir.to_path_buf()));
     }
     if let Some(s) = seeds_of(dir)? {
         return Ok(Layout::Seeds(s));
@@ -139,8 +148,136 @@ pub fn classify(dir: &Path) -> Result<Layout, PlotError> {
     )))
 }
 
+/// The name of an out folder's index.
+const INDEX: &str = "index.json";
+
+#[derive(Deserialize)]
+struct IndexIn {
+    amrlab_index: u32,
+    results: Vec<EntryIn>,
+    #[serde(default)]
+    swept: Vec<SweptIn>,
+}
+
+#[derive(Deserialize)]
+struct EntryIn {
+    folder: String,
+    pooled: bool,
+    seeds: Vec<u64>,
+    #[serde(default)]
+    variant: Option<u32>,
+    #[serde(default)]
+    values: Option<serde_json::Map<String, Value>>,
+}
+
+#[derive(Deserialize)]
+struct SweptIn {
+    key: String,
+}
+
+/// The layout an `index.json` lists; its folders must lie inside `dir`.
+fn from_index(dir: &Path, index: &Path) -> Result<Layout, PlotError> {
+    let bad = |what: String| PlotError::BadInput(format!("{}: {what}", index.display()));
+    let text = std::fs::read_to_string(index).map_err(|e| bad(e.to_string()))?;
+    let idx: IndexIn = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    if idx.amrlab_index != 1 {
+        return Err(bad(format!(
+            "amrlab_index {} is newer than this amrlab reads (1)",
+            idx.amrlab_index
+        )));
+    }
+    let inside = |folder: &str| -> Result<PathBuf, PlotError> {
+        let rel = Path::new(folder);
+        let plain = rel.components().all(|c| {
+            matches!(
+                c,
+                std::path::Component::Normal(_) | std::path::Component::CurDir
+            )
+        });
+        if !plain {
+            return Err(bad(format!(
+                "folder `{folder}` is not inside the out folder"
+            )));
+        }
+        let p = dir.join(rel);
+        if !is_results(&p) {
+            return Err(bad(format!(
+                "folder `{folder}` has no results.json (an unfinished or moved folder?)"
+            )));
+        }
+        Ok(p)
+    };
+    let mut groups: BTreeMap<u32, Vec<&EntryIn>> = BTreeMap::new();
+    for e in &idx.results {
+        groups.entry(e.variant.unwrap_or(0)).or_default().push(e);
+    }
+    let group = |entries: &[&EntryIn]| -> Result<(PathBuf, Option<Seeds>), PlotError> {
+        match entries.iter().find(|e| e.pooled) {
+            Some(p) => {
+                let pooled = inside(&p.folder)?;
+                let mut seeds = Vec::new();
+                for e in entries.iter().filter(|e| !e.pooled) {
+                    let seed = e.seeds.first().copied().unwrap_or(0);
+                    seeds.push((seed, inside(&e.folder)?));
+                }
+                seeds.sort();
+                let base = pooled.parent().unwrap_or(dir).to_path_buf();
+                Ok((
+                    pooled.clone(),
+                    Some(Seeds {
+                        dir: base,
+                        pooled,
+                        seeds,
+                    }),
+                ))
+            }
+            None => match entries {
+                [one] => Ok((inside(&one.folder)?, None)),
+                _ => Err(bad(
+                    "a variant of several seeds without its pooled results".into()
+                )),
+            },
+        }
+    };
+    let keys: Vec<String> = idx.swept.iter().map(|k| k.key.clone()).collect();
+    if groups.len() <= 1 {
+        let entries = groups.into_values().next().unwrap_or_default();
+        return match group(&entries)? {
+            (_, Some(seeds)) => Ok(Layout::Seeds(seeds)),
+            (results, None) => Ok(Layout::Results(results)),
+        };
+    }
+    let mut variants = Vec::new();
+    for entries in groups.values() {
+        let (results, seeds) = group(entries)?;
+        let first = entries[0];
+        let name = Path::new(&first.folder)
+            .components()
+            .next()
+            .map(|c| c.as_os_str().to_string_lossy().to_string())
+            .unwrap_or_else(|| first.folder.clone());
+        let values = first.values.clone().unwrap_or_default();
+        let mut ordered: Vec<(String, String)> = keys
+            .iter()
+            .filter_map(|k| values.get(k).map(|v| (k.clone(), label(v))))
+            .collect();
+        for (k, v) in &values {
+            if !keys.contains(k) {
+                ordered.push((k.clone(), label(v)));
+            }
+        }
+        variants.push(Variant {
+            name,
+            results,
+            seeds,
+            values: ordered,
+        });
+    }
+    Ok(Layout::Sweep(variants))
+}
+
 /// A JSON value as a label: strings without quotes.
-fn text(v: &Value) -> String {
+fn label(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
         other => other.to_string(),
@@ -156,7 +293,7 @@ fn leaves(prefix: &str, v: &Value, out: &mut BTreeMap<String, String>) {
             }
         }
         other => {
-            out.insert(prefix.to_string(), text(other));
+            out.insert(prefix.to_string(), label(other));
         }
     }
 }
@@ -173,8 +310,11 @@ fn parameters(json: &Value) -> BTreeMap<String, String> {
             }
         }
     }
+    // The resolved tables: under `parameters` (results.json of an out folder), or at the
+    // top (older folders).
+    let tables = json.get("parameters").unwrap_or(json);
     for table in ["execution", "robot"] {
-        if let Some(t) = json.get(table).filter(|t| t.is_object()) {
+        if let Some(t) = tables.get(table).filter(|t| t.is_object()) {
             leaves(table, t, &mut out);
         }
     }

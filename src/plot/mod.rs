@@ -201,8 +201,8 @@ pub struct Plotted {
 /// --format json` reports (`*.json`).
 pub fn plot_dir(dir: &Path, out: &Path, opts: &PlotOptions) -> Result<Plotted, PlotError> {
     match folders::classify(dir)? {
-        folders::Layout::Results => Ok(Plotted {
-            files: plot_data(&read_data(dir, opts)?, out, opts)?,
+        folders::Layout::Results(results) => Ok(Plotted {
+            files: plot_data(&read_data(&results, opts)?, out, opts)?,
             notes: Vec::new(),
         }),
         folders::Layout::Seeds(seeds) => sweep::plot_seeds(&seeds, out, opts),

@@ -135,16 +135,16 @@ impl Figure for AcrossFigure<'_> {
                 .enumerate()
                 .filter_map(|(c, b)| b.map(|b| px(c, b.value * factor)))
                 .collect();
-            plot.draw(&PathElement::new(points.clone(), colour.stroke_width(2)))
+            root.draw(&PathElement::new(points.clone(), colour.stroke_width(2)))
                 .map_err(draw_err)?;
             for (c, b) in bars_p.iter().enumerate() {
                 let Some(b) = b else { continue };
                 if b.lo.is_finite() && b.hi.is_finite() {
                     let (lo, hi) = (px(c, (b.lo * factor).max(0.0)), px(c, b.hi * factor));
-                    plot.draw(&PathElement::new([lo, hi], colour.stroke_width(2)))
+                    root.draw(&PathElement::new([lo, hi], colour.stroke_width(2)))
                         .map_err(draw_err)?;
                 }
-                plot.draw(&Circle::new(px(c, b.value * factor), 4, colour.filled()))
+                root.draw(&Circle::new(px(c, b.value * factor), 4, colour.filled()))
                     .map_err(draw_err)?;
             }
         }

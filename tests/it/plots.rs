@@ -498,3 +498,44 @@ fn plot_draws_a_sweep_against_the_swept_value() {
     let (a, b) = (svg.find(">0.1<").unwrap(), svg.find(">0.5<").unwrap());
     assert!(a < b, "the swept values in numeric order");
 }
+
+#[test]
+fn plot_reads_the_index_of_a_set_sweep_over_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let (res, out) = (dir.path().join("s"), dir.path().join("p"));
+    run_into(
+        "experiments/paper-static.toml",
+        "2",
+        &res,
+        &["--set", "planner.QL.alpha=0.5,0.1", "--seeds", "1..2"],
+    );
+    assert!(res.join("index.json").is_file());
+    let (code, stdout, stderr) = amrlab(&[
+        "plot",
+        res.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--format",
+        "svg",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    for f in [
+        "variant-1/pooled/bars-path_length.svg",
+        "variant-2/seed-2/paths-run1.svg",
+        "variant-1/seeds-turns.svg",
+        "sweep-path_length.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f}: {stdout}");
+    }
+    let svg = std::fs::read_to_string(out.join("sweep-episodes.svg")).unwrap();
+    assert!(svg.contains("against planner.QL.alpha"), "{svg}");
+    let (a, b) = (svg.find(">0.1<").unwrap(), svg.find(">0.5<").unwrap());
+    assert!(
+        a < b,
+        "the swept values in numeric order, not the variants'"
+    );
+    // One execution is one seed's: the message names the folders to give.
+    let (code, _, stderr) = amrlab(&["plot", res.to_str().unwrap(), "--animate", "1"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("variant-1/seed-1"), "{stderr}");
+}

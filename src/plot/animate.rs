@@ -120,12 +120,7 @@ impl Figure for Frame<'_> {
             if !p.walked.is_empty() {
                 let walk = RGBColor(230, 159, 0).stroke_width(1);
                 chart
-                    .draw_series(DashedLineSeries::new(
-                        p.walked.iter().copied(),
-                        4,
-                        3,
-                        walk.into(),
-                    ))
+                    .draw_series(DashedLineSeries::new(p.walked.iter().copied(), 4, 3, walk))
                     .map_err(draw_err)?;
             }
         }

@@ -4,7 +4,7 @@
 
 use super::PlotError;
 use super::data::{PaperValue, PlannerIn, PlotData, StatIn, SummaryIn};
-use super::figure::{Figure, centred, draw_err, font, pt, short, titled};
+use super::figure::{Figure, centred, draw_err, font, house_axes, pt, short, titled};
 use super::keys::{self, Symbol};
 use amrlab_engine::experiment::metrics::metric::Fold;
 use amrlab_engine::experiment::metrics::{Level, Metric, t975};
@@ -260,8 +260,7 @@ impl Figure for BarsFigure<'_> {
         } else {
             "mean and 95 % confidence interval (Student's t)"
         };
-        chart
-            .configure_mesh()
+        house_axes(&mut chart.configure_mesh())
             .disable_x_mesh()
             .y_desc(unit)
             .x_desc(format!("{over} over {} runs", d.results.runs))
@@ -270,10 +269,6 @@ impl Figure for BarsFigure<'_> {
                 _ => String::new(),
             })
             .y_label_formatter(&|v| tick(*v, y1 - y0))
-            .label_style(font(9.0))
-            .axis_desc_style(font(9.5))
-            .bold_line_style(RGBColor(225, 225, 225))
-            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
         let plot_h = f64::from(chart.plotting_area().dim_in_pixel().1.max(1));

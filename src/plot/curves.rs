@@ -11,7 +11,7 @@
 
 use super::PlotError;
 use super::data::PlotData;
-use super::figure::{Figure, draw_err, font, titled};
+use super::figure::{Figure, draw_err, font, house_axes, titled};
 use super::keys::{self, Symbol};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -106,8 +106,7 @@ impl Figure for CurvesFigure<'_> {
             )
             .map_err(draw_err)?;
         let w = window(episodes);
-        chart
-            .configure_mesh()
+        house_axes(&mut chart.configure_mesh())
             .x_desc(format!(
                 "episode (log); line: mean over runs, band: 10-90 % of runs; each run averaged over {w} episode{}",
                 if w == 1 { "" } else { "s" }
@@ -115,10 +114,6 @@ impl Figure for CurvesFigure<'_> {
             .y_desc("moves in the episode (log)")
             .x_label_formatter(&|v| format!("{v:.0}"))
             .y_label_formatter(&|v| format!("{v:.0}"))
-            .label_style(font(9.0))
-            .axis_desc_style(font(9.5))
-            .bold_line_style(RGBColor(225, 225, 225))
-            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
         if bands.is_empty() {

@@ -223,6 +223,22 @@ pub fn titled<DB: DrawingBackend>(
     Ok(rest)
 }
 
+/// The axes every chart shares: tick labels at 9 pt, axis titles at 9.5 pt, a faint grid
+/// at the labelled ticks only.
+pub fn house_axes<'m, 'a, 'b, X, Y, DB>(
+    mesh: &'m mut plotters::chart::MeshStyle<'a, 'b, X, Y, DB>,
+) -> &'m mut plotters::chart::MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: plotters::coord::ranged1d::Ranged,
+    Y: plotters::coord::ranged1d::Ranged,
+    DB: DrawingBackend,
+{
+    mesh.label_style(font(9.0))
+        .axis_desc_style(font(9.5))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(TRANSPARENT)
+}
+
 /// Label text centred above its anchor.
 pub fn centred(points: f64) -> TextStyle<'static> {
     use plotters::style::text_anchor::{HPos, Pos, VPos};

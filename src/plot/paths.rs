@@ -264,12 +264,7 @@ impl PathsFigure<'_> {
             if !p.walked.is_empty() {
                 let walk = WALK.stroke_width(2);
                 chart
-                    .draw_series(DashedLineSeries::new(
-                        p.walked.iter().copied(),
-                        5,
-                        3,
-                        walk.into(),
-                    ))
+                    .draw_series(DashedLineSeries::new(p.walked.iter().copied(), 5, 3, walk))
                     .map_err(draw_err)?;
                 if let Some(end) = self.walk_stop(p) {
                     chart
@@ -390,7 +385,7 @@ pub(crate) fn draw_map<DB: DrawingBackend>(
                 line,
                 6,
                 4,
-                PATROL_LINE.stroke_width(2).into(),
+                PATROL_LINE.stroke_width(2),
             ))
             .map_err(draw_err)?;
     }

@@ -4,7 +4,7 @@
 
 use super::PlotError;
 use super::data::ScenIn;
-use super::figure::{Figure, draw_err, font, short, titled};
+use super::figure::{Figure, draw_err, font, house_axes, short, titled};
 use super::keys::{self, Symbol};
 use super::palette;
 use plotters::coord::Shift;
@@ -44,16 +44,11 @@ impl Figure for ScenFigure<'_> {
                 (y0 / 2.0..y1 * 3.0).log_scale(),
             )
             .map_err(draw_err)?;
-        chart
-            .configure_mesh()
+        house_axes(&mut chart.configure_mesh())
             .x_desc("free cells of the map (log)")
             .y_desc("mean CPU time per query, µs (log)")
             .x_label_formatter(&|v| short(*v))
             .y_label_formatter(&|v| short(*v))
-            .label_style(font(9.0))
-            .axis_desc_style(font(9.5))
-            .bold_line_style(RGBColor(225, 225, 225))
-            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
         let mut planners: Vec<&str> = self.reports.iter().map(|r| r.planner.as_str()).collect();

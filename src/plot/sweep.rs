@@ -5,7 +5,7 @@
 
 use super::bars::{self, Bar};
 use super::data::PlotData;
-use super::figure::{self, Figure, draw_err, font, pt};
+use super::figure::{self, Figure, draw_err, house_axes};
 use super::folders::{Seeds, Variant};
 use super::keys::{self, Symbol};
 use super::{PlotError, PlotOptions, Plotted, palette, plot_data, read_data};
@@ -103,8 +103,7 @@ impl Figure for AcrossFigure<'_> {
             .build_cartesian_2d((0..n - 1).into_segmented(), 0.0..y1)
             .map_err(draw_err)?;
         let columns = &self.columns;
-        chart
-            .configure_mesh()
+        house_axes(&mut chart.configure_mesh())
             .disable_x_mesh()
             .y_desc(unit)
             .x_desc(format!(
@@ -116,10 +115,6 @@ impl Figure for AcrossFigure<'_> {
                 _ => String::new(),
             })
             .y_label_formatter(&|v| bars::tick(*v, y1))
-            .label_style(font(9.0))
-            .axis_desc_style(font(9.5))
-            .bold_line_style(RGBColor(225, 225, 225))
-            .light_line_style(TRANSPARENT)
             .draw()
             .map_err(draw_err)?;
         let k = names.len() as i32;
@@ -148,7 +143,6 @@ impl Figure for AcrossFigure<'_> {
                     .map_err(draw_err)?;
             }
         }
-        let _ = pt(1.0);
         keys::draw(&key, &entries)?;
         Ok(())
     }

@@ -173,6 +173,20 @@ fn scen_reports_plot_cost_against_map_size() {
     assert!(svg.contains("static-37x29 (5/5 solved)"));
 }
 
+/// `amrlab plot DIR -o OUT ARGS...`, which must succeed: its stdout and stderr.
+fn plot_ok(dir: &Path, out: &Path, args: &[&str]) -> (String, String) {
+    let mut all = vec!["plot", dir.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    all.extend(args);
+    let (code, stdout, stderr) = amrlab(&all);
+    assert_eq!(code, 0, "{stderr}");
+    (stdout, stderr)
+}
+
+/// `amrlab plot DIR -o OUT --format svg`.
+fn plot_svgs(dir: &Path, out: &Path) -> (String, String) {
+    plot_ok(dir, out, &["--format", "svg"])
+}
+
 /// Run `exp` with `runs` runs into `dir` (and its trace into `dir/trace.csv`).
 fn run_into(exp: &str, runs: &str, dir: &Path, extra: &[&str]) {
     let trace = dir.join("trace.csv");
@@ -248,19 +262,11 @@ fn png_and_pdf_at_300_dpi() {
     let dir = tempfile::tempdir().unwrap();
     let (res, out) = (dir.path().join("res"), dir.path().join("p"));
     run_into("experiments/paper-dynamic.toml", "2", &res, &[]);
-    let (code, stdout, stderr) = amrlab(&[
-        "plot",
-        res.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--dpi",
-        "300",
-        "--size",
-        "6.4x4.8",
-        "--format",
-        "png,pdf",
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    let (stdout, _) = plot_ok(
+        &res,
+        &out,
+        &["--dpi", "300", "--size", "6.4x4.8", "--format", "png,pdf"],
+    );
     assert!(
         !stdout.contains(".svg"),
         "only the formats asked for: {stdout}"
@@ -301,19 +307,11 @@ fn the_animation_has_a_frame_per_n_ticks() {
     let ticks = trace.lines().filter(|l| l.starts_with("DOQL,1,")).count();
     assert!(ticks > 20, "{ticks} ticks");
     let every = 7;
-    let (code, stdout, stderr) = amrlab(&[
-        "plot",
-        res.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--animate",
-        "1",
-        "--planner",
-        "DOQL",
-        "--every",
-        "7",
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    let (stdout, _) = plot_ok(
+        &res,
+        &out,
+        &["--animate", "1", "--planner", "DOQL", "--every", "7"],
+    );
     let gif = out.join("animate-DOQL-run1.gif");
     assert!(stdout.contains("animate-DOQL-run1.gif"), "{stdout}");
     let mut opts = gif::DecodeOptions::new();
@@ -425,15 +423,7 @@ fn plot_draws_a_seeds_folder_pooled_and_per_seed() {
         &res,
         &["--seeds", "1..2"],
     );
-    let (code, stdout, stderr) = amrlab(&[
-        "plot",
-        res.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--format",
-        "svg",
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    let (stdout, stderr) = plot_svgs(&res, &out);
     for f in [
         "pooled/paths-run1.svg",
         "pooled/bars-path_length.svg",
@@ -483,15 +473,7 @@ fn plot_draws_a_sweep_against_the_swept_value() {
         );
     }
     let out = dir.path().join("p");
-    let (code, stdout, stderr) = amrlab(&[
-        "plot",
-        sweep.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--format",
-        "svg",
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    let (stdout, _) = plot_svgs(&sweep, &out);
     assert!(out.join("v0.1/paths-run1.svg").is_file(), "{stdout}");
     let svg = std::fs::read_to_string(out.join("sweep-path_length.svg")).unwrap();
     assert!(svg.contains("against planner.QL.alpha"), "{svg}");
@@ -510,15 +492,7 @@ fn plot_reads_the_index_of_a_set_sweep_over_seeds() {
         &["--set", "planner.QL.alpha=0.5,0.1", "--seeds", "1..2"],
     );
     assert!(res.join("index.json").is_file());
-    let (code, stdout, stderr) = amrlab(&[
-        "plot",
-        res.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-        "--format",
-        "svg",
-    ]);
-    assert_eq!(code, 0, "{stderr}");
+    let (stdout, _) = plot_svgs(&res, &out);
     for f in [
         "variant-1/pooled/bars-path_length.svg",
         "variant-2/seed-2/paths-run1.svg",

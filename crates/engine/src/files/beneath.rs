@@ -8,7 +8,7 @@ use std::path::{Component, Path};
 
 /// Whether `rel` is a relative path of plain names (no root, no `.`, no `..`).
 pub fn is_inside(rel: &Path) -> bool {
-    rel.as_os_str().len() > 0 && rel.components().all(|c| matches!(c, Component::Normal(_)))
+    !rel.as_os_str().is_empty() && rel.components().all(|c| matches!(c, Component::Normal(_)))
 }
 
 fn not_inside(rel: &Path) -> io::Error {

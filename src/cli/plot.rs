@@ -19,6 +19,9 @@ pub struct PlotArgs {
     /// The run whose paths are drawn (from 1).
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub run: u32,
+    /// The seed of that run, for pooled results (default: their first).
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
     /// The files of each figure: any of svg, png, pdf, comma-separated.
     #[arg(
         long,
@@ -101,6 +104,7 @@ pub fn cmd_plot(args: &PlotArgs) -> Result<(), Failure> {
     formats.dedup();
     let opts = PlotOptions {
         run: args.run,
+        seed: args.seed,
         output: Output {
             formats,
             dpi: args.dpi,

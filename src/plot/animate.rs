@@ -7,7 +7,7 @@
 
 use super::PlotError;
 use super::canvas::{Scene, raster};
-use super::data::PlotData;
+use super::data::{PlotData, RunId};
 use super::figure::{Figure, Size, draw_err, font};
 use super::paths::draw_map;
 use super::ticks::Tick;
@@ -110,7 +110,11 @@ impl Figure for Frame<'_> {
             .draw()
             .map_err(draw_err)?;
         draw_map(&mut chart, d)?;
-        if let Some(p) = d.paths[self.planner].get(&self.run) {
+        let id = RunId {
+            seed: d.results.seed,
+            run: self.run,
+        };
+        if let Some(p) = d.paths[self.planner].get(&id) {
             chart
                 .draw_series(LineSeries::new(
                     p.learned.iter().copied(),

@@ -51,6 +51,10 @@ pub struct OutcomeIn {
 /// One run's outcomes (the per-run records of `results.json`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 pub struct RunIn {
+    /// The experiment seed of the run (pooled results hold several); older files leave
+    /// it out, and it is the results' seed.
+    #[serde(default)]
+    pub seed: Option<u64>,
     pub run: u32,
     pub planning: OutcomeIn,
     #[serde(default)]
@@ -69,6 +73,14 @@ pub struct PlannerIn {
     pub paper: Option<serde_json::Value>,
     #[serde(default)]
     pub runs: Vec<RunIn>,
+}
+
+/// A run of the results: its experiment seed and its run within that seed (pooled
+/// results hold the runs of several seeds).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RunId {
+    pub seed: u64,
+    pub run: u32,
 }
 
 /// A value the paper reports for a planner, and its table.
@@ -101,9 +113,11 @@ impl PlannerIn {
         })
     }
 
-    /// The record of run `run`.
-    pub fn run(&self, run: u32) -> Option<&RunIn> {
-        self.runs.iter().find(|r| r.run == run)
+    /// The record of run `id`.
+    pub fn run(&self, id: RunId) -> Option<&RunIn> {
+        self.runs
+            .iter()
+            .find(|r| r.run == id.run && r.seed == Some(id.seed))
     }
 }
 
@@ -142,10 +156,10 @@ pub struct PlotData {
     /// The metrics the bar figures may show.
     pub metrics: Metrics,
     pub grid: Grid,
-    /// Per planner (results order): steps of each episode, per run (run order).
+    /// Per planner (results order): steps of each episode, per run (seed, run order).
     pub curves: Vec<Vec<Vec<u32>>>,
-    /// Per planner: run number -> paths.
-    pub paths: Vec<BTreeMap<u32, RunPaths>>,
+    /// Per planner: run -> paths.
+    pub paths: Vec<BTreeMap<RunId, RunPaths>>,
     /// Per planner (results order): its colour, the same for its name in every figure.
     pub colours: Vec<RGBColor>,
     /// The execution ticks (`--ticks FILE`, or `trace.csv` beside the results), when given.
@@ -156,6 +170,9 @@ pub struct PlotData {
 #[derive(Deserialize)]
 struct CurveRow {
     planner: String,
+    /// Absent in files written before rows kept their seed.
+    #[serde(default)]
+    seed: Option<u64>,
     run: u32,
     steps: u32,
 }
@@ -164,6 +181,8 @@ struct CurveRow {
 #[derive(Deserialize)]
 struct PathRow {
     planner: String,
+    #[serde(default)]
+    seed: Option<u64>,
     run: u32,
     layer: String,
     x_m: f64,
@@ -188,7 +207,15 @@ impl PlotData {
         paths: &str,
         map: &str,
     ) -> Result<Self, PlotError> {
-        let results: ResultsIn = serde_json::from_str(json).map_err(|e| bad("results.json", e))?;
+        let mut results: ResultsIn =
+            serde_json::from_str(json).map_err(|e| bad("results.json", e))?;
+        // Records written before they kept their seed are of the results' seed.
+        let seed = results.seed;
+        for p in &mut results.planners {
+            for r in &mut p.runs {
+                r.seed.get_or_insert(seed);
+            }
+        }
         let grid = parse_map(map).map_err(|e| bad("map.map", e))?;
         let index = |name: &str, file: &str| {
             results
@@ -197,23 +224,31 @@ impl PlotData {
                 .position(|p| p.name == name)
                 .ok_or_else(|| bad(file, format!("planner `{name}` is not in results.json")))
         };
-        let mut by_run: Vec<BTreeMap<u32, Vec<u32>>> =
+        let id = |seed: Option<u64>, run| RunId {
+            seed: seed.unwrap_or(results.seed),
+            run,
+        };
+        let mut by_run: Vec<BTreeMap<RunId, Vec<u32>>> =
             vec![BTreeMap::new(); results.planners.len()];
         for row in csv::Reader::from_reader(curves.as_bytes()).deserialize() {
             let row: CurveRow = row.map_err(|e| bad("curves.csv", e))?;
             let i = index(&row.planner, "curves.csv")?;
-            by_run[i].entry(row.run).or_default().push(row.steps);
+            by_run[i]
+                .entry(id(row.seed, row.run))
+                .or_default()
+                .push(row.steps);
         }
         let curves = by_run
             .into_iter()
             .map(|m| m.into_values().collect())
             .collect();
         let paths_text = paths;
-        let mut paths: Vec<BTreeMap<u32, RunPaths>> = vec![BTreeMap::new(); results.planners.len()];
+        let mut paths: Vec<BTreeMap<RunId, RunPaths>> =
+            vec![BTreeMap::new(); results.planners.len()];
         for row in csv::Reader::from_reader(paths_text.as_bytes()).deserialize() {
             let row: PathRow = row.map_err(|e| bad("paths.csv", e))?;
             let i = index(&row.planner, "paths.csv")?;
-            let run = paths[i].entry(row.run).or_default();
+            let run = paths[i].entry(id(row.seed, row.run)).or_default();
             let p = (row.x_m, row.y_m);
             match row.layer.as_str() {
                 "learned" => run.learned.push(p),
@@ -266,6 +301,20 @@ impl PlotData {
             text("paths.csv"),
             text("map.map"),
         )
+    }
+
+    /// The seeds the results are of: several for pooled results.
+    pub fn seeds(&self) -> Vec<u64> {
+        self.results
+            .seeds
+            .clone()
+            .unwrap_or_else(|| vec![self.results.seed])
+    }
+
+    /// Whether the results hold run `id` (any planner's record of it).
+    pub fn has_run(&self, id: RunId) -> bool {
+        self.results.planners.iter().any(|p| p.run(id).is_some())
+            || self.paths.iter().any(|p| p.contains_key(&id))
     }
 
     /// The cell size in metres.

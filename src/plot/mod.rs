@@ -53,8 +53,10 @@ pub enum PlotError {
 /// What to draw and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlotOptions {
-    /// The run whose paths are drawn, from 1.
+    /// The run whose paths are drawn, from 1 (within its seed).
     pub run: u32,
+    /// That run's seed, for pooled results (default: their first seed).
+    pub seed: Option<u64>,
     pub output: Output,
     /// A `--trace` CSV of the results' execution (else `trace.csv` beside them, if any).
     pub ticks: Option<PathBuf>,
@@ -64,6 +66,7 @@ impl Default for PlotOptions {
     fn default() -> Self {
         PlotOptions {
             run: 1,
+            seed: None,
             output: Output::default(),
             ticks: None,
         }
@@ -110,18 +113,40 @@ fn bar_metrics(data: &PlotData) -> Vec<&'static amrlab_engine::experiment::metri
 }
 
 /// The figures of an experiment's results, by file stem.
-fn figures(data: &PlotData, run: u32) -> Result<Vec<(String, ExperimentFigure<'_>)>, PlotError> {
-    let r = &data.results;
-    if run == 0 || run > r.runs {
-        return Err(PlotError::BadInput(format!(
-            "--run {run}: the results have runs 1..={}",
-            r.runs
-        )));
+fn figures(
+    data: &PlotData,
+    run: u32,
+    seed: Option<u64>,
+) -> Result<Vec<(String, ExperimentFigure<'_>)>, PlotError> {
+    let seeds = data.seeds();
+    let id = data::RunId {
+        seed: seed.unwrap_or(seeds[0]),
+        run,
+    };
+    if !data.has_run(id) {
+        let per_seed = data.results.runs / seeds.len().max(1) as u32;
+        let list = seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+        return Err(PlotError::BadInput(if seeds.len() > 1 {
+            format!(
+                "--seed {} --run {run}: the results have seeds {list}, each with runs 1..={per_seed}",
+                id.seed
+            )
+        } else {
+            format!(
+                "--run {run}: the results have runs 1..={} (of seed {list})",
+                data.results.runs
+            )
+        }));
     }
+    let stem = if seeds.len() > 1 {
+        format!("paths-seed{}-run{run}", id.seed)
+    } else {
+        format!("paths-run{run}")
+    };
     let mut out = vec![
         (
-            format!("paths-run{run}"),
-            ExperimentFigure::Paths(paths::PathsFigure { data, run }),
+            stem,
+            ExperimentFigure::Paths(paths::PathsFigure { data, id }),
         ),
         (
             "curves".to_string(),
@@ -151,7 +176,7 @@ pub fn plot_data(
 ) -> Result<Vec<PathBuf>, PlotError> {
     create(out)?;
     let mut files = Vec::new();
-    for (stem, fig) in figures(data, opts.run)? {
+    for (stem, fig) in figures(data, opts.run, opts.seed)? {
         files.extend(figure::write(&fig, out, &stem, &opts.output)?);
     }
     Ok(files)
@@ -160,7 +185,7 @@ pub fn plot_data(
 /// The SVG text of every figure for `data` at its own size, by file stem (for tests and
 /// tools).
 pub fn svgs(data: &PlotData, run: u32) -> Result<Vec<(String, String)>, PlotError> {
-    figures(data, run)?
+    figures(data, run, None)?
         .into_iter()
         .map(|(stem, fig)| Ok((stem, figure::svg(&fig)?)))
         .collect()

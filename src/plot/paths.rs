@@ -8,7 +8,7 @@
 //! when the robot passed closest to it, and the robot at that moment.
 
 use super::PlotError;
-use super::data::{PlotData, RunPaths};
+use super::data::{PlotData, RunId, RunPaths};
 use super::figure::{Figure, draw_err, font, pt};
 use super::keys::{self, Symbol};
 use super::ticks::{Tick, closest_passes};
@@ -37,8 +37,8 @@ const PAD: u32 = 10;
 
 pub struct PathsFigure<'a> {
     pub data: &'a PlotData,
-    /// The run (from 1).
-    pub run: u32,
+    /// The run.
+    pub id: RunId,
 }
 
 /// A panel's map box and decorations for `cols` columns of `n` panels in `area`: the
@@ -64,7 +64,7 @@ impl PathsFigure<'_> {
     /// The key's entries: what the panels draw.
     fn entries(&self) -> Vec<(Symbol, String)> {
         let d = self.data;
-        let runs: Vec<&RunPaths> = d.paths.iter().filter_map(|p| p.get(&self.run)).collect();
+        let runs: Vec<&RunPaths> = d.paths.iter().filter_map(|p| p.get(&self.id)).collect();
         let line = |colour, dashed| Symbol::Line {
             colour,
             width: 2,
@@ -138,11 +138,15 @@ impl PathsFigure<'_> {
 
     fn ticks(&self, planner: usize) -> Option<&[Tick]> {
         let name = &self.data.results.planners[planner].name;
-        self.data.ticks.as_ref()?.of(name, self.run)
+        // A trace is of one seed's runs: the results' own.
+        if self.id.seed != self.data.results.seed {
+            return None;
+        }
+        self.data.ticks.as_ref()?.of(name, self.id.run)
     }
 
     fn execution_failure(&self, planner: usize) -> Option<String> {
-        let run = self.data.results.planners[planner].run(self.run)?;
+        let run = self.data.results.planners[planner].run(self.id)?;
         let e = run.execution.as_ref().filter(|e| !e.success)?;
         Some(e.failure.clone().unwrap_or_else(|| "failed".into()))
     }
@@ -151,9 +155,13 @@ impl PathsFigure<'_> {
     /// the panel by the caller).
     fn title(&self, planner: usize) -> (String, Option<String>) {
         let p = &self.data.results.planners[planner];
-        let title = format!("{}, run {}", p.name, self.run);
+        let title = if self.data.seeds().len() > 1 {
+            format!("{}, seed {} run {}", p.name, self.id.seed, self.id.run)
+        } else {
+            format!("{}, run {}", p.name, self.id.run)
+        };
         let mut notes = Vec::new();
-        if let Some(r) = p.run(self.run).filter(|r| !r.planning.success) {
+        if let Some(r) = p.run(self.id).filter(|r| !r.planning.success) {
             notes.push(match &r.planning.failure {
                 Some(f) => format!("plan failed: {f}"),
                 None => "plan failed".into(),
@@ -253,7 +261,7 @@ impl PathsFigure<'_> {
         let centre = |c: &amrlab_engine::grid::Cell| {
             ((f64::from(c.x) + 0.5) * cs, (f64::from(c.y) + 0.5) * cs)
         };
-        let paths = d.paths[planner].get(&self.run);
+        let paths = d.paths[planner].get(&self.id);
         if let Some(p) = paths {
             chart
                 .draw_series(LineSeries::new(

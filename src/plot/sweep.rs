@@ -192,10 +192,15 @@ pub fn plot_seeds(seeds: &Seeds, out: &Path, opts: &PlotOptions) -> Result<Plott
         out.join("pooled").display()
     ));
     let mut per = Vec::new();
+    // `--seed` picks among the pooled runs; a seed's folder has its own alone.
+    let own = PlotOptions {
+        seed: None,
+        ..opts.clone()
+    };
     for (seed, dir) in &seeds.seeds {
-        let data = read_data(dir, opts)?;
+        let data = read_data(dir, &own)?;
         let to = out.join(format!("seed-{seed}"));
-        done.files.extend(plot_data(&data, &to, opts)?);
+        done.files.extend(plot_data(&data, &to, &own)?);
         done.notes.push(format!(
             "{}: seed {seed} -> {}",
             dir.display(),

@@ -370,14 +370,14 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         })
     };
     outdir::print(&sweep, &outputs, args.format, banner.as_deref());
-    if let Some(f) = write_failure {
-        return Err(f);
-    }
-
+    // The run log's failure first: it stopped the run, and any later write failed of it.
     if let Some(e) = append_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(failed(format!(
             "cannot append to the run log, so the run was stopped: {e}; {done} of {expected} runs are kept"
         )));
+    }
+    if let Some(f) = write_failure {
+        return Err(f);
     }
     if let Some(sig) = stop.received().filter(|_| !all_done) {
         let how = match (&args.out, &args.resume) {

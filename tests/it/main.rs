@@ -29,6 +29,7 @@ mod link_pty;
 mod link_support;
 mod mask;
 mod metric_added;
+mod out_folders;
 mod plots;
 mod scen;
 mod tui_keys;

@@ -169,6 +169,14 @@ pub fn cmd_new(name: &str, map: Option<&Path>) -> Result<(), Failure> {
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(bad_input(format!(
+            "{}: there is no folder {}; make it first (mkdir -p {}) or give a name in an existing folder",
+            file.display(),
+            dir.display(),
+            dir.display()
+        )));
+    }
     let (grid, map_path, new_map) = match map {
         Some(m) => {
             let grid = read_map(m).map_err(|e| {
@@ -208,7 +216,7 @@ pub fn cmd_new(name: &str, map: Option<&Path>) -> Result<(), Failure> {
     );
     let write = |path: &Path, bytes: &str| {
         std::fs::write(path, bytes)
-            .map_err(|e| failed(format!("cannot write {}: {e}", path.display())))
+            .map_err(|e| bad_input(format!("cannot write {}: {e}", path.display())))
     };
     if new_map {
         write(&map_path, &write_map(&grid))?;

@@ -17,6 +17,7 @@ pub mod scen;
 pub mod seeds;
 pub mod spec;
 pub mod store;
+pub mod suggest;
 pub mod sweep;
 
 use crate::robot::sim::SimBackend;

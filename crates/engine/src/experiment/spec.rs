@@ -17,9 +17,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::Spanned;
 
-/// A bad experiment file (or a file it names). Shown as `file:line:col: field `f`: message`.
+/// A bad experiment file (or a file it names). Shown as `file:line:col: field `f`: message`,
+/// or `file: message` when no place in the file is at fault (it cannot be read).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}:{line}:{column}: {}{message}", file.display(), field.as_ref().map(|f| format!("field `{f}`: ")).unwrap_or_default())]
+#[error("{}{}: {}{message}", file.display(), if *line > 0 { format!(":{line}:{column}") } else { String::new() }, field.as_ref().map(|f| format!("field `{f}`: ")).unwrap_or_default())]
 pub struct SpecError {
     pub file: PathBuf,
     /// 1-based; 0 when the file could not be read at all.
@@ -197,17 +198,21 @@ fn planner_config(
     let kind_name = e.kind.get_ref().as_str();
     let Some(kind) = registry.get(kind_name) else {
         let known: Vec<&str> = registry.kinds().map(|k| k.kind()).collect();
+        let hint = super::suggest::closest(kind_name, known.iter().copied())
+            .map(|k| format!("did you mean `{k}`? The kinds are "))
+            .unwrap_or_else(|| "expected one of ".into());
         return Err(ctx.at(
             e.kind.span(),
             "planner.kind",
             format!(
-                "unknown planner kind `{kind_name}`; expected one of {}",
+                "unknown planner kind `{kind_name}`; {hint}{}",
                 known.join(", ")
             ),
         ));
     };
     kind.configure(e.params.clone())
         .map(|c| (c, kind.default_name()))
+        .map_err(|msg| super::suggest::reword(&msg))
         .map_err(|msg| {
             let culprit = e.params.iter().find(|(k, v)| {
                 let one = toml::Table::from_iter([((*k).clone(), (*v).clone())]);
@@ -238,14 +243,16 @@ pub fn load(file: &Path) -> Result<Experiment, SpecError> {
 
 /// [`load`] with the planner kinds of `registry`.
 pub fn load_with(registry: &Registry, file: &Path) -> Result<Experiment, SpecError> {
-    let text =
-        crate::files::read_text(file, crate::files::MAX_TEXT_BYTES).map_err(|e| SpecError {
+    let text = crate::files::read_text(file, crate::files::MAX_TEXT_BYTES).map_err(|e| {
+        let (line, column) = crate::files::NotText::place(&e).unwrap_or((0, 0));
+        SpecError {
             file: file.to_path_buf(),
-            line: 0,
-            column: 0,
+            line,
+            column,
             field: None,
             message: format!("cannot read the experiment file: {e}"),
-        })?;
+        }
+    })?;
     parse_with(registry, file, &text)
 }
 
@@ -273,10 +280,12 @@ pub fn parse_with(registry: &Registry, file: &Path, text: &str) -> Result<Experi
             column,
             field,
             message: excerpt(
-                &if msg.starts_with("unknown field") {
-                    format!("{msg}; remove it or fix its spelling")
-                } else {
-                    msg
+                &match super::suggest::reword(&msg) {
+                    m if m.contains("did you mean") => format!("{m} (or remove it)"),
+                    m if msg.starts_with("unknown field") => {
+                        format!("{m}; remove it or fix its spelling")
+                    }
+                    m => m,
                 },
                 MAX_MESSAGE_CHARS,
             ),

@@ -105,14 +105,37 @@ pub fn read_text(path: &Path, limit: u64) -> io::Result<String> {
         ));
     }
     String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let before = String::from_utf8_lossy(&e.as_bytes()[..at]);
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
         io::Error::new(
             io::ErrorKind::InvalidData,
-            format!(
-                "the file is not UTF-8 text (byte {})",
-                e.utf8_error().valid_up_to()
-            ),
+            NotText {
+                line,
+                column,
+                byte: at + 1,
+            },
         )
     })
+}
+
+/// A file that is not UTF-8 text, and where: the first byte that is not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the file is not UTF-8 text (line {line}, column {column}, byte {byte})")]
+pub struct NotText {
+    pub line: usize,
+    pub column: usize,
+    pub byte: usize,
+}
+
+impl NotText {
+    /// The (line, column) of a [`read_text`] error that is a `NotText`.
+    pub fn place(e: &io::Error) -> Option<(usize, usize)> {
+        e.get_ref()?
+            .downcast_ref::<NotText>()
+            .map(|n| (n.line, n.column))
+    }
 }
 
 #[cfg(test)]

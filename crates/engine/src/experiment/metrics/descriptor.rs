@@ -52,7 +52,8 @@ pub const PLANNING_TIME: Metric = Metric::new(Planning, "planning_time_s", Real,
 .doc("CPU time of learning")
 .lower_better()
 .improvement()
-.decimals(6)
+.decimals(3)
+.shown_in("CPU ms of learning", 1e3)
 .figure()
 .paper_tables(7, 14);
 
@@ -70,7 +71,8 @@ pub const DECISION_TIME: Metric = Metric::new(Planning, "decision_time_s", Real,
 )
 .lower_better()
 .improvement()
-.decimals(7)
+.decimals(2)
+.shown_in("CPU µs per decision among the patrols", 1e6)
 .dynamic_only()
 .figure()
 .paper_tables(14, 14);
@@ -164,6 +166,8 @@ pub const MEAN_DEVIATION: Metric =
     })
     .label("Mean deviation from the learned route", "m")
     .doc("distance from the robot to the learned route's polyline, mean over ticks")
+    .decimals(1)
+    .shown_in("mm", 1e3)
     .figure();
 
 pub const MAX_DEVIATION: Metric =
@@ -171,13 +175,17 @@ pub const MAX_DEVIATION: Metric =
         r.execution.as_ref()?.max_deviation_m
     })
     .label("Max deviation from the learned route", "m")
-    .doc("the same, the largest over ticks");
+    .doc("the same, the largest over ticks")
+    .decimals(1)
+    .shown_in("mm", 1e3);
 
 pub const MIN_CLEARANCE: Metric =
     Metric::new(Execution, "min_clearance_m", Real, Stat(Drove), |r| {
         r.execution.as_ref()?.min_clearance_m
     })
     .label("Minimum clearance to a dynamic obstacle", "m, disc to disc")
+    .decimals(1)
+    .shown_in("mm, disc to disc", 1e3)
     .doc(
         "smallest gap between the robot's disc and a patrol's (negative: they \
      overlapped); none without patrols",

@@ -90,6 +90,9 @@ pub struct Metric {
     pub improvement: bool,
     /// Decimals in the tables.
     pub decimals: usize,
+    /// The tables' unit and its factor, when it is not the files' (µs for a decision
+    /// time, mm for a deviation): the files keep SI units.
+    pub shown_in: Option<(&'static str, f64)>,
     /// Shown in the tables and figures only for maps with dynamic obstacles (the files
     /// always carry it).
     pub dynamic_only: bool,
@@ -130,6 +133,7 @@ impl Metric {
             better: Better::Neither,
             improvement: false,
             decimals: 4,
+            shown_in: None,
             dynamic_only: false,
             figure: false,
             paper_tables: None,
@@ -157,6 +161,19 @@ impl Metric {
 
     pub const fn decimals(self, decimals: usize) -> Metric {
         Metric { decimals, ..self }
+    }
+
+    /// Shown in the tables in `unit`, the value times `factor`.
+    pub const fn shown_in(self, unit: &'static str, factor: f64) -> Metric {
+        Metric {
+            shown_in: Some((unit, factor)),
+            ..self
+        }
+    }
+
+    /// The factor from the files' unit to the tables'.
+    pub fn table_factor(&self) -> f64 {
+        self.shown_in.map_or(1.0, |(_, f)| f)
     }
 
     pub const fn lower_better(self) -> Metric {
@@ -224,10 +241,19 @@ impl Metric {
 
     /// The unit and the runs it is over: `cells, successful runs`.
     pub fn unit_text(&self) -> String {
+        self.with_over(self.unit)
+    }
+
+    /// [`Self::unit_text`] in the tables' unit.
+    pub fn table_unit_text(&self) -> String {
+        self.with_over(self.shown_in.map_or(self.unit, |(u, _)| u))
+    }
+
+    fn with_over(&self, unit: &str) -> String {
         match self.over_text() {
-            Some(over) if self.unit.is_empty() => over.to_string(),
-            Some(over) => format!("{}, {over}", self.unit),
-            None => self.unit.to_string(),
+            Some(over) if unit.is_empty() => over.to_string(),
+            Some(over) => format!("{unit}, {over}"),
+            None => unit.to_string(),
         }
     }
 

@@ -10,12 +10,16 @@ use crate::experiment::paper::PaperValue;
 use crate::experiment::results::{PlannerResult, Results};
 use std::fmt::Write;
 
-/// A number with fixed decimals; `n/a` for a value no run measured.
+/// A number with fixed decimals; `n/a` for a value no run measured. A negative value that
+/// rounds to zero is printed as zero (no `-0.00`).
 pub(crate) fn num(v: f64, decimals: usize) -> String {
-    if v.is_finite() {
-        format!("{v:.decimals$}")
-    } else {
-        "n/a".into()
+    if !v.is_finite() {
+        return "n/a".into();
+    }
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
     }
 }
 
@@ -48,9 +52,10 @@ fn render(out: &mut String, header: &[String], rows: &[Vec<String>]) {
 
 fn title_line(out: &mut String, res: &Results, m: &Metric) {
     let table = level_table(res, m)
+        .filter(|_| res.paper_source.is_some())
         .map(|t| format!("  [paper Table {t}]"))
         .unwrap_or_default();
-    let unit = m.unit_text();
+    let unit = m.table_unit_text();
     if unit.is_empty() {
         let _ = writeln!(out, "{}{table}", m.label);
     } else {
@@ -89,19 +94,20 @@ fn stat_table(out: &mut String, res: &Results, m: &Metric) {
         .iter()
         .map(|p| {
             let s = p.stat(m);
+            let f = m.table_factor();
             let mut row = vec![
                 p.name.clone(),
-                num(s.mean, m.decimals),
-                num(s.std, m.decimals),
-                num(s.min, m.decimals),
-                num(s.max, m.decimals),
+                num(s.mean * f, m.decimals),
+                num(s.std * f, m.decimals),
+                num(s.min * f, m.decimals),
+                num(s.max * f, m.decimals),
             ];
             if m.improvement {
                 row.push(num(p.improvement(m), 2));
             }
             if with_paper {
                 let v = paper(p, m);
-                row.push(v.map_or_else(na, |v| num(v.value, m.decimals)));
+                row.push(v.map_or_else(na, |v| num(v.value * f, m.decimals)));
                 row.push(
                     v.and_then(|v| v.improvement_pct)
                         .map_or_else(na, |v| num(v, 2)),

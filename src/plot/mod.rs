@@ -125,7 +125,11 @@ fn figures(
     };
     if !data.has_run(id) {
         let per_seed = data.results.runs / seeds.len().max(1) as u32;
-        let list = seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", ");
+        let list = seeds
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(", ");
         return Err(PlotError::BadInput(if seeds.len() > 1 {
             format!(
                 "--seed {} --run {run}: the results have seeds {list}, each with runs 1..={per_seed}",

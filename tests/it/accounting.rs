@@ -25,11 +25,21 @@ fn paper_dynamic() -> Results {
 fn layers(paths: &str, planner: &str, run: u32) -> BTreeMap<String, Vec<(f64, f64)>> {
     let mut out: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
     let mut rows = ::csv::Reader::from_reader(paths.as_bytes());
+    // By name: paths.csv gains columns (its rows now keep their seed).
+    let header = rows.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (p_, r_, l_, x_, y_) = (
+        col("planner"),
+        col("run"),
+        col("layer"),
+        col("x_m"),
+        col("y_m"),
+    );
     for row in rows.records() {
         let row = row.unwrap();
-        if &row[0] == planner && row[1].parse::<u32>().unwrap() == run {
-            let p = (row[4].parse().unwrap(), row[5].parse().unwrap());
-            out.entry(row[2].to_string()).or_default().push(p);
+        if &row[p_] == planner && row[r_].parse::<u32>().unwrap() == run {
+            let p = (row[x_].parse().unwrap(), row[y_].parse().unwrap());
+            out.entry(row[l_].to_string()).or_default().push(p);
         }
     }
     out

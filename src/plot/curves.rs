@@ -11,7 +11,8 @@
 
 use super::PlotError;
 use super::data::PlotData;
-use super::figure::{Figure, draw_err, font, legend, planner_colour};
+use super::figure::{Figure, draw_err, font, house_axes, titled};
+use super::keys::{self, Symbol};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -93,9 +94,10 @@ impl Figure for CurvesFigure<'_> {
             d.results.runs,
             if d.results.runs == 1 { "" } else { "s" }
         );
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, font(20.0))
+        let plot = titled(root, &title)?;
+        let mut chart = ChartBuilder::on(&plot)
             .margin(16)
+            .margin_top(6)
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(
@@ -104,8 +106,7 @@ impl Figure for CurvesFigure<'_> {
             )
             .map_err(draw_err)?;
         let w = window(episodes);
-        chart
-            .configure_mesh()
+        house_axes(&mut chart.configure_mesh())
             .x_desc(format!(
                 "episode (log); line: mean over runs, band: 10-90 % of runs; each run averaged over {w} episode{}",
                 if w == 1 { "" } else { "s" }
@@ -113,21 +114,19 @@ impl Figure for CurvesFigure<'_> {
             .y_desc("moves in the episode (log)")
             .x_label_formatter(&|v| format!("{v:.0}"))
             .y_label_formatter(&|v| format!("{v:.0}"))
-            .label_style(font(13.0))
-            .axis_desc_style(font(15.0))
-            .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(draw_err)?;
         if bands.is_empty() {
             root.draw(&Text::new(
                 "no planner learned in episodes (A* only)",
                 (120, 240),
-                font(16.0),
+                font(10.0),
             ))
             .map_err(draw_err)?;
         }
+        let mut entries = Vec::new();
         for (i, band) in &bands {
-            let colour = planner_colour(*i);
+            let colour = d.colours[*i];
             let x = |e: usize| e as f64 + 1.0;
             let upper = band.iter().enumerate().map(|(e, &(_, _, hi))| (x(e), hi));
             let lower = band
@@ -147,15 +146,17 @@ impl Figure for CurvesFigure<'_> {
                         .map(|(e, &(m, _, _))| (x(e), m.max(1.0))),
                     colour.stroke_width(2),
                 ))
-                .map_err(draw_err)?
-                .label(format!("{name} ({} episodes at most)", band.len()))
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 18, y)], colour.stroke_width(3))
-                });
+                .map_err(draw_err)?;
+            entries.push((
+                Symbol::Line {
+                    colour,
+                    width: 3,
+                    dashed: false,
+                },
+                format!("{name} ({} episodes at most)", band.len()),
+            ));
         }
-        if !bands.is_empty() {
-            legend(&mut chart, SeriesLabelPosition::UpperLeft, 14.0)?;
-        }
+        keys::boxed(&chart.plotting_area().strip_coord_spec(), &entries)?;
         Ok(())
     }
 }

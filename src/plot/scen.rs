@@ -1,10 +1,12 @@
-//! For `amrlab scen` reports: the cost of a query (mean wall time per problem) against the
+//! For `amrlab scen` reports: the cost of a query (mean CPU time per problem) against the
 //! map's size (free cells), one point per scenario file, one series per planner, both axes
 //! logarithmic (the bundled maps run from 400 to 250 000 free cells).
 
 use super::PlotError;
 use super::data::ScenIn;
-use super::figure::{Figure, draw_err, font, legend, planner_colour, short};
+use super::figure::{Figure, draw_err, font, house_axes, short, titled};
+use super::keys::{self, Symbol};
+use super::palette;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -31,9 +33,10 @@ impl Figure for ScenFigure<'_> {
         let ys = self.reports.iter().map(|r| r.mean_time_us.max(1e-3));
         let (x0, x1) = xs.fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(x), b.max(x)));
         let (y0, y1) = ys.fold((f64::INFINITY, 0.0f64), |(a, b), y| (a.min(y), b.max(y)));
-        let mut chart = ChartBuilder::on(root)
-            .caption("Query cost against map size (amrlab scen)", font(20.0))
+        let plot = titled(root, "Query cost against map size (amrlab scen)")?;
+        let mut chart = ChartBuilder::on(&plot)
             .margin(16)
+            .margin_top(6)
             .x_label_area_size(40)
             .y_label_area_size(70)
             .build_cartesian_2d(
@@ -41,22 +44,19 @@ impl Figure for ScenFigure<'_> {
                 (y0 / 2.0..y1 * 3.0).log_scale(),
             )
             .map_err(draw_err)?;
-        chart
-            .configure_mesh()
+        house_axes(&mut chart.configure_mesh())
             .x_desc("free cells of the map (log)")
-            .y_desc("mean wall time per problem, µs (log)")
+            .y_desc("mean CPU time per query, µs (log)")
             .x_label_formatter(&|v| short(*v))
             .y_label_formatter(&|v| short(*v))
-            .label_style(font(13.0))
-            .axis_desc_style(font(15.0))
-            .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(draw_err)?;
         let mut planners: Vec<&str> = self.reports.iter().map(|r| r.planner.as_str()).collect();
         planners.sort_unstable();
         planners.dedup();
-        for (i, planner) in planners.iter().enumerate() {
-            let colour = planner_colour(i);
+        let colours = palette::colours(&planners);
+        let mut entries = Vec::new();
+        for (planner, &colour) in planners.iter().zip(&colours) {
             let mut mine: Vec<&ScenIn> = self
                 .reports
                 .iter()
@@ -72,9 +72,8 @@ impl Figure for ScenFigure<'_> {
                 .map_err(draw_err)?;
             chart
                 .draw_series(points.iter().map(|&p| Circle::new(p, 5, colour.filled())))
-                .map_err(draw_err)?
-                .label(*planner)
-                .legend(move |(x, y)| Circle::new((x + 8, y), 5, colour.filled()));
+                .map_err(draw_err)?;
+            entries.push((Symbol::Dot { colour, radius: 5 }, planner.to_string()));
             chart
                 .draw_series(mine.iter().zip(&points).map(|(r, &p)| {
                     let label = format!(
@@ -83,11 +82,11 @@ impl Figure for ScenFigure<'_> {
                         r.solved,
                         r.problems
                     );
-                    EmptyElement::at(p) + Text::new(label, (8, -14), font(11.0))
+                    EmptyElement::at(p) + Text::new(label, (8, -14), font(7.5))
                 }))
                 .map_err(draw_err)?;
         }
-        legend(&mut chart, SeriesLabelPosition::UpperLeft, 14.0)?;
+        keys::boxed(&chart.plotting_area().strip_coord_spec(), &entries)?;
         Ok(())
     }
 }

@@ -9,7 +9,7 @@ use amrlab::tui::replay::ReplayView;
 use amrlab::tui::run_view::RunView;
 use amrlab::tui::scripted_options;
 use amrlab_engine::exec::{ExecutionOutcome, FailureReason};
-use amrlab_engine::experiment::metrics::PlanningRecord;
+use amrlab_engine::experiment::record::PlanningRecord;
 use amrlab_engine::experiment::results::RunRecord;
 use amrlab_engine::experiment::runner::RunEvent;
 use amrlab_engine::experiment::spec::{self, Experiment};
@@ -67,6 +67,7 @@ pub fn record(planner: usize, run: u32, path: Vec<Cell>, m: &Made) -> RunRecord 
     });
     RunRecord {
         planner,
+        seed: 1,
         run,
         learning_seed: 7,
         planning: PlanningRecord {
@@ -80,6 +81,7 @@ pub fn record(planner: usize, run: u32, path: Vec<Cell>, m: &Made) -> RunRecord 
             failure: None,
         },
         execution,
+        learned: path.clone(),
         path,
         episode_steps: Vec::new(),
     }

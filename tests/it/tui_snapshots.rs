@@ -10,6 +10,7 @@ use amrlab::tui::catalog::Catalog;
 use amrlab::tui::script::{self, Script};
 use amrlab::tui::view::numbers::{mean, pm};
 use amrlab::tui::{play_app, scripted_options};
+use amrlab_engine::experiment::metrics::descriptor;
 use std::path::Path;
 
 fn screen(app: &mut App, script_text: &str) -> String {
@@ -123,18 +124,20 @@ fn assert_whole(app: &App, text: &str) {
             "{}'s name whole:\n{text}",
             p.name
         );
-        let s = |st, d| if means_only { mean(st, d) } else { pm(st, d) };
-        let path = s(&p.planning.path_length, 2);
+        let s = |st, d| if means_only { mean(&st, d) } else { pm(&st, d) };
+        let path = s(p.stat(&descriptor::PATH_LENGTH), 2);
         assert!(
             text.contains(&path),
             "{}'s path {path} whole:\n{text}",
             p.name
         );
-        let e = p.execution.as_ref().expect("executed");
         for (what, value) in [
-            ("time", s(&e.summary.time_taken_s, 2)),
-            ("distance", s(&e.summary.distance_m, 3)),
-            ("success", format!("{:.2}", e.summary.success_rate)),
+            ("time", s(p.stat(&descriptor::TIME_TAKEN), 2)),
+            ("distance", s(p.stat(&descriptor::DISTANCE), 3)),
+            (
+                "success",
+                format!("{:.2}", p.mean(&descriptor::EXECUTION_SUCCESS)),
+            ),
         ] {
             assert!(
                 text.contains(&value),

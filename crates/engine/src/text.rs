@@ -54,6 +54,26 @@ pub fn printable_lines(s: &str) -> String {
         .join("\n")
 }
 
+/// `v` with `decimals` fixed decimals; `n/a` for a value no run measured. A negative value
+/// that rounds to zero is written as zero (no `-0.00`).
+///
+/// ```
+/// use amrlab_engine::text::fixed;
+/// assert_eq!(fixed(-0.004, 2), "0.00");
+/// assert_eq!(fixed(-0.006, 2), "-0.01");
+/// assert_eq!(fixed(f64::NAN, 1), "n/a");
+/// ```
+pub fn fixed(v: f64, decimals: usize) -> String {
+    if !v.is_finite() {
+        return "n/a".into();
+    }
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,13 +2,14 @@
 //! reads best, `n/a` for what was not measured (never 0).
 
 use amrlab_engine::experiment::metrics::Stat;
+use amrlab_engine::text::fixed;
 
 /// `mean±std` with fixed decimals; the mean alone for one run; `n/a` unmeasured.
 pub fn pm(s: &Stat, decimals: usize) -> String {
     match (s.mean.is_finite(), s.std.is_finite()) {
         (false, _) => "n/a".into(),
-        (true, false) => format!("{:.d$}", s.mean, d = decimals),
-        (true, true) => format!("{:.d$}±{:.d$}", s.mean, s.std, d = decimals),
+        (true, false) => fixed(s.mean, decimals),
+        (true, true) => format!("{}±{}", fixed(s.mean, decimals), fixed(s.std, decimals)),
     }
 }
 
@@ -33,11 +34,7 @@ pub fn pm_seconds(s: &Stat) -> String {
 
 /// The mean alone, with fixed decimals; `n/a` unmeasured.
 pub fn mean(s: &Stat, decimals: usize) -> String {
-    if s.mean.is_finite() {
-        format!("{:.decimals$}", s.mean)
-    } else {
-        "n/a".into()
-    }
+    fixed(s.mean, decimals)
 }
 
 /// The mean of seconds alone: `12.3 ms`.
@@ -71,20 +68,12 @@ fn three(v: f64) -> String {
 }
 
 pub fn pct(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.1}")
-    } else {
-        "n/a".into()
-    }
+    fixed(v, 1)
 }
 
 /// A rate or plain value with two decimals; `n/a` unmeasured.
 pub fn pct2(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.2}")
-    } else {
-        "n/a".into()
-    }
+    fixed(v, 2)
 }
 
 #[cfg(test)]

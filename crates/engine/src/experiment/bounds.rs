@@ -241,6 +241,31 @@ mod tests {
         assert_eq!(err("runs = 4294967295\n").field, "runs");
     }
 
+    /// The range tables are the one check of these keys: nothing behind them checks again.
+    #[test]
+    fn the_tables_refuse_what_no_later_check_sees() {
+        for (text, field) in [
+            ("runs = 0\n", "runs"),
+            ("cell_size_m = nan\n", "cell_size_m"),
+            ("cell_size_m = -0.05\n", "cell_size_m"),
+            ("[robot]\nbackend = \"microbit\"\nbaud = 0\n", "robot.baud"),
+            (
+                "[robot]\nbackend = \"microbit\"\nradio_band = 84\n",
+                "robot.radio_band",
+            ),
+            (
+                "[[dynamic_obstacle]]\npath = [[1, 1]]\nspeed = -1\n",
+                "dynamic_obstacle.speed",
+            ),
+            (
+                "[[dynamic_obstacle]]\npath = [[1, 1]]\nspeed = inf\n",
+                "dynamic_obstacle.speed",
+            ),
+        ] {
+            assert_eq!(err(text).field, field, "{text}");
+        }
+    }
+
     #[test]
     fn values_in_range_and_unknown_kinds_pass() {
         let ok = "runs = 3\n[robot]\npacing = 0\n[[planner]]\nkind = \"nope\"\nalpha = 9\n";
@@ -318,14 +343,6 @@ mod tests {
     #[test]
     fn ranges_doc_is_up_to_date() {
         let want = reference(&Kinds::builtin());
-        let path = crate::repo_file("docs/ranges.md");
-        if std::env::var_os("AMRLAB_BLESS").is_some() {
-            std::fs::write(&path, &want).unwrap();
-        }
-        let have = std::fs::read_to_string(&path).unwrap_or_default();
-        assert!(
-            have == want,
-            "docs/ranges.md is out of date; run `AMRLAB_BLESS=1 cargo test --lib ranges_doc`"
-        );
+        crate::assert_generated_doc("docs/ranges.md", &want, "ranges_doc");
     }
 }

@@ -1,13 +1,16 @@
 //! Experiments: the TOML schema, the runner, the results model and the reporters.
 
+pub mod asrun;
 pub mod bounds;
 pub mod budget;
 pub mod definition;
 pub mod events;
+pub mod grid;
 mod job;
 pub mod kinds;
 pub mod metrics;
 pub mod paper;
+pub mod record;
 pub mod report;
 pub mod results;
 pub mod runner;
@@ -15,6 +18,7 @@ pub mod scen;
 pub mod seeds;
 pub mod spec;
 pub mod store;
+pub mod suggest;
 pub mod sweep;
 
 use crate::robot::sim::SimBackend;

@@ -19,9 +19,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use toml::Spanned;
 
-/// A bad experiment file (or a file it names). Shown as `file:line:col: field `f`: message`.
+/// A bad experiment file (or a file it names). Shown as `file:line:col: field `f`: message`,
+/// or `file: message` when no place in the file is at fault (it cannot be read).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{}:{line}:{column}: {}{message}", file.display(), field.as_ref().map(|f| format!("field `{f}`: ")).unwrap_or_default())]
+#[error("{}{}: {}{message}", file.display(), if *line > 0 { format!(":{line}:{column}") } else { String::new() }, field.as_ref().map(|f| format!("field `{f}`: ")).unwrap_or_default())]
 pub struct SpecError {
     pub file: PathBuf,
     /// 1-based; 0 when the file could not be read at all.
@@ -62,6 +63,8 @@ struct ExperimentFile {
     tracking: Option<Spanned<TrackingSpec>>,
     /// The paper's reported values, shown beside ours (`experiment::paper`).
     paper: Option<Spanned<PaperFile>>,
+    /// A sweep over seeds and parameters (`experiment::sweep`).
+    sweep: Option<Spanned<toml::Table>>,
 }
 
 fn default_seed() -> u64 {
@@ -197,17 +200,21 @@ fn planner_config(
     let kind_name = e.kind.get_ref().as_str();
     let Some(kind) = registry.get(kind_name) else {
         let known: Vec<&str> = registry.kinds().map(|k| k.kind()).collect();
+        let hint = super::suggest::closest(kind_name, known.iter().copied())
+            .map(|k| format!("did you mean `{k}`? The kinds are "))
+            .unwrap_or_else(|| "expected one of ".into());
         return Err(ctx.at(
             e.kind.span(),
             "planner.kind",
             format!(
-                "unknown planner kind `{kind_name}`; expected one of {}",
+                "unknown planner kind `{kind_name}`; {hint}{}",
                 known.join(", ")
             ),
         ));
     };
     kind.configure(e.params.clone())
         .map(|c| (c, kind.default_name()))
+        .map_err(|msg| super::suggest::reword(&msg))
         .map_err(|msg| {
             let culprit = e.params.iter().find(|(k, v)| {
                 let one = toml::Table::from_iter([((*k).clone(), (*v).clone())]);
@@ -238,14 +245,16 @@ pub fn load(file: &Path) -> Result<Experiment, SpecError> {
 
 /// [`load`] with the planner and controller kinds of `kinds`.
 pub fn load_with(kinds: &Kinds, file: &Path) -> Result<Experiment, SpecError> {
-    let text =
-        crate::files::read_text(file, crate::files::MAX_TEXT_BYTES).map_err(|e| SpecError {
+    let text = crate::files::read_text(file, crate::files::MAX_TEXT_BYTES).map_err(|e| {
+        let (line, column) = crate::files::NotText::place(&e).unwrap_or((0, 0));
+        SpecError {
             file: file.to_path_buf(),
-            line: 0,
-            column: 0,
+            line,
+            column,
             field: None,
             message: format!("cannot read the experiment file: {e}"),
-        })?;
+        }
+    })?;
     parse_with(kinds, file, &text)
 }
 
@@ -274,10 +283,12 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
             column,
             field,
             message: excerpt(
-                &if msg.starts_with("unknown field") {
-                    format!("{msg}; remove it or fix its spelling")
-                } else {
-                    msg
+                &match super::suggest::reword(&msg) {
+                    m if m.contains("did you mean") => format!("{m} (or remove it)"),
+                    m if msg.starts_with("unknown field") => {
+                        format!("{m}; remove it or fix its spelling")
+                    }
+                    m => m,
                 },
                 MAX_MESSAGE_CHARS,
             ),
@@ -288,18 +299,9 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
     if raw.name.trim().is_empty() {
         return Err(ctx.at(0..0, "name", "the experiment needs a non-empty name"));
     }
+    // `runs`, `cell_size_m` and every other number were checked against their ranges.
     let runs = *raw.runs.get_ref();
-    if runs == 0 {
-        return Err(ctx.at(raw.runs.span(), "runs", "must be at least 1"));
-    }
     let cell = *raw.cell_size_m.get_ref();
-    if !(cell.is_finite() && cell > 0.0) {
-        return Err(ctx.at(
-            raw.cell_size_m.span(),
-            "cell_size_m",
-            format!("must be a positive length in metres, found {cell}"),
-        ));
-    }
 
     let dir = file.parent().unwrap_or_else(|| Path::new("."));
     let map_path = dir.join(raw.map.get_ref());
@@ -401,15 +403,7 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
         None => None,
     };
 
-    let robot = match raw.robot {
-        Some(r) => {
-            r.get_ref()
-                .validate()
-                .map_err(|why| ctx.at(r.span(), "robot", why))?;
-            r.into_inner()
-        }
-        None => RobotSpec::default(),
-    };
+    let robot = raw.robot.map(Spanned::into_inner).unwrap_or_default();
     let mut obstacles = Vec::new();
     for (i, o) in raw.dynamic_obstacles.iter().enumerate() {
         o.get_ref().validate(&world.grid).map_err(|why| {
@@ -436,7 +430,6 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
             .get_or_insert(params.default_patrol_cells_per_step(robot.drive()));
         obstacles.push(o);
     }
-
     let tracking = match raw.tracking {
         Some(t) => {
             let span = t.span();
@@ -457,6 +450,15 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
         None => TrackingSpec::default(),
     };
 
+    let sweep = match raw.sweep {
+        Some(t) => {
+            let span = t.span();
+            super::grid::SweepTable::parse(t.into_inner())
+                .map_err(|(field, why): (String, String)| ctx.at(span, &field, why))?
+        }
+        None => super::grid::SweepTable::default(),
+    };
+
     let spans = BudgetSpans {
         map: raw.map.span(),
         execution: execution_span,
@@ -466,6 +468,7 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
         name: raw.name,
         description: raw.description,
         file: file.to_path_buf(),
+        source: Arc::from(text),
         sha256: sha256_hex(text.as_bytes()),
         map_file: raw.map.get_ref().clone(),
         map_path,
@@ -483,6 +486,7 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
         robot,
         tracking,
         paper,
+        sweep,
     };
     // One job at a time: over budget even so, no --threads can help; `amrlab run`
     // checks again with its own thread count.

@@ -24,9 +24,9 @@ pub struct DynamicObstacle {
     /// Corner cells of the polyline; the obstacle starts at the first (phase 0).
     #[serde(with = "cell_list")]
     pub path: Vec<Cell>,
-    /// Cells per grid step along the polyline. Absent: the speed of Table 4's motor
-    /// initial against Table 3's (the experiment resolves it when it loads: 0.625 with
-    /// the default gains and drive).
+    /// Cells per grid step along the polyline, 0..=10 (the `[[dynamic_obstacle]]` range
+    /// table checks it). Absent: the speed of Table 4's motor initial against Table 3's
+    /// (the experiment resolves it when it loads: 0.625 with the default gains and drive).
     #[serde(default)]
     pub speed: Option<f64>,
     /// Start at a seeded random point of the back-and-forth cycle. Default false.
@@ -101,12 +101,6 @@ impl DynamicObstacle {
     pub fn validate(&self, grid: &Grid) -> Result<(), String> {
         if self.path.is_empty() {
             return Err("a dynamic obstacle needs at least one cell in `path`".into());
-        }
-        if !(self.speed().is_finite() && self.speed() >= 0.0) {
-            return Err(format!(
-                "`speed` must be a number >= 0, found {}",
-                self.speed()
-            ));
         }
         // The corners first: the track between far corners would be walked cell by cell.
         if let Some(c) = self.path.iter().find(|c| !grid.in_bounds(**c)) {

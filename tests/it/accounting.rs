@@ -27,9 +27,10 @@ fn layers(paths: &str, planner: &str, run: u32) -> BTreeMap<String, Vec<(f64, f6
     let mut rows = ::csv::Reader::from_reader(paths.as_bytes());
     for row in rows.records() {
         let row = row.unwrap();
-        if &row[0] == planner && row[1].parse::<u32>().unwrap() == run {
-            let p = (row[4].parse().unwrap(), row[5].parse().unwrap());
-            out.entry(row[2].to_string()).or_default().push(p);
+        // planner, seed, run, layer, point, x_m, y_m
+        if &row[0] == planner && row[2].parse::<u32>().unwrap() == run {
+            let p = (row[5].parse().unwrap(), row[6].parse().unwrap());
+            out.entry(row[3].to_string()).or_default().push(p);
         }
     }
     out

@@ -81,7 +81,7 @@ const EXPERIMENTS: &[(&str, &str, &[&str])] = &[
         ":10:1:",
         &["`dynamic_obstacle`", "off the 20x20 map"],
     ),
-    ("runs-1e9", ":5:8:", &["`runs`", "expected u32"]),
+    ("runs-1e9", ":5:8:", &["`runs`", "expected a whole number"]),
     ("runs-1e9-whole", ":5:8:", &["`runs`", "1..=100000"]),
     ("inflate-100000", ":6:17:", &["`inflate_cells`", "0..=1000"]),
     (

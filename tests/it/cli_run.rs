@@ -133,7 +133,7 @@ fn out_writes_csv_and_json() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     assert!(
-        stdout.contains("Planning time (CPU s of learning)")
+        stdout.contains("Planning time (CPU ms of learning)")
             && stdout.contains("Path length")
             && stdout.contains("Success rate")
     );

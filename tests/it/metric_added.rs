@@ -92,7 +92,23 @@ fn one_descriptor_reaches_the_csv_the_tables_the_json_and_the_figures() {
     let title = tables.find("Mean speed").unwrap();
     let end = title + tables[title..].find("\n\n").unwrap() + 2;
     let rest = format!("{}{}", &tables[..title], &tables[end..]);
-    assert_eq!(rest, table::to_string(&plain), "only its table is new");
+    // ... and its rows of the comparisons against the reference.
+    let compared = rest
+        .lines()
+        .filter(|l| l.trim_start().starts_with("mean_speed_mps"));
+    assert_eq!(compared.count(), 2, "{rest}");
+    let rest: String = rest
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("mean_speed_mps"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    // (The comparisons' Metric column is as wide as its widest key, which may be ours.)
+    let squeeze = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert_eq!(
+        squeeze(&rest),
+        squeeze(&table::to_string(&plain)),
+        "only its table is new"
+    );
 
     // results.json: the summary beside the others, its mean over the successful runs.
     let v: serde_json::Value = serde_json::from_str(&json::to_string(&added)).unwrap();

@@ -2,6 +2,7 @@
 //! whole experiment's results. The runner builds it, every reporter (table, CSV, JSON)
 //! formats it and the console shows it, with the same [`aggregate`] as runs finish.
 
+use super::metrics::compare::{Comparison, comparisons};
 use super::metrics::{Improvement, Level, LevelSummary, METRICS, Metric, Metrics, Stat};
 use super::paper::PaperPlanner;
 pub use super::record::{PlanningRecord, RunRecord};
@@ -174,6 +175,13 @@ pub struct Results {
     /// Where the planners' `paper` values are from; `None` without a `[paper]` table.
     pub paper_source: Option<String>,
     pub planners: Vec<PlannerResult>,
+    /// Each planner against the reference, per metric (Welch's t, Mann-Whitney U, Cohen's
+    /// d, Cliff's delta; see [`super::metrics::compare`]). In JSON by level and metric key
+    /// (`comparisons.planning.path_length`: a list, a planner each), so that a timed
+    /// metric's comparisons sit under a key containing `time`, as every clock-dependent
+    /// value does.
+    #[serde(serialize_with = "super::metrics::compare::by_level_and_metric")]
+    pub comparisons: Vec<Comparison>,
 }
 
 impl Results {
@@ -227,6 +235,13 @@ pub fn aggregate_with(
             }
         });
     let reference = exp.reference;
+    let levels: &[Level] = if exp.execution.is_some() {
+        &Level::ALL
+    } else {
+        &[Level::Planning]
+    };
+    let names: Vec<String> = exp.planners.iter().map(|p| p.name.clone()).collect();
+    let comparisons = comparisons(metrics, levels, &names, reference, &by_planner);
     let planners = exp
         .planners
         .iter()
@@ -291,5 +306,6 @@ pub fn aggregate_with(
         execution_time_per_wall_time: (wall > 0.0).then(|| sim / wall),
         paper_source: exp.paper.as_ref().map(|p| p.source.clone()),
         planners,
+        comparisons,
     }
 }

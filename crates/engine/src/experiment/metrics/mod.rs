@@ -43,6 +43,7 @@
 //! assert_eq!(SPEED.figure_stem(), "bars-mean_speed_mps");
 //! ```
 
+pub mod compare;
 pub mod descriptor;
 pub mod metric;
 pub mod reference;

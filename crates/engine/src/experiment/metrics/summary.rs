@@ -51,6 +51,23 @@ fn counted(over: Over, level: Level, r: &RunRecord) -> bool {
     }
 }
 
+/// The per-run values a metric's summary is over, of one planner's `records`: a rate's
+/// runs as 1 (its value is not 0) or 0, a statistic's runs as their values; nothing for a
+/// per-run metric.
+pub fn sample(m: &Metric, records: &[RunRecord]) -> Vec<f64> {
+    let runs = records.iter().filter(|r| of_level(m.level, r));
+    match m.fold {
+        Fold::Rate => runs
+            .map(|r| f64::from(u8::from((m.read)(r).is_some_and(|v| v != 0.0))))
+            .collect(),
+        Fold::Stat(over) => runs
+            .filter(|r| counted(over, m.level, r))
+            .filter_map(|r| (m.read)(r))
+            .collect(),
+        Fold::PerRun => Vec::new(),
+    }
+}
+
 impl LevelSummary {
     /// Fold `records` (one planner's) into the summaries of `level`'s metrics.
     pub fn of(metrics: Metrics, level: Level, records: &[&RunRecord]) -> Self {

@@ -192,9 +192,11 @@ pub fn to_string(res: &Results) -> String {
     }
     out.push('\n');
     level_tables(&mut out, res, Level::Planning);
+    comparison_table(&mut out, res, Level::Planning);
     if res.planners.iter().any(|p| p.execution.is_some()) {
         let _ = writeln!(out, "Execution on robots (the paper's real-world level)\n");
         level_tables(&mut out, res, Level::Execution);
+        comparison_table(&mut out, res, Level::Execution);
         if let Some(x) = res.execution_time_per_wall_time {
             let _ = writeln!(
                 out,
@@ -231,6 +233,65 @@ fn level_tables(out: &mut String, res: &Results, level: Level) {
             _ => {}
         }
     }
+}
+
+/// A p-value: 4 decimals, `<0.0001` below them.
+fn p_value(p: Option<f64>) -> String {
+    match p {
+        Some(p) if p < 1e-4 => "<0.0001".into(),
+        Some(p) => num(p, 4),
+        None => "n/a".into(),
+    }
+}
+
+/// Each planner against the reference on each metric the tables show: the two tests'
+/// p-values and the two effect sizes.
+fn comparison_table(out: &mut String, res: &Results, level: Level) {
+    let shown: Vec<&Metric> = res
+        .metrics
+        .iter()
+        .copied()
+        .filter(|m| m.level == level && m.shown(res.dynamic))
+        .collect();
+    let rows: Vec<Vec<String>> = shown
+        .iter()
+        .flat_map(|m| {
+            res.comparisons
+                .iter()
+                .filter(move |c| c.level == level && c.metric == m.key)
+                .map(move |c| {
+                    vec![
+                        m.key.to_string(),
+                        c.planner.clone(),
+                        format!("{}/{}", c.n, c.n_reference),
+                        p_value(c.welch_p),
+                        p_value(c.mann_whitney_p),
+                        c.cohens_d.map_or_else(|| "n/a".into(), |d| num(d, 2)),
+                        c.cliffs_delta.map_or_else(|| "n/a".into(), |d| num(d, 2)),
+                    ]
+                })
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        out,
+        "Against the reference {} (two-sided p: Welch's t, Mann-Whitney U; effect sizes: Cohen's d, Cliff's delta, positive when the planner's values are larger)",
+        res.reference
+    );
+    let header = [
+        "Metric",
+        "Algorithm",
+        "n",
+        "p (Welch)",
+        "p (M-W U)",
+        "d",
+        "delta",
+    ]
+    .map(String::from)
+    .to_vec();
+    render(out, &header, &rows);
 }
 
 /// `run 5`, or in results pooled over seeds `seed 2 run 5`.

@@ -3,8 +3,8 @@
 use super::calibrate::{corners_on_image, load_image};
 use super::{Failure, bad_input, failed};
 use amrlab_engine::grid::write_map;
-use amrlab_engine::vision::map_from_image;
-use amrlab_engine::vision::mapimg::{MapFromImage, parse_size};
+use amrlab_engine::vision::mapimg::{MapFromImage, map_from_calibration, parse_size};
+use amrlab_engine::vision::{Calibration, map_from_image};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]
@@ -12,9 +12,14 @@ pub struct FromImageArgs {
     /// A photo (PNG or JPEG) of the empty arena: cars off the floor.
     #[arg(value_name = "IMAGE")]
     pub image: PathBuf,
-    /// The map's four corners in pixels, clockwise from its top-left: "x,y;x,y;x,y;x,y".
+    /// The camera's calibration (`amrlab calibrate`): cells are looked up through its lens,
+    /// so distortion and tilt bend no edge cell.
+    #[arg(long, conflicts_with = "corners", required_unless_present = "corners")]
+    pub calibration: Option<PathBuf>,
+    /// Or: the map's four corners in pixels, clockwise from its top-left,
+    /// "x,y;x,y;x,y;x,y" (a straight homography: no lens distortion).
     #[arg(long, allow_hyphen_values = true)]
-    pub corners: String,
+    pub corners: Option<String>,
     /// Cells across and down, WIDTHxHEIGHT (the seed's map is 37x29).
     #[arg(long)]
     pub size: String,
@@ -38,13 +43,20 @@ pub fn cmd_map_from_image(args: &FromImageArgs) -> Result<(), Failure> {
         )));
     }
     let image = load_image(&args.image)?;
-    let corners = corners_on_image(&args.corners, &image)?;
     let params = MapFromImage {
         inflate: args.inflate,
         dark_ratio: args.dark_ratio,
         ..MapFromImage::new(w, h)
     };
-    let grid = map_from_image(&image, corners, &params).map_err(bad_input)?;
+    let grid = match (&args.calibration, &args.corners) {
+        (Some(path), _) => {
+            let cal = Calibration::load(path).map_err(bad_input)?;
+            map_from_calibration(&image, &cal, &params)
+        }
+        (None, Some(c)) => map_from_image(&image, corners_on_image(c, &image)?, &params),
+        (None, None) => return Err(bad_input("give --calibration FILE or --corners")),
+    }
+    .map_err(bad_input)?;
     std::fs::write(&args.output, write_map(&grid))
         .map_err(|e| failed(format!("{}: {e}", args.output.display())))?;
     println!(

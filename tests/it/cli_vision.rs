@@ -56,7 +56,7 @@ fn track_writes_one_row_per_frame_and_car_in_pixels_and_metres() {
         let [f, b] = seq.truth[frame][robot];
         let (tx, ty) = ((f.0 + b.0) / 2.0, (f.1 + b.1) / 2.0);
         assert!((v(2) - tx).hypot(v(3) - ty) < 1.0, "{r:?} vs ({tx}, {ty})");
-        let m = seq.camera.calibration.to_metres((tx, ty)).unwrap();
+        let m = seq.camera.calibration.marker_metres((tx, ty)).unwrap();
         assert!((v(5) - m.0).hypot(v(6) - m.1) < 0.005, "{r:?} vs {m:?}");
         assert_eq!(r[7], "false");
     }

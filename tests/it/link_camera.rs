@@ -27,7 +27,7 @@ fn experiment(dir: &Path, link: &Path) -> std::path::PathBuf {
          runs = 2\n\n[[planner]]\nname = \"A*\"\nkind = \"astar\"\n\n[execution]\n\n\
          [robot]\nbackend = \"microbit\"\nport = {:?}\nlockstep = true\n\n\
          [tracking]\nsource = \"camera\"\nframes = \"dir:cam\"\n\
-         markers = [[\"red\", \"green\"]]\n",
+         markers = [[\"red\", \"green\"]]\nlatency_ms = 150\n",
         link.display().to_string()
     );
     let file = dir.join("camera-small.toml");

@@ -7,7 +7,7 @@ use amrlab_engine::Rng;
 use amrlab_engine::grid::{Cell, Grid};
 use amrlab_engine::vision::render::FrameRenderer;
 use amrlab_engine::vision::{
-    CameraModel, Distractor, Image, MarkerPair, RenderParams, RobotMarkers, Scene,
+    CameraModel, Distractor, Image, MarkerPair, RenderParams, RobotMarkers, Scene, View,
 };
 use rand::{RngExt, SeedableRng};
 
@@ -110,8 +110,20 @@ fn trajectories(g: &Grid, cars: usize, frames: usize, rng: &mut Rng) -> Vec<Vec<
     out
 }
 
-/// A rendered sequence of `frames` frames of `cars` cars (at most 3).
+/// A rendered sequence of `frames` frames of `cars` cars (at most 3), through a camera
+/// tilted 3 degrees with an undistorted lens.
 pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Sequence {
+    sequence_through(seed, cars, frames, distractors, View::tilted(3.0))
+}
+
+/// The same through the camera `view`.
+pub fn sequence_through(
+    seed: u64,
+    cars: usize,
+    frames: usize,
+    distractors: bool,
+    view: View,
+) -> Sequence {
     let mut rng = Rng::seed_from_u64(seed);
     let grid = arena(&mut rng);
     let poses = trajectories(&grid, cars, frames, &mut rng);
@@ -120,7 +132,7 @@ pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Seq
         ..RenderParams::default()
     };
     let (w, h) = (37.0 * CELL_M, 29.0 * CELL_M);
-    let camera = CameraModel::overhead(w, h, (640, 480), 0.04, params).unwrap();
+    let camera = CameraModel::overhead(w, h, (640, 480), view, params).unwrap();
     let markers = MarkerPair::parse_list(MARKERS).unwrap()[..cars].to_vec();
     let mut ds = Vec::new();
     if distractors {

@@ -27,7 +27,8 @@ pub const DEFAULT_RADIO_BAND: u8 = 76;
 
 pub use camera::CameraPoses;
 pub use emulator::{
-    CameraOptions, Emulator, EmulatorError, EmulatorOptions, EmulatorReport, Faults, run_emulator,
+    CameraOptions, CameraRealism, Emulator, EmulatorError, EmulatorOptions, EmulatorReport, Faults,
+    run_emulator,
 };
 pub use microbit::{
     CarStatus, LinkStats, MicrobitBackend, MicrobitOptions, PortChoice, PortInfo, PoseSource,

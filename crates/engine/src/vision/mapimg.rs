@@ -2,15 +2,16 @@
 //! rotated and cropped to the game field, the obstacles are pinpointed, enlarged by about
 //! the robot's size, and the result reduced to 37 x 29 cells).
 //!
-//! Here the four corners do the straightening, rotation and cropping (a homography from
-//! cells to pixels), and a rule replaces the manual pinpointing. CHOICE, the rule: each
+//! Here the camera's calibration (its lens, so distortion bends no cell) or the four
+//! corners alone (a homography from cells to pixels) do the straightening, rotation and
+//! cropping, and a rule replaces the manual pinpointing. CHOICE, the rule: each
 //! cell is sampled on an n x n lattice of points; a sample is dark when its value
 //! (max of R, G, B) is below `dark_ratio` x the 90th percentile of all samples' values
 //! (the lit floor, so uneven light moves both together); a cell is an obstacle when at
 //! least `min_dark` of its samples are dark. The enlargement is the grid's own
 //! [`Grid::inflated`].
 
-use super::calib::Homography;
+use super::calib::{Calibration, Homography};
 use super::{Image, VisionError};
 use crate::grid::{Cell, Grid};
 
@@ -70,6 +71,41 @@ pub fn map_from_image(
     let (w, h) = (p.width as f64, p.height as f64);
     let cells = [(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)];
     let to_px = Homography::dlt(&cells, &corners)?;
+    sample_cells(image, &|c| to_px.apply(c), p, "--corners")
+}
+
+/// The grid the photo shows through the calibrated camera `cal`: each cell's samples are
+/// looked up through its lens on the floor, so a distorted edge stays where it is.
+pub fn map_from_calibration(
+    image: &Image,
+    cal: &Calibration,
+    p: &MapFromImage,
+) -> Result<Grid, VisionError> {
+    if (image.width(), image.height()) != (cal.image_width, cal.image_height) {
+        return Err(VisionError::Invalid(format!(
+            "the photo is {}x{} but the calibration is of a {}x{} camera",
+            image.width(),
+            image.height(),
+            cal.image_width,
+            cal.image_height
+        )));
+    }
+    let (sx, sy) = (cal.width_m / p.width as f64, cal.height_m / p.height as f64);
+    sample_cells(
+        image,
+        &|c| cal.to_pixels((c.0 * sx, c.1 * sy)),
+        p,
+        "the calibration",
+    )
+}
+
+/// The rule of the module doc, with `to_px` sending (column, row) in cells to pixels.
+fn sample_cells(
+    image: &Image,
+    to_px: &dyn Fn((f64, f64)) -> Option<(f64, f64)>,
+    p: &MapFromImage,
+    check: &str,
+) -> Result<Grid, VisionError> {
     let n = p.samples.max(1) as usize;
     let mut values = Vec::with_capacity(p.width * p.height * n * n);
     for cy in 0..p.height {
@@ -78,8 +114,7 @@ pub fn map_from_image(
                 for i in 0..n {
                     let u = cx as f64 + (i as f64 + 0.5) / n as f64;
                     let v = cy as f64 + (j as f64 + 0.5) / n as f64;
-                    let value = to_px
-                        .apply((u, v))
+                    let value = to_px((u, v))
                         .filter(|q| {
                             q.0 >= 0.0
                                 && q.1 >= 0.0
@@ -97,7 +132,7 @@ pub fn map_from_image(
                         Some(v) => values.push(v),
                         None => {
                             return Err(VisionError::Invalid(format!(
-                                "cell ({cx}, {cy}) lies outside the {}x{} image: check --corners",
+                                "cell ({cx}, {cy}) lies outside the {}x{} image: check {check}",
                                 image.width(),
                                 image.height()
                             )));

@@ -7,7 +7,8 @@
 //! - [`seed_tracker`]: the seed's tracker, an FPA search per marker per frame (Table 2).
 //! - [`blob`]: colour-blob detection (threshold + connected components) by [`colour`] name.
 //! - [`Tracker`]: both together, cars of two LEDs (front, rear): pose and a lost flag.
-//! - [`Calibration`]: the homography pixel -> metres (DLT from the map's corners).
+//! - [`Calibration`]: a [`Lens`] (distortion, pose over the floor) fitted to known floor
+//!   points, and the marker LEDs' height: pixels to metres in the LEDs' plane.
 //! - [`map_from_image`]: a Moving AI grid from a photo of the arena (seed sec. 4.2).
 //! - [`FrameSource`]: `dir:PATH` and `pipe:COMMAND` frame streams.
 //! - [`render_frame`]: what a ceiling camera would see of a scene, deterministic by seed.
@@ -17,10 +18,13 @@
 
 pub mod blob;
 pub mod calib;
+pub mod camera_model;
 pub mod colour;
 pub mod frames;
 pub mod hsv;
 pub mod image;
+pub mod lens;
+pub mod lens_fit;
 pub mod mapimg;
 pub mod render;
 mod render_fx;
@@ -28,13 +32,13 @@ pub mod seed_tracker;
 pub mod tracker;
 
 pub use calib::{Calibration, Homography};
+pub use camera_model::{CameraModel, View};
 pub use colour::{Colour, MarkerPair};
 pub use frames::{DirSource, Frame, FrameSource, PipeSource, open_source};
 pub use image::Image;
+pub use lens::Lens;
 pub use mapimg::{MapFromImage, map_from_image};
-pub use render::{
-    CameraModel, Distractor, FrameRenderer, RenderParams, RobotMarkers, Scene, render_frame,
-};
+pub use render::{Distractor, FrameRenderer, RenderParams, RobotMarkers, Scene, render_frame};
 pub use seed_tracker::{SeedTracker, TrackParams};
 pub use tracker::{TrackedCar, Tracker, TrackerParams};
 

@@ -1,18 +1,19 @@
 //! A ceiling camera's view of the arena: the map's floor (free cells light, obstacle
 //! cells dark) with texture and uneven light, the cars' bodies and their two LEDs (with
 //! glow, and motion blur over the exposure), optional distractor blobs, and sensor noise.
-//! Seen through a [`Calibration`] (slightly perspective when its corners are not a
-//! rectangle). A pure function of the scene, the camera and the generator: the same
+//! Seen through a [`CameraModel`]'s lens (tilt, distortion), with the LEDs and the car
+//! bodies at their own heights above the floor, so they stand off the floor as a real
+//! camera sees them. A pure function of the scene, the camera and the generator: the same
 //! inputs give the same frame. The emulator uses it to stand in for a camera; the tests
 //! use it to measure the tracker against known truth.
 
-use super::calib::Calibration;
+use super::Image;
+use super::camera_model::{CameraModel, PixelBox};
 use super::render_fx::{Light, noise4, texture};
-use super::{Image, VisionError};
 use crate::Rng;
 use crate::grid::{Cell, Grid};
+use nalgebra::Vector3;
 use rand::SeedableRng;
-use std::path::Path;
 
 /// A car as the camera sees it: its pose (world frame, metres; the middle of the
 /// exposure), its speeds (for motion blur) and its LEDs' colours.
@@ -70,6 +71,10 @@ pub struct RenderParams {
     /// Car body, m. Defaults 0.10 x 0.08 (a Tiny:bit).
     pub body_length_m: f64,
     pub body_width_m: f64,
+    /// Height of the LEDs above the floor, m. Default 0.04 (a Tiny:bit's RGB lights).
+    pub led_height_m: f64,
+    /// Height of the car body's top, m. Default 0.035.
+    pub body_height_m: f64,
 }
 
 impl Default for RenderParams {
@@ -85,22 +90,14 @@ impl Default for RenderParams {
             led_gain: 1.6,
             body_length_m: 0.10,
             body_width_m: 0.08,
+            led_height_m: 0.04,
+            body_height_m: 0.035,
         }
     }
 }
 
-/// A camera: where the floor is in its image, and how it renders.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CameraModel {
-    pub calibration: Calibration,
-    pub params: RenderParams,
-    pixel_to_metre: super::Homography,
-    metre_to_pixel: super::Homography,
-}
-
-/// Pixels [x0, x1) x [y0, y1) as (x0, y0, x1, y1).
-type PixelBox = (u32, u32, u32, u32);
-/// Paints one pixel given its coordinates, its point on the floor (metres) and its RGB.
+/// Paints one pixel given its coordinates, its point on the plane painted (metres) and
+/// its RGB.
 type Painter<'a> = dyn FnMut(u32, u32, (f64, f64), &mut [f32]) + 'a;
 
 const FREE: [f64; 3] = [200.0, 195.0, 182.0];
@@ -108,88 +105,8 @@ const BLOCKED: [f64; 3] = [38.0, 40.0, 48.0];
 const OUTSIDE: [f64; 3] = [95.0, 88.0, 80.0];
 const BODY: [f64; 3] = [55.0, 55.0, 62.0];
 
-impl CameraModel {
-    pub fn new(calibration: Calibration, params: RenderParams) -> Result<Self, VisionError> {
-        let pixel_to_metre = calibration.homography();
-        let metre_to_pixel = pixel_to_metre
-            .inverse()
-            .ok_or_else(|| VisionError::Invalid("calibration is not invertible".into()))?;
-        Ok(CameraModel {
-            calibration,
-            params,
-            pixel_to_metre,
-            metre_to_pixel,
-        })
-    }
-
-    /// A camera above the middle of a `width_m` x `height_m` floor, filling a `size`
-    /// image with a 5 % margin, tilted so the far (top) edge looks `keystone` x its
-    /// width narrower (0 = straight down).
-    pub fn overhead(
-        width_m: f64,
-        height_m: f64,
-        size: (u32, u32),
-        keystone: f64,
-        params: RenderParams,
-    ) -> Result<Self, VisionError> {
-        let (w, h) = (size.0 as f64, size.1 as f64);
-        let scale = (0.9 * w / width_m).min(0.9 * h / height_m);
-        let (mw, mh) = (width_m * scale, height_m * scale);
-        let (x0, y0) = ((w - mw) / 2.0, (h - mh) / 2.0);
-        let k = keystone * mw / 2.0;
-        let corners = [
-            (x0 + k, y0),
-            (x0 + mw - k, y0),
-            (x0 + mw, y0 + mh),
-            (x0, y0 + mh),
-        ];
-        let cal = Calibration::from_corners(corners, width_m, height_m, size)?;
-        CameraModel::new(cal, params)
-    }
-
-    pub fn size(&self) -> (u32, u32) {
-        (self.calibration.image_width, self.calibration.image_height)
-    }
-
-    pub fn to_pixels(&self, m: (f64, f64)) -> (f64, f64) {
-        self.metre_to_pixel.apply(m).unwrap_or((f64::NAN, f64::NAN))
-    }
-
-    /// Where the camera sees a car's (front, rear) LEDs, pixels: the truth a tracker
-    /// should find.
-    pub fn led_pixels(&self, r: &RobotMarkers) -> [(f64, f64); 2] {
-        led_positions(r, &self.params).map(|m| self.to_pixels(m))
-    }
-
-    /// Write this camera's calibration as `dir/camera.toml`.
-    pub fn write_calibration(&self, dir: &Path) -> Result<(), VisionError> {
-        self.calibration.save(&dir.join("camera.toml"))
-    }
-
-    /// The pixel box around a floor box of centre (x, y) and half-sides `r` metres.
-    fn pixel_box(&self, x: f64, y: f64, r: f64) -> PixelBox {
-        let (w, h) = self.size();
-        let pts =
-            [(-r, -r), (r, -r), (r, r), (-r, r)].map(|(dx, dy)| self.to_pixels((x + dx, y + dy)));
-        let lo = |f: fn(&(f64, f64)) -> f64, max: u32| {
-            let v = pts.iter().map(f).fold(f64::INFINITY, f64::min);
-            (v.floor() - 1.0).clamp(0.0, max as f64) as u32
-        };
-        let hi = |f: fn(&(f64, f64)) -> f64, max: u32| {
-            let v = pts.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
-            (v.ceil() + 2.0).clamp(0.0, max as f64) as u32
-        };
-        (
-            lo(|p| p.0, w),
-            lo(|p| p.1, h),
-            hi(|p| p.0, w),
-            hi(|p| p.1, h),
-        )
-    }
-}
-
 /// The front and rear LED positions of a car, metres.
-fn led_positions(r: &RobotMarkers, p: &RenderParams) -> [(f64, f64); 2] {
+pub(crate) fn led_positions(r: &RobotMarkers, p: &RenderParams) -> [(f64, f64); 2] {
     let (c, s) = (r.heading_rad.cos(), r.heading_rad.sin());
     let h = p.led_spacing_m / 2.0;
     [
@@ -231,6 +148,8 @@ pub fn render_frame(scene: &Scene, camera: &CameraModel, rng: &mut Rng) -> Image
 /// cars, the distractors and the noise.
 pub struct FrameRenderer {
     camera: CameraModel,
+    /// Per pixel, the world direction of its ray through the lens (undistorted once).
+    rays: Vec<Vector3<f64>>,
     light: Light,
     floor: Vec<f32>,
     map: (usize, usize),
@@ -242,6 +161,13 @@ impl FrameRenderer {
         let p = &camera.params;
         let (w, h) = camera.size();
         let light = Light::new(p.light_falloff, &mut Rng::seed_from_u64(p.floor_seed));
+        let lens = camera.lens();
+        let mut rays = Vec::with_capacity(w as usize * h as usize);
+        for y in 0..h {
+            for x in 0..w {
+                rays.push(lens.ray((x as f64 + 0.5, y as f64 + 0.5)));
+            }
+        }
         let mut floor = vec![0f32; w as usize * h as usize * 3];
         let (map_w, map_h) = (
             scene.grid.width() as f64 * scene.cell_size_m,
@@ -249,9 +175,8 @@ impl FrameRenderer {
         );
         for y in 0..h {
             for x in 0..w {
-                let (mx, my) = camera
-                    .pixel_to_metre
-                    .apply((x as f64 + 0.5, y as f64 + 0.5))
+                let (mx, my) = lens
+                    .meet(rays[y as usize * w as usize + x as usize], 0.0)
                     .unwrap_or((-1.0, -1.0));
                 let base = if mx >= 0.0 && my >= 0.0 && mx < map_w && my < map_h {
                     let c = Cell::new(
@@ -277,6 +202,7 @@ impl FrameRenderer {
         }
         FrameRenderer {
             camera: camera.clone(),
+            rays,
             light,
             floor,
             map: (scene.grid.width(), scene.grid.height()),
@@ -298,24 +224,25 @@ impl FrameRenderer {
         let lit = |x: u32, y: u32| {
             light.at((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64) as f32
         };
-        let metre_at = |x: u32, y: u32| {
-            camera
-                .pixel_to_metre
-                .apply((x as f64 + 0.5, y as f64 + 0.5))
+        let lens = camera.lens();
+        let rays = &self.rays;
+        // The point of the plane `z` above the floor that pixel (x, y) sees.
+        let metre_at = |x: u32, y: u32, z: f64| {
+            lens.meet(rays[y as usize * w as usize + x as usize], z)
                 .unwrap_or((f64::NAN, f64::NAN))
         };
-        let mut paint = |bx: PixelBox, f: &mut Painter| {
+        let mut paint = |bx: PixelBox, z: f64, f: &mut Painter| {
             for y in bx.1..bx.3 {
                 for x in bx.0..bx.2 {
                     let i = (y as usize * w as usize + x as usize) * 3;
-                    f(x, y, metre_at(x, y), &mut px[i..i + 3]);
+                    f(x, y, metre_at(x, y, z), &mut px[i..i + 3]);
                 }
             }
         };
         // Stickers on the floor are lit like the floor; glowing distractors come with LEDs.
         for d in scene.distractors.iter().filter(|d| !d.glow) {
-            let bx = camera.pixel_box(d.x_m, d.y_m, d.radius_m);
-            paint(bx, &mut |x, y, (mx, my), out| {
+            let bx = camera.pixel_box(d.x_m, d.y_m, d.radius_m, 0.0);
+            paint(bx, 0.0, &mut |x, y, (mx, my), out| {
                 if (mx - d.x_m).powi(2) + (my - d.y_m).powi(2) <= d.radius_m.powi(2) {
                     let l = lit(x, y);
                     for (o, c) in out.iter_mut().zip(d.rgb) {
@@ -333,8 +260,8 @@ impl FrameRenderer {
         for sub in &poses {
             let r = &sub[sub.len() / 2];
             let reach = p.body_length_m.hypot(p.body_width_m) / 2.0 + r.v_m_s.abs() * p.exposure_s;
-            let bx = camera.pixel_box(r.x_m, r.y_m, reach);
-            paint(bx, &mut |x, y, (mx, my), out| {
+            let bx = camera.pixel_box(r.x_m, r.y_m, reach, p.body_height_m);
+            paint(bx, p.body_height_m, &mut |x, y, (mx, my), out| {
                 let cover = sub
                     .iter()
                     .filter(|s| {
@@ -354,6 +281,7 @@ impl FrameRenderer {
             });
         }
         // Emitters: the LEDs (blurred over the exposure) and glowing distractors add light.
+        let z = p.led_height_m;
         let mut glow = |centres: &[(f64, f64)], rgb: [u8; 3], sigma_m: f64| {
             let c = centres[centres.len() / 2];
             let first = centres[0];
@@ -361,7 +289,8 @@ impl FrameRenderer {
             let reach = 4.0 * sigma_m + (first.0 - last.0).hypot(first.1 - last.1);
             let two_s2 = 2.0 * sigma_m * sigma_m;
             paint(
-                camera.pixel_box(c.0, c.1, reach),
+                camera.pixel_box(c.0, c.1, reach, z),
+                z,
                 &mut |_, _, (mx, my), out| {
                     let i: f64 = centres
                         .iter()
@@ -387,7 +316,8 @@ impl FrameRenderer {
             glow(&rear, r.rear, p.led_sigma_m);
         }
         for d in scene.distractors.iter().filter(|d| d.glow) {
-            // A glowing distractor is an LED-like light whose glow radius is its radius.
+            // A glowing distractor is an LED-like light whose glow radius is its radius,
+            // as high as the LEDs.
             glow(&[(d.x_m, d.y_m)], d.rgb, d.radius_m.max(p.led_sigma_m));
         }
         let sigma = p.noise_sigma as f32;
@@ -405,6 +335,7 @@ impl FrameRenderer {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vision::View;
     use crate::vision::blob::{Rect, detect};
     use crate::vision::hsv::rgb_to_hsv;
 
@@ -429,7 +360,8 @@ mod tests {
     fn leds_show_their_colours_where_the_camera_puts_them() {
         let grid = Grid::new(20, 16);
         let cam =
-            CameraModel::overhead(1.0, 0.8, (320, 240), 0.04, RenderParams::default()).unwrap();
+            CameraModel::overhead(1.0, 0.8, (320, 240), View::phone(), RenderParams::default())
+                .unwrap();
         let s = scene(&grid);
         let im = render_frame(&s, &cam, &mut Rng::seed_from_u64(1));
         // The cores saturate toward white; the halo carries the hue, centred on the LED.
@@ -456,7 +388,8 @@ mod tests {
         let mut grid = Grid::new(20, 16);
         grid.set_blocked(Cell::new(3, 3), true);
         let cam =
-            CameraModel::overhead(1.0, 0.8, (200, 160), 0.0, RenderParams::default()).unwrap();
+            CameraModel::overhead(1.0, 0.8, (200, 160), View::down(), RenderParams::default())
+                .unwrap();
         let s = scene(&grid);
         let a = render_frame(&s, &cam, &mut Rng::seed_from_u64(5));
         let b = render_frame(&s, &cam, &mut Rng::seed_from_u64(5));
@@ -477,7 +410,7 @@ mod tests {
             exposure_s: 0.1,
             ..RenderParams::default()
         };
-        let cam = CameraModel::overhead(1.0, 0.8, (320, 240), 0.0, params).unwrap();
+        let cam = CameraModel::overhead(1.0, 0.8, (320, 240), View::down(), params).unwrap();
         let mut s = scene(&grid);
         let still = render_frame(&s, &cam, &mut Rng::seed_from_u64(1));
         s.robots[0].v_m_s = 0.5;
@@ -491,10 +424,13 @@ mod tests {
             peak(&still)
         );
         // 0.5 m/s x 0.1 s = 5 cm: light reaches 2 cm ahead along the heading.
-        let ahead = cam.to_pixels((
-            s.robots[0].x_m + 0.05 * 0.3f64.cos(),
-            s.robots[0].y_m + 0.05 * 0.3f64.sin(),
-        ));
+        let ahead = cam.at_height(
+            (
+                s.robots[0].x_m + 0.05 * 0.3f64.cos(),
+                s.robots[0].y_m + 0.05 * 0.3f64.sin(),
+            ),
+            cam.params.led_height_m,
+        );
         let r = |im: &Image| im.pixel(ahead.0 as u32, ahead.1 as u32)[0];
         assert!(r(&moving) > r(&still) + 20, "{} {}", r(&moving), r(&still));
     }

@@ -330,8 +330,8 @@ impl Tracker {
             (None, None) => (nan, nan),
         };
         let metres = self.calibration.as_ref().and_then(|c| {
-            let f = c.to_metres(front)?;
-            let r = c.to_metres(rear)?;
+            let f = c.marker_metres(front)?;
+            let r = c.marker_metres(rear)?;
             let pose = MetricPose {
                 x_m: (f.0 + r.0) / 2.0,
                 y_m: (f.1 + r.1) / 2.0,

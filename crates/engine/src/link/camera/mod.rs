@@ -10,10 +10,12 @@
 //! - Latency (CHOICE, kept simple): the frame's age (a pipe's frame: since its last byte
 //!   arrived, read by a background thread that keeps only the newest frames, so no backlog
 //!   builds up; a live directory's in real time: since its `wall_us`, which needs host and
-//!   emulator on one machine; 0 in lockstep, whose frames are the world's present, and for
-//!   recorded frames) plus `[tracking] latency_ms`, the camera's own delay. Each call carries each car's last tracked pose
-//!   forward over it along the arc its last commanded wheel speeds give ([`integrate`]);
-//!   the observation's clock is the capture time plus that latency.
+//!   emulator on one machine; 0 in lockstep, whose frames arrive in the world's present,
+//!   and for recorded frames) plus `[tracking] latency_ms`, the camera's own delay (what a
+//!   frame shows is that much older than its arrival; `amrlab rig latency` measures it).
+//!   Each call carries each car's last tracked pose forward over both along the arc its
+//!   last commanded wheel speeds give ([`integrate`]); the observation's clock is the
+//!   frame's arrival stamp plus its age.
 //! - Lost markers: a lost car keeps its last pose and the frame counts as lost; after
 //!   `max_lost_frames` lost frames in a row the run stops with an error naming the car.
 //! - Truth: when the live directory has a `truth.csv`, the tracked positions (at capture,
@@ -25,6 +27,7 @@ mod spec;
 
 pub use spec::{DEFAULT_MARKERS, FramesSpec, PoseSourceKind, TrackingSpec, default_markers};
 
+use std::collections::VecDeque;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -47,6 +50,9 @@ enum Feed {
     Recorded(Box<dyn FrameSource + Send>),
 }
 
+/// How far back commands are kept beyond the latency, s: a frame can be this late.
+const HISTORY_S: f64 = 2.0;
+
 /// Real time: how long `poses` waits for a first frame from a pipe.
 const FIRST_FRAME_WAIT: Duration = Duration::from_secs(2);
 
@@ -57,8 +63,11 @@ pub struct CameraPoses {
     calibration: Calibration,
     tracker: Tracker,
     drive: DriveParams,
-    /// Last commanded (left, right) per robot.
-    wheels: Vec<(i16, i16)>,
+    /// Per robot, the (left, right) commands of the last [`HISTORY_S`] with the clock
+    /// ([`CameraPoses::clock`]) they were given at, oldest first.
+    wheels: Vec<VecDeque<(f64, (i16, i16))>>,
+    /// Real time: the zero of the clock.
+    epoch: Instant,
     latency_s: f64,
     /// Lockstep: frames show the world's present; their wall clock is not used.
     lockstep: bool,
@@ -117,7 +126,8 @@ impl CameraPoses {
         let tracker = new_tracker(&spec.markers, &calibration)?;
         let mut c = CameraPoses {
             feed,
-            wheels: vec![(0, 0); spec.markers.len()],
+            wheels: vec![VecDeque::new(); spec.markers.len()],
+            epoch: Instant::now(),
             markers: spec.markers.clone(),
             calibration,
             tracker,
@@ -190,19 +200,47 @@ impl CameraPoses {
         }
     }
 
-    /// The last tracked poses carried forward over their age and the camera's latency.
+    /// The clock commands and frames are placed on, s: world time in lockstep and for
+    /// recorded frames (the last frame's stamp: commands follow the observation they
+    /// answer), real time since the source opened otherwise.
+    fn clock(&self) -> f64 {
+        match (&self.last, self.lockstep) {
+            (_, false) if !matches!(self.feed, Feed::Recorded(_)) => {
+                self.epoch.elapsed().as_secs_f64()
+            }
+            (Some((obs, _)), _) => obs.time_s,
+            (None, _) => 0.0,
+        }
+    }
+
+    /// The last tracked poses carried forward over their age and the camera's latency,
+    /// along the commands given over that span, each from when it was given.
     fn predicted(&self) -> Option<Observation> {
         let (obs, arrived) = self.last.as_ref()?;
         let age = arrived.map_or(0.0, |a| a.elapsed().as_secs_f64());
-        let dt = age + self.latency_s;
+        let now = self.clock();
+        let shown = now - age - self.latency_s;
         let mut out = obs.clone();
-        out.time_s += dt;
-        if dt > 0.0 {
-            for (p, &(l, r)) in out.poses.iter_mut().zip(&self.wheels) {
+        out.time_s += age;
+        for (p, history) in out.poses.iter_mut().zip(&self.wheels) {
+            let mut t = shown;
+            while t < now - 1e-12 {
+                let (l, r) = history
+                    .iter()
+                    .rev()
+                    .find(|(at, _)| *at <= t + 1e-9)
+                    .map_or((0, 0), |e| e.1);
+                let next = history
+                    .iter()
+                    .map(|e| e.0)
+                    .find(|at| *at > t + 1e-9)
+                    .unwrap_or(now)
+                    .min(now);
                 let (v, w) = self
                     .drive
                     .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
-                *p = integrate(*p, v, w, dt);
+                *p = integrate(*p, v, w, next - t);
+                t = next;
             }
         }
         Some(out)
@@ -272,15 +310,20 @@ impl PoseSource for CameraPoses {
     }
 
     fn commanded(&mut self, cmds: &[MotorCommand]) {
+        let now = self.clock();
+        let keep = now - self.latency_s - HISTORY_S;
         for c in cmds {
-            if let Some(w) = self.wheels.get_mut(c.robot as usize) {
-                *w = (c.left, c.right);
+            if let Some(h) = self.wheels.get_mut(c.robot as usize) {
+                h.push_back((now, (c.left, c.right)));
+                while h.len() > 1 && h[1].0 <= keep {
+                    h.pop_front();
+                }
             }
         }
     }
 
     fn placed(&mut self) -> Result<(), BackendError> {
-        self.wheels.fill((0, 0));
+        self.wheels.iter_mut().for_each(VecDeque::clear);
         // The cars were moved: acquire them afresh rather than search where they were.
         self.tracker = new_tracker(&self.markers, &self.calibration)?;
         self.forget()
@@ -315,7 +358,7 @@ mod tests {
     use super::*;
     use crate::Rng;
     use crate::grid::Grid;
-    use crate::vision::{CameraModel, FrameRenderer, RenderParams, RobotMarkers, Scene};
+    use crate::vision::{CameraModel, FrameRenderer, RenderParams, RobotMarkers, Scene, View};
     use live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
     use rand::SeedableRng;
     use std::fs::File;
@@ -336,7 +379,8 @@ mod tests {
             let dir = tempfile::tempdir().unwrap();
             let grid = Grid::new(10, 8);
             let cam =
-                CameraModel::overhead(0.5, 0.4, (200, 160), 0.0, RenderParams::default()).unwrap();
+                CameraModel::overhead(0.5, 0.4, (200, 160), View::down(), RenderParams::default())
+                    .unwrap();
             cam.write_calibration(dir.path()).unwrap();
             let scene = Scene {
                 grid: &grid,
@@ -434,7 +478,7 @@ mod tests {
         let obs = cam.poses().unwrap();
         let ahead = 0.1 * drive.wheel_speed_mps(100);
         assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002, "{obs:?}");
-        assert!((obs.time_s - (film.index as f64 * 0.05 + 0.1)).abs() < 1e-9);
+        assert!((obs.time_s - film.index as f64 * 0.05).abs() < 1e-9);
 
         // Lost: the last pose is kept, until 3 frames in a row.
         for _ in 0..2 {

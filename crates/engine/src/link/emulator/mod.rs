@@ -42,7 +42,7 @@ use super::protocol::{DecodeError, LineReader, Rgb};
 use crate::Rng;
 use crate::robot::{Backend, BackendError, MotorCommand};
 
-pub use camera::{CameraOptions, REALTIME_FPS};
+pub use camera::{CameraOptions, CameraRealism, REALTIME_FPS};
 pub use cars::HEARTBEAT;
 pub use options::{EmulatorOptions, Faults};
 pub use report::{EmulatorReport, WatchdogStop};

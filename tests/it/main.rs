@@ -32,5 +32,6 @@ mod scen;
 mod tui_keys;
 mod tui_signals;
 mod tui_snapshots;
+mod vision_lens;
 mod vision_support;
 mod vision_track;

@@ -19,6 +19,8 @@ pub struct Sequence {
     pub frames: Vec<Image>,
     /// Per frame, per car: (front, rear) LED pixels.
     pub truth: Vec<Vec<[(f64, f64); 2]>>,
+    /// Per frame, per car: its position on the floor, metres.
+    pub truth_m: Vec<Vec<(f64, f64)>>,
     pub camera: CameraModel,
     pub grid: Grid,
     pub markers: Vec<MarkerPair>,
@@ -182,6 +184,7 @@ pub fn sequence_through(
     let mut noise = Rng::seed_from_u64(seed ^ 0x5EED);
     let mut frames_out = Vec::with_capacity(frames);
     let mut truth = Vec::with_capacity(frames);
+    let mut truth_m = Vec::with_capacity(frames);
     for robots in &poses {
         let scene = Scene {
             grid: &grid,
@@ -191,10 +194,12 @@ pub fn sequence_through(
         };
         frames_out.push(renderer.render(&scene, &mut noise));
         truth.push(robots.iter().map(|r| camera.led_pixels(r)).collect());
+        truth_m.push(robots.iter().map(|r| (r.x_m, r.y_m)).collect());
     }
     Sequence {
         frames: frames_out,
         truth,
+        truth_m,
         camera,
         grid,
         markers,

@@ -17,8 +17,19 @@ impl StopSignals {
     pub fn install(cancel: &Arc<AtomicBool>) -> std::io::Result<StopSignals> {
         let which = Arc::new(AtomicUsize::new(0));
         for sig in [SIGINT, SIGTERM, SIGHUP] {
-            // Registered first, so it sees the flag as the previous signal left it.
-            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(cancel))?;
+            // Registered first, so it sees the flag as the previous signal left it. The
+            // exit goes through the link's stop too: the robots are stopped, and nothing
+            // else is sent, whichever signal ran first.
+            let again = Arc::clone(cancel);
+            // SAFETY: halt and exit are async-signal-safe; the load is an atomic.
+            unsafe {
+                signal_hook::low_level::register(sig, move || {
+                    if again.load(Ordering::SeqCst) {
+                        amrlab_engine::link::halt();
+                        signal_hook::low_level::exit(128 + sig);
+                    }
+                })?;
+            }
             signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize)?;
             signal_hook::flag::register(sig, Arc::clone(cancel))?;
         }

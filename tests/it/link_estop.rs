@@ -125,3 +125,88 @@ fn sigint_stops_the_robots() {
     // before the watchdog would have.
     assert!(r.watchdog_stops.is_empty(), "{:?}", r.watchdog_stops);
 }
+
+const DOUBLE_ENV: &str = "AMRLAB_ESTOP_DOUBLE_LINK";
+
+/// Runs only as the child of `two_signals_close_together_leave_the_stop_last`: drive
+/// without pause while two SIGINTs arrive 1 ms apart, and survive them (as a headless
+/// run does, cancelling itself).
+#[test]
+fn child_drives_through_two_signals() {
+    let Ok(link) = std::env::var(DOUBLE_ENV) else {
+        return;
+    };
+    let mut b = MicrobitBackend::open(MicrobitOptions::path(link)).unwrap();
+    amrlab_engine::link::install_signal_stop();
+    amrlab_engine::link::keep_running_on_signals();
+    let pid = std::process::id() as libc::pid_t;
+    let signals = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(60));
+        for _ in 0..2 {
+            // SAFETY: a signal to our own process; its handlers stop and keep it alive.
+            unsafe { libc::kill(pid, libc::SIGINT) };
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    let go = |left| MotorCommand {
+        robot: 0,
+        left,
+        right: 60,
+    };
+    let mut refused = 0;
+    let t0 = Instant::now();
+    for k in 0.. {
+        if t0.elapsed() > Duration::from_secs(2) {
+            break;
+        }
+        if let Err(e) = b.command(&[go(100 + (k % 50) as i16)]) {
+            assert!(e.to_string().contains("stopped by a signal"), "{e}");
+            refused += 1;
+        }
+        if refused >= 20 {
+            break;
+        }
+    }
+    signals.join().unwrap();
+    assert!(amrlab_engine::link::halted());
+    assert!(refused >= 20, "every command after the stop is refused");
+}
+
+#[test]
+fn two_signals_close_together_leave_the_stop_last() {
+    let link = link_path("double");
+    let world = PointWorld::new(1);
+    let log = world.log.clone();
+    let emu = Emulator::start(EmulatorOptions::new(&link), Box::new(world)).unwrap();
+    let stop = emu.stop_handle();
+    let thread = std::thread::spawn(move || emu.run().unwrap());
+    let status = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "link_estop::child_drives_through_two_signals",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env(DOUBLE_ENV, &link)
+        .status()
+        .unwrap();
+    assert!(status.success(), "{status:?}");
+    stop.store(true, Ordering::Relaxed);
+    thread.join().unwrap();
+    let log = log.lock().unwrap();
+    let moving = |c: &[MotorCommand]| c[0].left != 0 || c[0].right != 0;
+    let drove = log
+        .iter()
+        .position(|(_, c)| moving(c))
+        .expect("the child drove");
+    let first_stop = drove
+        + log[drove..]
+            .iter()
+            .position(|(_, c)| !moving(c))
+            .expect("the signal stopped the robot");
+    let after: Vec<_> = log[first_stop..]
+        .iter()
+        .filter(|(_, c)| moving(c))
+        .collect();
+    assert!(after.is_empty(), "driven after the stop: {after:?}");
+}

@@ -32,7 +32,7 @@ pub use emulator::{
 };
 pub use microbit::{
     CarStatus, LinkStats, MicrobitBackend, MicrobitOptions, PortChoice, PortInfo, PoseSource,
-    TelemetryFault, TelemetryFeed, TelemetryLimits, emergency_stop, install_signal_stop,
-    keep_running_on_signals, list_ports,
+    TelemetryFault, TelemetryFeed, TelemetryLimits, emergency_stop, halt, halted,
+    install_signal_stop, keep_running_on_signals, list_ports,
 };
 pub use protocol::Rgb;

@@ -116,8 +116,7 @@ impl Emulator {
         mut world: Box<dyn Backend>,
     ) -> Result<Self, EmulatorError> {
         opts.validate().map_err(EmulatorError::Options)?;
-        let (master, slave) = pty::open_pty().map_err(EmulatorError::Pty)?;
-        let slave_path = pty::tty_name(&slave).map_err(EmulatorError::Pty)?;
+        let (master, slave, slave_path) = pty::open_pty().map_err(EmulatorError::Pty)?;
         pty::make_link(&slave_path, &opts.link).map_err(|source| EmulatorError::Link {
             path: opts.link.clone(),
             source,

@@ -25,7 +25,6 @@ mod ports;
 mod telemetry;
 mod transport;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -38,7 +37,9 @@ use crate::robot::{
 use cars::CarBoard;
 pub use cars::CarStatus;
 pub use check::{MAX_WORLD_TIME_US, RESYNC_AFTER, TelemetryFault, TelemetryLimits};
-pub use estop::{STOP_FRAME, emergency_stop, install_signal_stop, keep_running_on_signals};
+pub use estop::{
+    STOP_FRAME, emergency_stop, halt, halted, install_signal_stop, keep_running_on_signals,
+};
 pub use ports::{
     DEFAULT_BAUD, MICROBIT_PID, MICROBIT_VID, PortChoice, PortInfo, find_microbit, list_ports,
 };
@@ -167,7 +168,7 @@ pub struct MicrobitBackend {
     cars: CarBoard,
     stats: LinkStats,
     lost: Option<String>,
-    slot: Option<usize>,
+    slot: Option<estop::StopSlot>,
 }
 
 impl MicrobitBackend {
@@ -425,7 +426,7 @@ impl Backend for MicrobitBackend {
         } else {
             // Best effort on a link we gave up on: the robots' watchdogs stop them anyway.
             if let Some(p) = self.port.as_mut() {
-                let _ = p.write_all(&STOP_FRAME);
+                let _ = estop::guarded_write(p, &STOP_FRAME, true);
             }
         }
     }

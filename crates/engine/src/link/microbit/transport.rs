@@ -1,13 +1,13 @@
 //! Stop-and-wait over the serial port: send a frame, wait for its reply, send it again on
 //! a timeout or a garbled answer, and reconnect when the link is lost.
 
-use std::io::{Read, Write};
-use std::os::fd::AsRawFd;
+use std::io::Read;
+use std::os::fd::{AsRawFd, BorrowedFd};
 use std::time::{Duration, Instant};
 
 use serialport::SerialPort;
 
-use super::estop::{register_fd, unregister_fd};
+use super::estop::{guarded_write, register_port};
 use super::ports::find_microbit;
 use super::telemetry::Stored;
 use super::{MicrobitBackend, PortChoice, motors};
@@ -30,7 +30,8 @@ impl MicrobitBackend {
             .map_err(|e| BackendError::LinkLost(format!("cannot open {}: {e}", path.display())))?;
         // Bytes of a previous session are noise now.
         let _ = port.clear(serialport::ClearBuffer::All);
-        self.slot = register_fd(port.as_raw_fd());
+        // SAFETY: `port` is open for this whole call (serialport's TTYPort has no AsFd).
+        self.slot = register_port(unsafe { BorrowedFd::borrow_raw(port.as_raw_fd()) });
         self.port = Some(port);
         self.path = path;
         self.reader.clear();
@@ -38,10 +39,8 @@ impl MicrobitBackend {
     }
 
     pub(super) fn disconnect(&mut self) {
-        if let Some(slot) = self.slot.take() {
-            unregister_fd(slot);
-        }
         self.port = None;
+        self.slot = None; // out of the stop registry once no stop can be using its fd
     }
 
     pub(super) fn next_seq(&mut self) -> u16 {
@@ -135,7 +134,7 @@ impl MicrobitBackend {
             }
             sends += 1;
             let sent_at = Instant::now();
-            self.write(&bytes).map_err(Ok)?;
+            self.write(&bytes, matches!(msg, Message::StopAll))?;
             self.stats.frames_sent += 1;
             let deadline = (sent_at + self.opts.reply_timeout).min(start + self.opts.reply_budget);
             loop {
@@ -203,14 +202,25 @@ impl MicrobitBackend {
         }
     }
 
-    pub(super) fn write(&mut self, bytes: &[u8]) -> Result<(), LinkFail> {
+    /// Write one frame; after a stop signal, only a stop (`Err(Err(_))` otherwise: no
+    /// reconnect helps).
+    pub(super) fn write(
+        &mut self,
+        bytes: &[u8],
+        is_stop: bool,
+    ) -> Result<(), Result<LinkFail, BackendError>> {
         let path = self.path.display().to_string();
         let port = self
             .port
             .as_mut()
-            .ok_or_else(|| LinkFail(format!("port {path} is closed")))?;
-        port.write_all(bytes)
-            .map_err(|e| LinkFail(format!("write to {path} failed: {e}")))
+            .ok_or_else(|| Ok(LinkFail(format!("port {path} is closed"))))?;
+        match guarded_write(port, bytes, is_stop) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(Err(BackendError::LinkLost(
+                "stopped by a signal: every robot was sent stop, and nothing else is sent".into(),
+            ))),
+            Err(e) => Err(Ok(LinkFail(format!("write to {path} failed: {e}")))),
+        }
     }
 
     /// Read what arrives within `wait` (at least one poll), decode it, store telemetry.

@@ -162,7 +162,9 @@ pub fn cmd_track(args: &TrackArgs) -> Result<(), Failure> {
 
 /// The next frame; a frame that cannot be read is the user's file (exit 2), a pipe that
 /// breaks is a failed run (exit 1).
-fn next(source: &mut dyn FrameSource) -> Result<Option<amrlab_engine::vision::Frame>, Failure> {
+fn next(
+    source: &mut dyn FrameSource,
+) -> Result<Option<amrlab_engine::vision::CapturedFrame>, Failure> {
     source.next_frame().map_err(|e| match e {
         VisionError::Source(_) => failed(e),
         other => bad_input(other),

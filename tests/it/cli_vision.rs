@@ -6,7 +6,7 @@ use crate::vision_support;
 
 use amrlab_engine::Rng;
 use amrlab_engine::grid::read_map;
-use amrlab_engine::vision::{Calibration, Scene, render_frame};
+use amrlab_engine::vision::{Calibration, CameraScene, render_frame};
 use common::amrlab;
 use rand::SeedableRng;
 use std::path::Path;
@@ -235,7 +235,7 @@ fn calibrate_recovers_the_cameras_homography() {
 fn map_from_image_reads_the_arena_back() {
     let seq = sequence(6, 1, 1, false);
     // The empty arena as the camera sees it: no cars.
-    let scene = Scene {
+    let scene = CameraScene {
         grid: &seq.grid,
         cell_size_m: CELL_M,
         robots: vec![],

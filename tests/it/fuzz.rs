@@ -377,7 +377,7 @@ fn fuzz_console_script_parser() {
 
 /// Valid frames of every message type, from the encoder, and the corpus lines.
 fn link_seeds() -> Vec<(PathBuf, Vec<u8>)> {
-    use amrlab_engine::link::protocol::{ErrorCode, Frame, Heartbeat, Message, Rgb, Telemetry};
+    use amrlab_engine::link::protocol::{ErrorCode, Heartbeat, Message, Rgb, Telemetry, WireFrame};
     let msgs = [
         Message::Motors {
             robot: 0,
@@ -434,7 +434,7 @@ fn link_seeds() -> Vec<(PathBuf, Vec<u8>)> {
         .map(|(i, m)| {
             (
                 PathBuf::from("encoder"),
-                Frame::new(i as u16, *m).encode().as_bytes().to_vec(),
+                WireFrame::new(i as u16, *m).encode().as_bytes().to_vec(),
             )
         })
         .collect();

@@ -3,8 +3,8 @@
 //! decodes only as often as a 16-bit checksum allows.
 
 use amrlab_engine::link::protocol::{
-    DecodeError, ErrorCode, Frame, HEADING_MAX_URAD, Heartbeat, LineReader, MAX_FRAME,
-    MAX_RADIO_BAND, Message, Rgb, Telemetry, crc16, decode,
+    DecodeError, ErrorCode, HEADING_MAX_URAD, Heartbeat, LineReader, MAX_FRAME, MAX_RADIO_BAND,
+    Message, Rgb, Telemetry, WireFrame, crc16, decode,
 };
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -77,11 +77,11 @@ fn message() -> impl Strategy<Value = Message> {
     ]
 }
 
-fn frame() -> impl Strategy<Value = Frame> {
-    (any::<u16>(), message()).prop_map(|(seq, msg)| Frame { seq, msg })
+fn frame() -> impl Strategy<Value = WireFrame> {
+    (any::<u16>(), message()).prop_map(|(seq, msg)| WireFrame { seq, msg })
 }
 
-fn line_of(f: &Frame) -> Vec<u8> {
+fn line_of(f: &WireFrame) -> Vec<u8> {
     let e = f.encode();
     assert_eq!(e.last(), Some(&b'\n'));
     e[..e.len() - 1].to_vec()
@@ -143,7 +143,7 @@ proptest! {
 #[test]
 fn single_byte_corruption_exhaustive() {
     let frames = [
-        Frame::new(
+        WireFrame::new(
             17,
             Message::Motors {
                 robot: 0,
@@ -151,8 +151,8 @@ fn single_byte_corruption_exhaustive() {
                 right: -80,
             },
         ),
-        Frame::new(0, Message::StopAll),
-        Frame::new(
+        WireFrame::new(0, Message::StopAll),
+        WireFrame::new(
             5,
             Message::Led {
                 robot: 1,
@@ -161,9 +161,9 @@ fn single_byte_corruption_exhaustive() {
                 b: 0,
             },
         ),
-        Frame::new(3, Message::Ping),
-        Frame::new(42, Message::Tick { dt_us: 50_000 }),
-        Frame::new(
+        WireFrame::new(3, Message::Ping),
+        WireFrame::new(42, Message::Tick { dt_us: 50_000 }),
+        WireFrame::new(
             7,
             Message::Place {
                 robot: 0,
@@ -172,8 +172,8 @@ fn single_byte_corruption_exhaustive() {
                 heading_urad: -3_141_593,
             },
         ),
-        Frame::new(42, Message::Ack),
-        Frame::new(
+        WireFrame::new(42, Message::Ack),
+        WireFrame::new(
             3,
             Message::Pong {
                 uptime_ms: 52_113,
@@ -181,7 +181,7 @@ fn single_byte_corruption_exhaustive() {
                 radio_band: 76,
             },
         ),
-        Frame::new(
+        WireFrame::new(
             42,
             Message::Telemetry(Telemetry {
                 robot: 0,
@@ -192,7 +192,7 @@ fn single_byte_corruption_exhaustive() {
                 time_us: 12_500_000,
             }),
         ),
-        Frame::new(
+        WireFrame::new(
             0,
             Message::Error {
                 code: ErrorCode::BAD_FRAME,
@@ -223,11 +223,14 @@ fn oversized_lines_are_refused() {
     let mut stream = b"$1,P".to_vec();
     stream.extend(std::iter::repeat_n(b'0', 1000));
     stream.push(b'\n');
-    stream.extend_from_slice(&Frame::new(2, Message::Ping).encode());
+    stream.extend_from_slice(&WireFrame::new(2, Message::Ping).encode());
     r.feed(&stream, |x| got.push(x));
     assert_eq!(
         got,
-        vec![Err(DecodeError::TooLong), Ok(Frame::new(2, Message::Ping))]
+        vec![
+            Err(DecodeError::TooLong),
+            Ok(WireFrame::new(2, Message::Ping))
+        ]
     );
 }
 

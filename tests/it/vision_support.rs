@@ -7,7 +7,7 @@ use amrlab_engine::Rng;
 use amrlab_engine::grid::{Cell, Grid};
 use amrlab_engine::vision::render::FrameRenderer;
 use amrlab_engine::vision::{
-    CameraModel, Distractor, Image, MarkerPair, RenderParams, RobotMarkers, Scene, View,
+    CameraModel, CameraScene, Distractor, Image, MarkerPair, RenderParams, RobotMarkers, View,
 };
 use rand::{RngExt, SeedableRng};
 
@@ -174,7 +174,7 @@ pub fn sequence_through(
             },
         ];
     }
-    let empty = Scene {
+    let empty = CameraScene {
         grid: &grid,
         cell_size_m: CELL_M,
         robots: vec![],
@@ -186,7 +186,7 @@ pub fn sequence_through(
     let mut truth = Vec::with_capacity(frames);
     let mut truth_m = Vec::with_capacity(frames);
     for robots in &poses {
-        let scene = Scene {
+        let scene = CameraScene {
             grid: &grid,
             cell_size_m: CELL_M,
             robots: robots.clone(),

@@ -18,7 +18,7 @@ use std::time::Instant;
 
 /// One frame and when it was captured.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Frame {
+pub struct CapturedFrame {
     /// 0, 1, 2, ... in the order the source gave them.
     pub index: u64,
     /// Capture time, seconds from the source's start.
@@ -28,7 +28,7 @@ pub struct Frame {
 
 /// A stream of frames; `Ok(None)` at its end.
 pub trait FrameSource {
-    fn next_frame(&mut self) -> Result<Option<Frame>, VisionError>;
+    fn next_frame(&mut self) -> Result<Option<CapturedFrame>, VisionError>;
 }
 
 /// The image files of a directory, in name order.
@@ -84,14 +84,14 @@ impl DirSource {
 }
 
 impl FrameSource for DirSource {
-    fn next_frame(&mut self) -> Result<Option<Frame>, VisionError> {
+    fn next_frame(&mut self) -> Result<Option<CapturedFrame>, VisionError> {
         let Some(path) = self.files.get(self.next) else {
             return Ok(None);
         };
         let image = Image::load(path)?;
         let index = self.next as u64;
         self.next += 1;
-        Ok(Some(Frame {
+        Ok(Some(CapturedFrame {
             index,
             t_s: index as f64 / self.fps,
             image,
@@ -141,7 +141,7 @@ impl PipeSource {
 }
 
 impl FrameSource for PipeSource {
-    fn next_frame(&mut self) -> Result<Option<Frame>, VisionError> {
+    fn next_frame(&mut self) -> Result<Option<CapturedFrame>, VisionError> {
         let size = self.width as usize * self.height as usize * 3;
         let mut buf = vec![0u8; size];
         let mut got = 0;
@@ -166,7 +166,7 @@ impl FrameSource for PipeSource {
         let t_s = self.start.elapsed().as_secs_f64();
         let index = self.next;
         self.next += 1;
-        Ok(Some(Frame {
+        Ok(Some(CapturedFrame {
             index,
             t_s,
             image: Image::from_raw(self.width, self.height, buf)?,

@@ -34,11 +34,13 @@ pub mod tracker;
 pub use calib::{Calibration, Homography};
 pub use camera_model::{CameraModel, View};
 pub use colour::{Colour, MarkerPair};
-pub use frames::{DirSource, Frame, FrameSource, PipeSource, open_source};
+pub use frames::{CapturedFrame, DirSource, FrameSource, PipeSource, open_source};
 pub use image::Image;
 pub use lens::Lens;
 pub use mapimg::{MapFromImage, map_from_image};
-pub use render::{Distractor, FrameRenderer, RenderParams, RobotMarkers, Scene, render_frame};
+pub use render::{
+    CameraScene, Distractor, FrameRenderer, RenderParams, RobotMarkers, render_frame,
+};
 pub use seed_tracker::{SeedTracker, TrackParams};
 pub use tracker::{TrackedCar, Tracker, TrackerParams};
 

@@ -42,7 +42,7 @@ pub struct Distractor {
 
 /// What is in front of the camera.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Scene<'a> {
+pub struct CameraScene<'a> {
     pub grid: &'a Grid,
     pub cell_size_m: f64,
     pub robots: Vec<RobotMarkers>,
@@ -140,7 +140,7 @@ fn exposure_poses(r: &RobotMarkers, exposure_s: f64) -> Vec<RobotMarkers> {
 /// Render one frame (see the module doc). Sensor noise draws from `rng`; everything
 /// else is fixed by the scene and the camera. For a sequence over one map, a
 /// [`FrameRenderer`] draws the static floor once.
-pub fn render_frame(scene: &Scene, camera: &CameraModel, rng: &mut Rng) -> Image {
+pub fn render_frame(scene: &CameraScene, camera: &CameraModel, rng: &mut Rng) -> Image {
     FrameRenderer::new(scene, camera).render(scene, rng)
 }
 
@@ -157,7 +157,7 @@ pub struct FrameRenderer {
 
 impl FrameRenderer {
     /// The floor of `scene`'s map (its cars and distractors are not drawn yet).
-    pub fn new(scene: &Scene, camera: &CameraModel) -> FrameRenderer {
+    pub fn new(scene: &CameraScene, camera: &CameraModel) -> FrameRenderer {
         let p = &camera.params;
         let (w, h) = camera.size();
         let light = Light::new(p.light_falloff, &mut Rng::seed_from_u64(p.floor_seed));
@@ -210,7 +210,7 @@ impl FrameRenderer {
     }
 
     /// One frame of `scene`, whose map must be the one this renderer was made for.
-    pub fn render(&self, scene: &Scene, rng: &mut Rng) -> Image {
+    pub fn render(&self, scene: &CameraScene, rng: &mut Rng) -> Image {
         assert_eq!(
             self.map,
             (scene.grid.width(), scene.grid.height()),
@@ -339,8 +339,8 @@ mod tests {
     use crate::vision::blob::{Rect, detect};
     use crate::vision::hsv::rgb_to_hsv;
 
-    fn scene(grid: &Grid) -> Scene<'_> {
-        Scene {
+    fn scene(grid: &Grid) -> CameraScene<'_> {
+        CameraScene {
             grid,
             cell_size_m: 0.05,
             robots: vec![RobotMarkers {

@@ -358,7 +358,9 @@ mod tests {
     use super::*;
     use crate::Rng;
     use crate::grid::Grid;
-    use crate::vision::{CameraModel, FrameRenderer, RenderParams, RobotMarkers, Scene, View};
+    use crate::vision::{
+        CameraModel, CameraScene, FrameRenderer, RenderParams, RobotMarkers, View,
+    };
     use live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
     use rand::SeedableRng;
     use std::fs::File;
@@ -382,7 +384,7 @@ mod tests {
                 CameraModel::overhead(0.5, 0.4, (200, 160), View::down(), RenderParams::default())
                     .unwrap();
             cam.write_calibration(dir.path()).unwrap();
-            let scene = Scene {
+            let scene = CameraScene {
                 grid: &grid,
                 cell_size_m: 0.05,
                 robots: vec![],
@@ -416,7 +418,7 @@ mod tests {
                 front: [255, 20, 20],
                 rear: [20, 255, 40],
             });
-            let scene = Scene {
+            let scene = CameraScene {
                 grid: &self.grid,
                 cell_size_m: 0.05,
                 robots: robots.into_iter().collect(),

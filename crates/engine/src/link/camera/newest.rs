@@ -12,11 +12,11 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use super::live::BACKLOG;
-use crate::vision::{Frame, FrameSource};
+use crate::vision::{CapturedFrame, FrameSource};
 
 #[derive(Default)]
 struct Slot {
-    frames: VecDeque<(Frame, Instant)>,
+    frames: VecDeque<(CapturedFrame, Instant)>,
     /// Why the stream ended, once it did.
     end: Option<String>,
 }
@@ -60,7 +60,7 @@ impl NewestFrame {
 
     /// The frames not taken yet, oldest first, and when each arrived, waiting up to
     /// `wait` for one; empty when none came, an error once the stream ended.
-    pub fn take(&self, wait: Duration) -> Result<Vec<(Frame, Instant)>, String> {
+    pub fn take(&self, wait: Duration) -> Result<Vec<(CapturedFrame, Instant)>, String> {
         let (lock, ready) = &*self.shared;
         let slot = lock.lock().unwrap_or_else(|p| p.into_inner());
         let (mut slot, _) = ready

@@ -29,7 +29,8 @@ use crate::robot::Observation;
 use crate::robot::kinematics::wrap_angle;
 use crate::vision::lens_fit::FitOptions;
 use crate::vision::{
-    Calibration, CameraModel, Distractor, FrameRenderer, RenderParams, RobotMarkers, Scene, View,
+    Calibration, CameraModel, CameraScene, Distractor, FrameRenderer, RenderParams, RobotMarkers,
+    View,
 };
 
 /// Real time: frames a second at most (a webcam's rate).
@@ -172,7 +173,7 @@ impl CameraWriter {
         };
         calibration.save(&dir.join("camera.toml")).map_err(cam)?;
         let distractors = place_distractors(&opts);
-        let scene = Scene {
+        let scene = CameraScene {
             grid: &opts.grid,
             cell_size_m: opts.cell_size_m,
             robots: Vec::new(),
@@ -266,7 +267,7 @@ impl CameraWriter {
                 }
             })
             .collect();
-        let scene = Scene {
+        let scene = CameraScene {
             grid: &self.opts.grid,
             cell_size_m: self.opts.cell_size_m,
             robots,

@@ -10,7 +10,7 @@
 use std::time::{Duration, Instant};
 
 use super::{Emulator, EmulatorError, WATCHDOG, WatchdogStop};
-use crate::link::protocol::{Frame, Heartbeat, Message, Telemetry};
+use crate::link::protocol::{Heartbeat, Message, Telemetry, WireFrame};
 
 /// A car sends a heartbeat this often (robot/main.ts: 190 ms plus 0-20 ms of jitter).
 pub const HEARTBEAT: Duration = Duration::from_millis(200);
@@ -121,7 +121,7 @@ impl Emulator {
         let robots = obs.poses.len().min(255) as u8;
         for (k, pose) in obs.poses.iter().enumerate().take(255) {
             let t = Telemetry::from_pose(k as u8, robots, pose, obs.time_s);
-            self.send(Frame::new(seq, Message::Telemetry(t)));
+            self.send(WireFrame::new(seq, Message::Telemetry(t)));
         }
         Ok(())
     }
@@ -155,7 +155,7 @@ impl Emulator {
                 battery_mv: 0,
             };
             self.report.heartbeats += 1;
-            self.send(Frame::new(self.out_seq, Message::Heartbeat(beat)));
+            self.send(WireFrame::new(self.out_seq, Message::Heartbeat(beat)));
         }
     }
 }

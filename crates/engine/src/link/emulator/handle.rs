@@ -5,7 +5,7 @@ use std::time::Instant;
 use rand::RngExt;
 
 use super::{Emulator, EmulatorError};
-use crate::link::protocol::{self, DecodeError, ErrorCode, Frame, MAX_LINE, Message, Rgb};
+use crate::link::protocol::{self, DecodeError, ErrorCode, MAX_LINE, Message, Rgb, WireFrame};
 
 impl Emulator {
     /// Feed one line as if it came from the host (faults included). Public so tests can
@@ -44,7 +44,7 @@ impl Emulator {
 
     pub(super) fn on_line_result(
         &mut self,
-        decoded: Result<Frame, DecodeError>,
+        decoded: Result<WireFrame, DecodeError>,
         now: Instant,
     ) -> Result<(), EmulatorError> {
         let frame = match decoded {
@@ -52,7 +52,7 @@ impl Emulator {
             Err(e) => {
                 self.report.frames_bad += 1;
                 let (seq, code) = e.reply();
-                self.send(Frame::new(seq, Message::Error { code }));
+                self.send(WireFrame::new(seq, Message::Error { code }));
                 return Ok(());
             }
         };
@@ -67,33 +67,33 @@ impl Emulator {
                 };
                 self.report.motor_frames += 1;
                 self.motor_frame(k, seq, left, right, now)?;
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::StopAll => {
                 self.stop_robots(Some(seq))?;
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Led { robot, r, g, b } => {
                 let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
                 };
                 self.report.markers[k] = [Rgb::new(r, g, b); 2];
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Markers { robot, front, rear } => {
                 let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
                 };
                 self.report.markers[k] = [front, rear];
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Band { band } => {
                 self.report.radio_band = band;
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Ping => {
                 let uptime_ms = self.started.elapsed().as_millis().min(u32::MAX as u128) as u32;
-                self.send(Frame::new(
+                self.send(WireFrame::new(
                     seq,
                     Message::Pong {
                         uptime_ms,
@@ -104,7 +104,7 @@ impl Emulator {
             }
             Message::Tick { dt_us } => {
                 if !self.opts.lockstep {
-                    self.send(Frame::new(
+                    self.send(WireFrame::new(
                         seq,
                         Message::Error {
                             code: ErrorCode::UNSUPPORTED,
@@ -122,7 +122,7 @@ impl Emulator {
                 }
                 self.send_telemetry(seq)?;
                 self.lockstep_heartbeats();
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Place {
                 robot,
@@ -138,7 +138,7 @@ impl Emulator {
                 poses.truncate(self.robots);
                 poses[k] = protocol::pose_of(x_um, y_um, heading_urad);
                 if self.world.place(&poses).is_err() {
-                    self.send(Frame::new(
+                    self.send(WireFrame::new(
                         seq,
                         Message::Error {
                             code: ErrorCode::UNSUPPORTED,
@@ -152,14 +152,14 @@ impl Emulator {
                     c.placed();
                 }
                 self.report.placements += 1;
-                self.send(Frame::new(seq, Message::Ack));
+                self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Ack
             | Message::Pong { .. }
             | Message::Telemetry(_)
             | Message::Heartbeat(_)
             | Message::Error { .. } => {
-                self.send(Frame::new(
+                self.send(WireFrame::new(
                     seq,
                     Message::Error {
                         code: ErrorCode::UNSUPPORTED,
@@ -181,7 +181,7 @@ impl Emulator {
         if k < self.robots {
             return Some(k);
         }
-        self.send(Frame::new(
+        self.send(WireFrame::new(
             seq,
             Message::Error {
                 code: ErrorCode::UNKNOWN_ROBOT,

@@ -8,11 +8,11 @@ use std::time::Instant;
 use rand::RngExt;
 
 use super::{Emulator, EmulatorError};
-use crate::link::protocol::Frame;
+use crate::link::protocol::WireFrame;
 
 impl Emulator {
     /// Queue a reply, through the outbound faults.
-    pub(super) fn send(&mut self, frame: Frame) {
+    pub(super) fn send(&mut self, frame: WireFrame) {
         if self.silent {
             return;
         }

@@ -11,7 +11,7 @@ use super::estop::{guarded_write, register_port};
 use super::ports::find_microbit;
 use super::telemetry::Stored;
 use super::{MicrobitBackend, PortChoice, motors};
-use crate::link::protocol::{self, ErrorCode, Frame, Message};
+use crate::link::protocol::{self, ErrorCode, Message, WireFrame};
 use crate::robot::BackendError;
 
 /// A reason the link failed, before any reconnect.
@@ -110,7 +110,7 @@ impl MicrobitBackend {
     /// `Err(Err(_))` a refusal by the relay (it will not help).
     pub(super) fn exchange(&mut self, msg: Message) -> Result<(), Result<LinkFail, BackendError>> {
         let seq = self.next_seq();
-        let bytes = Frame::new(seq, msg).encode();
+        let bytes = WireFrame::new(seq, msg).encode();
         let is_tick = matches!(msg, Message::Tick { .. });
         // The round-trip time counts from the first send: a reply slower than the reply
         // timeout answers the first copy, and timing it from the repeat would make a slow
@@ -227,7 +227,7 @@ impl MicrobitBackend {
     pub(super) fn read_some(
         &mut self,
         wait: Duration,
-        events: &mut Vec<Result<Frame, protocol::DecodeError>>,
+        events: &mut Vec<Result<WireFrame, protocol::DecodeError>>,
     ) -> Result<(), LinkFail> {
         let path = self.path.display().to_string();
         let port = self
@@ -250,7 +250,7 @@ impl MicrobitBackend {
         let mut table = self.table.lock().unwrap_or_else(|p| p.into_inner());
         self.reader.feed(&buf[..n], |r| {
             match &r {
-                Ok(Frame {
+                Ok(WireFrame {
                     msg: Message::Telemetry(t),
                     ..
                 }) => {
@@ -268,7 +268,7 @@ impl MicrobitBackend {
                         }
                     }
                 }
-                Ok(Frame {
+                Ok(WireFrame {
                     msg: Message::Heartbeat(h),
                     ..
                 }) => {

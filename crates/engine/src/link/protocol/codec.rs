@@ -8,7 +8,7 @@ use super::{HEADING_MAX_URAD, MAX_FRAME, MAX_LINE, MAX_RADIO_BAND, MOTOR_MAX, cr
 /// A message with its sequence number. Replies echo the seq of the frame they answer;
 /// unsolicited frames (streamed telemetry) carry the sender's own counter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Frame {
+pub struct WireFrame {
     pub seq: u16,
     pub msg: Message,
 }
@@ -56,9 +56,9 @@ impl std::fmt::Write for Cursor<'_> {
     }
 }
 
-impl Frame {
+impl WireFrame {
     pub fn new(seq: u16, msg: Message) -> Self {
-        Frame { seq, msg }
+        WireFrame { seq, msg }
     }
 
     /// Encode to the wire form. Every message fits: the longest (telemetry with extreme
@@ -180,7 +180,7 @@ fn parse_i(s: &[u8], bound: i64) -> Option<i64> {
 }
 
 /// Decode one line (without its `\n`). See the module doc for what is refused.
-pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
+pub fn decode(line: &[u8]) -> Result<WireFrame, DecodeError> {
     if line.len() > MAX_LINE {
         return Err(DecodeError::TooLong);
     }
@@ -334,7 +334,7 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
         }
         _ => return Err(DecodeError::UnknownType { seq, letter }),
     };
-    Ok(Frame { seq, msg })
+    Ok(WireFrame { seq, msg })
 }
 
 #[cfg(test)]
@@ -344,7 +344,7 @@ mod tests {
     #[test]
     fn documented_examples() {
         // These exact bytes appear in docs/protocol.md.
-        let m = Frame::new(
+        let m = WireFrame::new(
             17,
             Message::Motors {
                 robot: 0,
@@ -354,18 +354,18 @@ mod tests {
         );
         assert_eq!(m.encode().as_bytes(), b"$17,M,0,120,-80*608A\n");
         assert_eq!(
-            Frame::new(3, Message::Ping).encode().as_bytes(),
+            WireFrame::new(3, Message::Ping).encode().as_bytes(),
             b"$3,P*4917\n"
         );
         assert_eq!(
-            Frame::new(0, Message::StopAll).encode().as_bytes(),
+            WireFrame::new(0, Message::StopAll).encode().as_bytes(),
             b"$0,S*2024\n"
         );
         assert_eq!(
-            Frame::new(17, Message::Ack).encode().as_bytes(),
+            WireFrame::new(17, Message::Ack).encode().as_bytes(),
             b"$17,A*85C6\n"
         );
-        let pong = Frame::new(
+        let pong = WireFrame::new(
             3,
             Message::Pong {
                 uptime_ms: 52113,
@@ -374,7 +374,7 @@ mod tests {
             },
         );
         assert_eq!(pong.encode().as_bytes(), b"$3,R,52113,42,76*92CC\n");
-        let markers = Frame::new(
+        let markers = WireFrame::new(
             6,
             Message::Markers {
                 robot: 0,
@@ -386,9 +386,9 @@ mod tests {
             markers.encode().as_bytes(),
             b"$6,C,0,255,0,0,0,0,255*BC12\n"
         );
-        let band = Frame::new(8, Message::Band { band: 25 });
+        let band = WireFrame::new(8, Message::Band { band: 25 });
         assert_eq!(band.encode().as_bytes(), b"$8,F,25*10E2\n");
-        let beat = Frame::new(
+        let beat = WireFrame::new(
             12,
             Message::Heartbeat(Heartbeat {
                 robot: 0,
@@ -397,7 +397,7 @@ mod tests {
             }),
         );
         assert_eq!(beat.encode().as_bytes(), b"$12,H,0,17,0*85C8\n");
-        let led = Frame::new(
+        let led = WireFrame::new(
             5,
             Message::Led {
                 robot: 1,
@@ -407,9 +407,9 @@ mod tests {
             },
         );
         assert_eq!(led.encode().as_bytes(), b"$5,L,1,255,0,0*8508\n");
-        let tick = Frame::new(42, Message::Tick { dt_us: 50_000 });
+        let tick = WireFrame::new(42, Message::Tick { dt_us: 50_000 });
         assert_eq!(tick.encode().as_bytes(), b"$42,T,50000*59A4\n");
-        let place = Frame::new(
+        let place = WireFrame::new(
             7,
             Message::Place {
                 robot: 0,
@@ -428,14 +428,16 @@ mod tests {
             time_us: 12_500_000,
         };
         assert_eq!(
-            Frame::new(42, Message::Telemetry(t)).encode().as_bytes(),
+            WireFrame::new(42, Message::Telemetry(t))
+                .encode()
+                .as_bytes(),
             b"$42,D,0,3,1250000,-340500,1570796,12500000*EC66\n"
         );
         assert_eq!(
-            Frame::new(42, Message::Ack).encode().as_bytes(),
+            WireFrame::new(42, Message::Ack).encode().as_bytes(),
             b"$42,A*D273\n"
         );
-        let nak = Frame::new(
+        let nak = WireFrame::new(
             0,
             Message::Error {
                 code: ErrorCode::BAD_FRAME,
@@ -455,7 +457,7 @@ mod tests {
             heading_urad: -HEADING_MAX_URAD,
             time_us: u64::MAX,
         };
-        let e = Frame::new(u16::MAX, Message::Telemetry(t)).encode();
+        let e = WireFrame::new(u16::MAX, Message::Telemetry(t)).encode();
         assert!(e.len() <= MAX_FRAME, "{}", e.len());
         assert_eq!(
             decode(&e[..e.len() - 1]).unwrap().msg,

@@ -1,7 +1,7 @@
 //! Splitting a byte stream into frame lines.
 
 use super::MAX_LINE;
-use super::codec::{DecodeError, Frame, decode};
+use super::codec::{DecodeError, WireFrame, decode};
 
 /// Splits a byte stream into lines of at most [`MAX_LINE`] bytes and decodes each. An
 /// over-long line is dropped whole (up to its `\n`) and reported once as
@@ -30,7 +30,7 @@ impl LineReader {
     }
 
     /// Feed received bytes; `on_line` gets one result per completed line.
-    pub fn feed(&mut self, bytes: &[u8], mut on_line: impl FnMut(Result<Frame, DecodeError>)) {
+    pub fn feed(&mut self, bytes: &[u8], mut on_line: impl FnMut(Result<WireFrame, DecodeError>)) {
         self.feed_raw(bytes, |line| on_line(line.and_then(decode)));
     }
 
@@ -79,7 +79,7 @@ mod tests {
     fn line_reader_handles_crlf_overflow_and_split_input() {
         let mut r = LineReader::new();
         let mut got = Vec::new();
-        let f = Frame::new(5, Message::Ping).encode();
+        let f = WireFrame::new(5, Message::Ping).encode();
         let mut stream = Vec::new();
         stream.extend_from_slice(&f[..f.len() - 1]);
         stream.extend_from_slice(b"\r\n");
@@ -92,9 +92,9 @@ mod tests {
         assert_eq!(
             got,
             vec![
-                Ok(Frame::new(5, Message::Ping)),
+                Ok(WireFrame::new(5, Message::Ping)),
                 Err(DecodeError::TooLong),
-                Ok(Frame::new(5, Message::Ping))
+                Ok(WireFrame::new(5, Message::Ping))
             ]
         );
     }

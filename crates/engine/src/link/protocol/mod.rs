@@ -19,7 +19,7 @@ mod codec;
 mod lines;
 mod message;
 
-pub use codec::{DecodeError, Encoded, Frame, decode};
+pub use codec::{DecodeError, Encoded, WireFrame, decode};
 pub use lines::LineReader;
 pub use message::{ErrorCode, Heartbeat, Message, Rgb, Telemetry, pose_of, quantise_pose};
 

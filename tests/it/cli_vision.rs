@@ -115,11 +115,39 @@ fn track_reads_raw_frames_from_a_pipe() {
         "--markers",
         "red,green",
     ]);
-    assert_eq!(code, 1, "a stream that ends mid-frame is a failed run");
-    assert!(err.contains("bytes"), "{err}");
+    assert_eq!(code, 1, "frames of another size are a failed run");
+    assert!(err.contains("640x480 frames, not the 641x480"), "{err}");
+    for wrong in ["320x240", "640x360", "1280x720"] {
+        let (code, out, err) = amrlab(&["track", &pipe, "--size", wrong, "--markers", "red,green"]);
+        assert_eq!(code, 1, "{wrong}: {out}");
+        assert!(
+            err.contains(&format!("640x480 frames, not the {wrong} expected")),
+            "{wrong}: {err}"
+        );
+    }
     let (code, _, err) = amrlab(&["track", &pipe, "--markers", "red,green"]);
     assert_eq!(code, 2);
     assert!(err.contains("frame size"), "{err}");
+}
+
+#[test]
+fn a_dead_pipe_fails_with_its_status() {
+    let track = |pipe: &str| amrlab(&["track", pipe, "--size", "64x48", "--markers", "red,green"]);
+    let (code, out, err) = track("pipe:false");
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        err.contains("`false` ended (exit status: 1) after 0 frame"),
+        "{err}"
+    );
+    let (code, _, err) = track("pipe:no-such-camera-command");
+    assert_eq!(code, 1);
+    assert!(err.contains("exit status: 127"), "{err}");
+    let (code, _, err) = track("pipe:true");
+    assert_eq!(code, 1);
+    assert!(err.contains("after 0 frame"), "{err}");
+    let (code, _, err) = track("pipe:");
+    assert_eq!(code, 2, "an empty command is bad input");
+    assert!(err.contains("needs a command"), "{err}");
 }
 
 #[test]

@@ -102,11 +102,20 @@ impl FrameSource for DirSource {
 /// Raw RGB24 frames from a child process's stdout.
 pub struct PipeSource {
     child: Child,
+    command: String,
     stdout: ChildStdout,
     width: u32,
     height: u32,
     start: Instant,
     next: u64,
+    /// Bytes read ahead (the first frames, to check their size), not yet handed out.
+    pending: Vec<u8>,
+}
+
+/// How many bytes the size check reads first: two expected frames, and at least two of
+/// 640 x 480 (a smaller frame size than the stream's is found from as many bytes).
+fn probe_len(frame: usize) -> usize {
+    (2 * frame).max(2 * 640 * 480 * 3)
 }
 
 impl PipeSource {
@@ -116,6 +125,13 @@ impl PipeSource {
             return Err(VisionError::Invalid(format!(
                 "a pipe source needs the frame size, found {width}x{height}"
             )));
+        }
+        if command.trim().is_empty() {
+            return Err(VisionError::Invalid(
+                "`pipe:` needs a command whose stdout is raw rgb24 frames (like \
+                 `pipe:ffmpeg -f v4l2 -i /dev/video0 -f rawvideo -pix_fmt rgb24 -`)"
+                    .into(),
+            ));
         }
         let mut child = Command::new("sh")
             .arg("-c")
@@ -131,21 +147,23 @@ impl PipeSource {
             .ok_or_else(|| VisionError::Source("the child has no stdout".into()))?;
         Ok(PipeSource {
             child,
+            command: command.to_string(),
             stdout,
             width,
             height,
             start: Instant::now(),
             next: 0,
+            pending: Vec::new(),
         })
     }
-}
 
-impl FrameSource for PipeSource {
-    fn next_frame(&mut self) -> Result<Option<CapturedFrame>, VisionError> {
-        let size = self.width as usize * self.height as usize * 3;
-        let mut buf = vec![0u8; size];
-        let mut got = 0;
-        while got < size {
+    /// Fill `buf` from the bytes read ahead, then from the pipe; how many bytes came.
+    fn fill(&mut self, buf: &mut [u8]) -> Result<usize, VisionError> {
+        let ahead = self.pending.len().min(buf.len());
+        buf[..ahead].copy_from_slice(&self.pending[..ahead]);
+        self.pending.drain(..ahead);
+        let mut got = ahead;
+        while got < buf.len() {
             match self.stdout.read(&mut buf[got..]) {
                 Ok(0) => break,
                 Ok(n) => got += n,
@@ -153,8 +171,61 @@ impl FrameSource for PipeSource {
                 Err(e) => return Err(VisionError::Source(format!("reading frames: {e}"))),
             }
         }
+        Ok(got)
+    }
+
+    /// Before the first frame: read ahead and refuse a stream whose rows and frames line
+    /// up at another size (`super::rawsize`).
+    fn check_size(&mut self) -> Result<(), VisionError> {
+        let frame = self.width as usize * self.height as usize * 3;
+        let mut probe = vec![0u8; probe_len(frame)];
+        let got = self.fill(&mut probe)?;
+        probe.truncate(got);
+        let found = super::rawsize::mismatch(&probe, (self.width, self.height));
+        self.pending = probe;
+        match found {
+            None => Ok(()),
+            Some((w, 0)) => Err(VisionError::Source(format!(
+                "`{}` sends frames {w} pixels wide, not the {}x{} expected: set the frame \
+                 size ([tracking] width and height, or --size) to the camera's",
+                self.command, self.width, self.height
+            ))),
+            Some((w, h)) => Err(VisionError::Source(format!(
+                "`{}` sends {w}x{h} frames, not the {}x{} expected: set the frame size \
+                 ([tracking] width and height, or --size) to {w}x{h}",
+                self.command, self.width, self.height
+            ))),
+        }
+    }
+
+    /// The stream ended: an error unless the command ended well after some frames.
+    fn ended(&mut self) -> Result<Option<CapturedFrame>, VisionError> {
+        let status = self.child.wait().ok();
+        let failed = status.is_some_and(|s| !s.success());
+        if failed || self.next == 0 {
+            let how = match status {
+                Some(s) => format!("ended ({s})"),
+                None => "ended".to_string(),
+            };
+            return Err(VisionError::Source(format!(
+                "`{}` {how} after {} frame(s)",
+                self.command, self.next
+            )));
+        }
+        Ok(None)
+    }
+}
+
+impl FrameSource for PipeSource {
+    fn next_frame(&mut self) -> Result<Option<CapturedFrame>, VisionError> {
+        if self.next == 0 && self.pending.is_empty() {
+            self.check_size()?;
+        }
+        let size = self.width as usize * self.height as usize * 3;
+        let mut buf = vec![0u8; size];
+        let got = self.fill(&mut buf)?;
         if got == 0 {
-            return Ok(None);
+            return self.ended();
         }
         if got < size {
             return Err(VisionError::Source(format!(
@@ -247,6 +318,15 @@ mod tests {
         assert_eq!((a.image, b.image.pixel(3, 2)), (tiny(7), [9, 9, 9]));
         assert!(b.t_s >= a.t_s);
         assert!(s.next_frame().unwrap().is_none());
+        for (cmd, want) in [
+            ("false", "exit status: 1) after 0 frame"),
+            ("true", "after 0 frame"),
+        ] {
+            let mut s = PipeSource::spawn(cmd, 4, 3).unwrap();
+            let e = s.next_frame().unwrap_err().to_string();
+            assert!(e.contains(want), "{e}");
+        }
+        assert!(PipeSource::spawn(" ", 4, 3).is_err());
         bytes.truncate(40);
         std::fs::write(&raw, &bytes).unwrap();
         let mut s = PipeSource::spawn(&format!("cat '{}'", raw.display()), 4, 3).unwrap();

@@ -26,6 +26,7 @@ pub mod image;
 pub mod lens;
 pub mod lens_fit;
 pub mod mapimg;
+pub mod rawsize;
 pub mod render;
 mod render_fx;
 pub mod seed_tracker;

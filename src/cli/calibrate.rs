@@ -3,7 +3,9 @@
 
 use super::{Failure, bad_input, failed};
 use amrlab_engine::grid::read_map;
-use amrlab_engine::vision::calib::{DEFAULT_MAX_RESIDUAL_MM, parse_corners, parse_points};
+use amrlab_engine::vision::calib::{
+    DEFAULT_MARKER_SPACING_M, DEFAULT_MAX_RESIDUAL_MM, parse_corners, parse_points,
+};
 use amrlab_engine::vision::lens_fit::FitOptions;
 use amrlab_engine::vision::mapimg::parse_size;
 use amrlab_engine::vision::{Calibration, Image};
@@ -33,6 +35,10 @@ pub struct CalibrateArgs {
     /// their plane (a Tiny:bit's RGB lights are about 0.04 m up; measure yours).
     #[arg(long, default_value_t = 0.04)]
     pub marker_height_m: f64,
+    /// Distance between a car's front and rear marker LEDs, metres: the tracker pairs a
+    /// car's LEDs by it.
+    #[arg(long, default_value_t = DEFAULT_MARKER_SPACING_M)]
+    pub marker_spacing_m: f64,
     /// Fit tangential distortion too (needs 8 or more points).
     #[arg(long)]
     pub tangential: bool,
@@ -221,6 +227,12 @@ pub fn cmd_calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
             args.marker_height_m
         )));
     }
+    if !(args.marker_spacing_m > 0.0 && args.marker_spacing_m < 1.0) {
+        return Err(bad_input(format!(
+            "--marker-spacing-m must be between 0 and 1 m, found {}",
+            args.marker_spacing_m
+        )));
+    }
     if !(args.max_residual_mm > 0.0) {
         return Err(bad_input(format!(
             "--max-residual-mm must be positive, found {}",
@@ -234,8 +246,11 @@ pub fn cmd_calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
     } else {
         FitOptions::distortion(args.tangential)
     };
-    let cal = Calibration::fit(&pixels, &metres, floor, size, args.marker_height_m, opts)
-        .map_err(bad_input)?;
+    let cal = Calibration {
+        marker_spacing_m: args.marker_spacing_m,
+        ..Calibration::fit(&pixels, &metres, floor, size, args.marker_height_m, opts)
+            .map_err(bad_input)?
+    };
     for (i, p) in cal.points.iter().enumerate() {
         println!(
             "point {}: pixel {:.1},{:.1} floor {:.3},{:.3} m: residual {:.1} mm",

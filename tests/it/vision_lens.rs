@@ -6,7 +6,7 @@
 //! as the baseline.
 
 use crate::common::amrlab;
-use crate::vision_support::{CELL_M, MARKERS, sequence_through};
+use crate::vision_support::{CELL_M, Distractors, MARKERS, sequence_through};
 
 use amrlab_engine::Rng;
 use amrlab_engine::vision::View;
@@ -67,7 +67,7 @@ fn a_lens_calibration_tracks_within_millimetres_on_tilted_distorted_fields() {
             k1,
             ..View::phone()
         };
-        let seq = sequence_through(40 + k as u64, 2, 40, false, view);
+        let seq = sequence_through(40 + k as u64, 2, 40, Distractors::None, view, false);
         let dir = tempfile::tempdir().unwrap();
         let frames = dir.path().join("frames");
         std::fs::create_dir(&frames).unwrap();
@@ -137,7 +137,7 @@ fn a_lens_calibration_tracks_within_millimetres_on_tilted_distorted_fields() {
 
 #[test]
 fn a_point_clicked_wrong_is_refused_by_number() {
-    let seq = sequence_through(7, 1, 1, false, View::phone());
+    let seq = sequence_through(7, 1, 1, Distractors::None, View::phone(), false);
     let dir = tempfile::tempdir().unwrap();
     let photo = dir.path().join("arena.png");
     seq.frames[0].save_png(&photo).unwrap();
@@ -174,7 +174,7 @@ fn wrong_cells(a: &amrlab_engine::grid::Grid, b: &amrlab_engine::grid::Grid) -> 
 
 #[test]
 fn map_from_image_through_the_lens_bends_no_edge_cell() {
-    let seq = sequence_through(11, 0, 1, false, View::phone());
+    let seq = sequence_through(11, 0, 1, Distractors::None, View::phone(), false);
     let dir = tempfile::tempdir().unwrap();
     let photo = dir.path().join("arena.png");
     seq.frames[0].save_png(&photo).unwrap();

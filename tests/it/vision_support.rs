@@ -21,6 +21,8 @@ pub struct Sequence {
     pub truth: Vec<Vec<[(f64, f64); 2]>>,
     /// Per frame, per car: its position on the floor, metres.
     pub truth_m: Vec<Vec<(f64, f64)>>,
+    /// Per frame, its capture time, s.
+    pub t_s: Vec<f64>,
     pub camera: CameraModel,
     pub grid: Grid,
     pub markers: Vec<MarkerPair>,
@@ -82,6 +84,7 @@ fn trajectories(g: &Grid, cars: usize, frames: usize, rng: &mut Rng) -> Vec<Vec<
                 omega_rad_s: 0.0,
                 front: pairs[k].front.rgb,
                 rear: pairs[k].rear.rgb,
+                digit: None,
             }
         })
         .collect();
@@ -115,20 +118,46 @@ fn trajectories(g: &Grid, cars: usize, frames: usize, rng: &mut Rng) -> Vec<Vec<
 /// A rendered sequence of `frames` frames of `cars` cars (at most 3), through a camera
 /// tilted 3 degrees with an undistorted lens.
 pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Sequence {
-    sequence_through(seed, cars, frames, distractors, View::tilted(3.0))
+    let d = if distractors {
+        Distractors::OnPath
+    } else {
+        Distractors::None
+    };
+    sequence_through(seed, cars, frames, d, View::tilted(3.0), false)
 }
 
-/// The same through the camera `view`.
+/// Look-alikes in a sequence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Distractors {
+    None,
+    /// A light of car 0's front colour on its path half-way (it drives over it), a
+    /// sticker of its rear colour and an orange one beside it.
+    OnPath,
+    /// Lights and stickers of every car's colours 6-9 cm beside its path, every 30
+    /// frames of it.
+    Beside,
+}
+
+/// The same through the camera `view`, with each car's id digit lit on its LED matrix
+/// when `digits`.
 pub fn sequence_through(
     seed: u64,
     cars: usize,
     frames: usize,
-    distractors: bool,
+    distractors: Distractors,
     view: View,
+    digits: bool,
 ) -> Sequence {
     let mut rng = Rng::seed_from_u64(seed);
     let grid = arena(&mut rng);
-    let poses = trajectories(&grid, cars, frames, &mut rng);
+    let mut poses = trajectories(&grid, cars, frames, &mut rng);
+    if digits {
+        for frame in &mut poses {
+            for (k, r) in frame.iter_mut().enumerate() {
+                r.digit = Some(k as u8);
+            }
+        }
+    }
     let params = RenderParams {
         floor_seed: seed,
         ..RenderParams::default()
@@ -137,7 +166,23 @@ pub fn sequence_through(
     let camera = CameraModel::overhead(w, h, (640, 480), view, params).unwrap();
     let markers = MarkerPair::parse_list(MARKERS).unwrap()[..cars].to_vec();
     let mut ds = Vec::new();
-    if distractors {
+    if distractors == Distractors::Beside {
+        for (k, m) in markers.iter().enumerate() {
+            for (j, frame) in poses.iter().enumerate().step_by(30).skip(1) {
+                let r = &frame[k];
+                let side = r.heading_rad + std::f64::consts::FRAC_PI_2;
+                let d = if j % 60 == 0 { 0.06 } else { -0.09 };
+                ds.push(Distractor {
+                    x_m: r.x_m + d * side.cos(),
+                    y_m: r.y_m + d * side.sin(),
+                    radius_m: if j % 60 == 0 { 0.006 } else { 0.012 },
+                    rgb: if j % 60 == 0 { m.front.rgb } else { m.rear.rgb },
+                    glow: j % 60 == 0,
+                });
+            }
+        }
+    }
+    if distractors == Distractors::OnPath {
         // On car 0's path half-way, a light of its front colour (the car drives over it);
         // beside the path a sticker of its rear colour and an orange one (the hue next
         // to red).
@@ -198,6 +243,7 @@ pub fn sequence_through(
     }
     Sequence {
         frames: frames_out,
+        t_s: (0..truth.len()).map(|i| i as f64 / FPS).collect(),
         truth,
         truth_m,
         camera,

@@ -8,7 +8,7 @@
 use crate::vision_support;
 
 use amrlab_engine::vision::{Tracker, TrackerParams};
-use vision_support::{FPS, Sequence, angle_diff, sequence};
+use vision_support::{Sequence, angle_diff, sequence};
 
 #[derive(Debug, Default)]
 struct Score {
@@ -37,7 +37,21 @@ impl Score {
 /// Track `seq` and score every car in every frame after the first (lost frames count
 /// with the pose they report, the last good one).
 fn score(seq: &Sequence, params: TrackerParams, pinpoint: bool) -> Score {
-    let mut t = Tracker::new(seq.markers.clone(), None, params).unwrap();
+    score_pinned(seq, params, pinpoint, 5.0)
+}
+
+fn score_pinned(seq: &Sequence, params: TrackerParams, pinpoint: bool, wrong_px: f64) -> Score {
+    score_through(seq, params, pinpoint, wrong_px, None)
+}
+
+fn score_through(
+    seq: &Sequence,
+    params: TrackerParams,
+    pinpoint: bool,
+    wrong_px: f64,
+    calibration: Option<amrlab_engine::vision::Calibration>,
+) -> Score {
+    let mut t = Tracker::new(seq.markers.clone(), calibration, params).unwrap();
     if pinpoint {
         for (k, [f, r]) in seq.truth[0].iter().enumerate() {
             t.pinpoint(k, &seq.frames[0], *f, *r);
@@ -45,7 +59,7 @@ fn score(seq: &Sequence, params: TrackerParams, pinpoint: bool) -> Score {
     }
     let mut s = Score::default();
     for (i, frame) in seq.frames.iter().enumerate() {
-        let cars = t.track(frame, i as f64 / FPS);
+        let cars = t.track(frame, seq.t_s[i]);
         if i == 0 {
             continue;
         }
@@ -63,7 +77,7 @@ fn score(seq: &Sequence, params: TrackerParams, pinpoint: bool) -> Score {
             s.sum_err_px += err;
             s.max_err_px = s.max_err_px.max(err);
             s.sum_heading_deg += dh;
-            s.wrong += (!car.lost && err > 5.0) as usize;
+            s.wrong += (!car.lost && err > wrong_px) as usize;
         }
     }
     s
@@ -214,8 +228,11 @@ fn a_car_that_leaves_and_comes_back_is_lost_then_reacquired() {
 fn after_dropped_frames_only_reacquisition_finds_the_cars_again() {
     // Twelve frames lost in transfer: the cars jump farther than the seed's window.
     let mut seq = sequence(21, 3, 90, true);
+    // Their capture times stay theirs: the motion gate knows how long the cars were
+    // unseen.
     seq.frames.drain(40..52);
     seq.truth.drain(40..52);
+    seq.t_s.drain(40..52);
     let robust = score(&seq, TrackerParams::default(), false);
     let plain = score(&seq, TrackerParams::seed(), true);
     ablation(&seq, 0, "after a 12-frame gap");
@@ -231,4 +248,52 @@ fn after_dropped_frames_only_reacquisition_finds_the_cars_again() {
     assert!(robust.mean_err() <= 2.0 && robust.lost <= 3, "{robust:?}");
     assert!(robust.reacquired >= 1, "{robust:?}");
     assert!(plain.mean_err() > 3.0 * robust.mean_err(), "{plain:?}");
+}
+
+#[test]
+fn a_lit_id_digit_and_look_alikes_never_give_a_wrong_fix() {
+    let mut all = Score::default();
+    let (mut near, mut unguarded) = (0, 0);
+    for k in 0..3u64 {
+        let seq = vision_support::sequence_through(
+            200 + k,
+            3,
+            150,
+            vision_support::Distractors::Beside,
+            amrlab_engine::vision::View::phone(),
+            true,
+        );
+        let params = TrackerParams {
+            seed: k,
+            ..TrackerParams::default()
+        };
+        let cal = Some(seq.camera.calibration.clone());
+        let s = score_through(&seq, params.clone(), false, 2.0, cal.clone());
+        let off = TrackerParams {
+            guard: false,
+            ..params
+        };
+        let a = score_through(&seq, off, false, 2.0, cal);
+        eprintln!(
+            "digits + distractors, sequence {k}, no guard: {:.3} px mean (max {:.2}), lost {}, wrong {}",
+            a.mean_err(),
+            a.max_err_px,
+            a.lost,
+            a.wrong
+        );
+        unguarded += a.wrong;
+        eprintln!(
+            "digits + distractors, sequence {k}: {:.3} px mean (max {:.2}), lost {}, wrong {}",
+            s.mean_err(),
+            s.max_err_px,
+            s.lost,
+            s.wrong
+        );
+        near += s.wrong;
+        all.samples += s.samples;
+        all.sum_err_px += s.sum_err_px;
+    }
+    assert_eq!(near, 0, "fixes more than 2 px off, not flagged lost");
+    assert!(unguarded > 0, "the sequences must test the guard");
+    assert!(all.mean_err() <= 0.5, "{:.3} px", all.mean_err());
 }

@@ -193,6 +193,9 @@ pub struct Calibration {
     pub height_m: f64,
     /// Height of the marker LEDs above the floor, metres.
     pub marker_height_m: f64,
+    /// Distance between a car's front and rear marker LEDs, metres: the tracker pairs
+    /// LEDs by it.
+    pub marker_spacing_m: f64,
     /// The map's corners on the floor, pixels, clockwise from its top-left.
     pub corners_px: [[f64; 2]; 4],
     pub lens: Lens,
@@ -200,6 +203,9 @@ pub struct Calibration {
     #[serde(default)]
     pub points: Vec<CalibrationPoint>,
 }
+
+/// The marker spacing a calibration assumes unless told, metres (the renderer's cars).
+pub const DEFAULT_MARKER_SPACING_M: f64 = 0.06;
 
 /// Calibrations whose largest residual is over this are refused by default, mm.
 pub const DEFAULT_MAX_RESIDUAL_MM: f64 = 8.0;
@@ -290,6 +296,7 @@ impl Calibration {
             width_m: w,
             height_m: h,
             marker_height_m,
+            marker_spacing_m: DEFAULT_MARKER_SPACING_M,
             corners_px: [
                 corner((0.0, 0.0))?,
                 corner((w, 0.0))?,
@@ -395,6 +402,12 @@ impl Calibration {
                  the camera 0 to 50 m up); write the file again with `amrlab calibrate`"
                     .into(),
             ));
+        }
+        if !(c.marker_spacing_m > 0.0 && c.marker_spacing_m < 1.0) {
+            return Err(file(format!(
+                "field `marker_spacing_m`: {} is not between 0 and 1 m",
+                c.marker_spacing_m
+            )));
         }
         if !(0.0..MAX_MARKER_HEIGHT_M).contains(&c.marker_height_m) {
             return Err(file(format!(

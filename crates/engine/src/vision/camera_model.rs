@@ -74,7 +74,10 @@ impl CameraModel {
         size: (u32, u32),
         params: RenderParams,
     ) -> Result<Self, VisionError> {
-        let calibration = Calibration::from_lens(lens, floor_m, size, params.led_height_m)?;
+        let calibration = Calibration {
+            marker_spacing_m: params.led_spacing_m,
+            ..Calibration::from_lens(lens, floor_m, size, params.led_height_m)?
+        };
         Ok(CameraModel {
             calibration,
             params,

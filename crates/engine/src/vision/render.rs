@@ -28,6 +28,9 @@ pub struct RobotMarkers {
     pub omega_rad_s: f64,
     pub front: [u8; 3],
     pub rear: [u8; 3],
+    /// The digit the car's micro:bit shows in red on its 5 x 5 LED matrix (its id,
+    /// before a run), or `None` with the matrix dark.
+    pub digit: Option<u8>,
 }
 
 /// A coloured disc on the floor that is not a marker: a sticker, or with `glow` a light.
@@ -104,6 +107,44 @@ const FREE: [f64; 3] = [200.0, 195.0, 182.0];
 const BLOCKED: [f64; 3] = [38.0, 40.0, 48.0];
 const OUTSIDE: [f64; 3] = [95.0, 88.0, 80.0];
 const BODY: [f64; 3] = [55.0, 55.0, 62.0];
+
+/// The micro:bit's LED matrix: red dots 4 mm apart (about its 2 cm square), each lit
+/// like a small LED, 3 cm above the floor, centred on the car.
+const MATRIX_RGB: [u8; 3] = [255, 24, 16];
+const MATRIX_PITCH_M: f64 = 0.004;
+const MATRIX_SIGMA_M: f64 = 0.0012;
+const MATRIX_HEIGHT_M: f64 = 0.03;
+
+/// Whether dot (row, col) of a 5 x 5 digit is lit (digits drawn for this renderer, one
+/// row a line, `#` lit).
+fn digit_lit(d: u8, row: usize, col: usize) -> bool {
+    const GLYPHS: [[&str; 5]; 10] = [
+        [".##..", "#..#.", "#..#.", "#..#.", ".##.."],
+        ["..#..", ".##..", "..#..", "..#..", ".###."],
+        ["###..", "...#.", ".##..", "#....", "####."],
+        ["####.", "...#.", "..#..", "#..#.", ".##.."],
+        ["..##.", ".#.#.", "#..#.", "#####", "...#."],
+        ["#####", "#....", "####.", "....#", "####."],
+        ["...#.", "..#..", ".###.", "#...#", ".###."],
+        ["#####", "...#.", "..#..", ".#...", "#...."],
+        [".###.", "#...#", ".###.", "#...#", ".###."],
+        [".###.", "#...#", ".###.", "..#..", ".#..."],
+    ];
+    GLYPHS[d as usize % 10][row].as_bytes()[col] == b'#'
+}
+
+/// Dot (row, col) of a car's LED matrix on its plane, metres.
+fn matrix_dot(r: &RobotMarkers, row: usize, col: usize) -> (f64, f64) {
+    let (c, s) = (r.heading_rad.cos(), r.heading_rad.sin());
+    let (along, across) = (
+        (2.0 - row as f64) * MATRIX_PITCH_M,
+        (col as f64 - 2.0) * MATRIX_PITCH_M,
+    );
+    (
+        r.x_m + along * c - across * s,
+        r.y_m + along * s + across * c,
+    )
+}
 
 /// The front and rear LED positions of a car, metres.
 pub(crate) fn led_positions(r: &RobotMarkers, p: &RenderParams) -> [(f64, f64); 2] {
@@ -281,8 +322,7 @@ impl FrameRenderer {
             });
         }
         // Emitters: the LEDs (blurred over the exposure) and glowing distractors add light.
-        let z = p.led_height_m;
-        let mut glow = |centres: &[(f64, f64)], rgb: [u8; 3], sigma_m: f64| {
+        let mut glow = |centres: &[(f64, f64)], rgb: [u8; 3], sigma_m: f64, z: f64| {
             let c = centres[centres.len() / 2];
             let first = centres[0];
             let last = centres[centres.len() - 1];
@@ -312,13 +352,30 @@ impl FrameRenderer {
             let r = &sub[0];
             let front: Vec<_> = leds.iter().map(|l| l[0]).collect();
             let rear: Vec<_> = leds.iter().map(|l| l[1]).collect();
-            glow(&front, r.front, p.led_sigma_m);
-            glow(&rear, r.rear, p.led_sigma_m);
+            glow(&front, r.front, p.led_sigma_m, p.led_height_m);
+            glow(&rear, r.rear, p.led_sigma_m, p.led_height_m);
+            if let Some(d) = r.digit {
+                for dot in 0..25 {
+                    if !digit_lit(d, dot / 5, dot % 5) {
+                        continue;
+                    }
+                    let at: Vec<_> = sub
+                        .iter()
+                        .map(|s| matrix_dot(s, dot / 5, dot % 5))
+                        .collect();
+                    glow(&at, MATRIX_RGB, MATRIX_SIGMA_M, MATRIX_HEIGHT_M);
+                }
+            }
         }
         for d in scene.distractors.iter().filter(|d| d.glow) {
             // A glowing distractor is an LED-like light whose glow radius is its radius,
             // as high as the LEDs.
-            glow(&[(d.x_m, d.y_m)], d.rgb, d.radius_m.max(p.led_sigma_m));
+            glow(
+                &[(d.x_m, d.y_m)],
+                d.rgb,
+                d.radius_m.max(p.led_sigma_m),
+                p.led_height_m,
+            );
         }
         let sigma = p.noise_sigma as f32;
         let mut data = Vec::with_capacity(px.len());
@@ -351,6 +408,7 @@ mod tests {
                 omega_rad_s: 0.0,
                 front: [255, 20, 20],
                 rear: [20, 255, 40],
+                digit: None,
             }],
             distractors: vec![],
         }

@@ -15,13 +15,20 @@
 //!   most `max_turn_rad` a frame since the last good fix, the one most like the car was
 //!   wins (see `best_pair`), and its crops become the new targets (lighting changes across
 //!   the arena); with none, the car stays lost.
+//! - with `guard` (default), a car's own lit id digit or a look-alike cannot take over its
+//!   fix (`super::gate`): with a calibration, pairs are formed and kept by the marker
+//!   spacing in the LEDs' plane (acquisition picks the pair nearest that spacing, not the
+//!   closest); a fix or a re-acquired pair whose midpoint leaves the motion gate is
+//!   lost, never a fix; and each LED is centred by a small window, not its whole blob.
 //! - `TrackerParams::seed()` switches refinement and re-acquisition off: the seed's own
 //!   tracker, whose fixes are the FPA's pixels and whose lost cars stay lost.
 
 use super::blob::{Blob, Rect, detect};
-use super::calib::Calibration;
+use super::calib::{Calibration, DEFAULT_MARKER_SPACING_M};
 use super::colour::{Colour, MarkerPair, check_distinct};
+use super::gate::{Motion, spacing_fits, spacing_m, window_centroid};
 use super::hsv::Target;
+use super::pairing::{LedPair, Prior, angle_diff, best_pair, dist, heading};
 use super::seed_tracker::{Scratch, TrackParams, search, target_at};
 use super::{Image, VisionError};
 use crate::Rng;
@@ -51,6 +58,11 @@ pub struct TrackerParams {
     /// Largest heading change from one frame to the next, rad. Default 0.8 (a Tiny:bit
     /// spinning at full speed turns about 1 rad a frame at 30 frames/s).
     pub max_turn_rad: f64,
+    /// Guard each fix against look-alikes: calibrated spacing, motion gate, windowed
+    /// centroid (see the module doc). Default true.
+    pub guard: bool,
+    /// The motion gate's top speed, m/s. Default 1.5 (a Tiny:bit's 1.30 m/s and some).
+    pub max_speed_m_s: f64,
     /// Seed of the FPA's generator. Default 1.
     pub seed: u64,
 }
@@ -67,6 +79,8 @@ impl Default for TrackerParams {
             spacing_tolerance: 0.35,
             local_radius_frac: 0.15,
             max_turn_rad: 0.8,
+            guard: true,
+            max_speed_m_s: 1.5,
             seed: 1,
         }
     }
@@ -115,9 +129,6 @@ pub struct TrackedCar {
     pub distance: f64,
 }
 
-/// (front, rear) pixel positions.
-type LedPair = [(f64, f64); 2];
-
 struct Led {
     target: Target,
     at: (f64, f64),
@@ -130,6 +141,8 @@ struct Car {
     last: Option<TrackedCar>,
     /// The tracker's frame count when this car last had a good fix.
     good_frame: u64,
+    /// Its midpoint's motion up to the last good fix.
+    motion: Option<Motion>,
 }
 
 /// Tracks cars of two LEDs each, frame by frame.
@@ -161,6 +174,7 @@ impl Tracker {
                     spacing_px: 0.0,
                     last: None,
                     good_frame: 0,
+                    motion: None,
                 })
                 .collect(),
             calibration,
@@ -198,7 +212,7 @@ impl Tracker {
             .collect();
         let mut out = Vec::with_capacity(self.cars.len());
         for i in 0..self.cars.len() {
-            let t = match self.follow(i, frame) {
+            let t = match self.follow(i, frame, t_s) {
                 Some((fixes, d, true)) => self.report(i, Some(fixes), false, false, d, t_s),
                 // The seed keeps a bad fix and carries on from it.
                 Some((fixes, d, false)) if !self.params.reacquire => {
@@ -206,7 +220,7 @@ impl Tracker {
                 }
                 followed => {
                     let d = followed.map_or(1.0, |f| f.1);
-                    match self.acquire(i, frame, &all, &mut global) {
+                    match self.acquire(i, frame, &all, &mut global, t_s) {
                         Some(found) => {
                             let again = self.cars[i].last.is_some();
                             self.report(i, Some(found), false, again, 0.0, t_s)
@@ -222,8 +236,9 @@ impl Tracker {
 
     /// The FPA search for both LEDs of an acquired car, refined and checked: the fixes,
     /// the worse Eq. 7 distance and whether both hold; `None` before acquisition.
-    fn follow(&mut self, i: usize, frame: &Image) -> Option<(LedPair, f64, bool)> {
+    fn follow(&mut self, i: usize, frame: &Image, t_s: f64) -> Option<(LedPair, f64, bool)> {
         let p = &self.params;
+        let cal = self.calibration.as_ref().filter(|_| p.guard);
         let car = &mut self.cars[i];
         let leds = car.leds.as_mut()?;
         let colours = [car.pair.front, car.pair.rear];
@@ -245,13 +260,22 @@ impl Tracker {
             if p.refine {
                 let crop = p.search.crop_px as f64;
                 match nearest_blob(frame, colours[k], fixes[k], crop, p.min_blob_px) {
+                    Some(b) if p.guard => {
+                        let r = WINDOW_SPACINGS * car.spacing_px.max(MIN_SPACING_PX);
+                        fixes[k] = window_centroid(frame, colours[k], (b.cx, b.cy), r);
+                    }
                     Some(b) => fixes[k] = (b.cx, b.cy),
                     None => ok = false,
                 }
             }
         }
-        let spacing = dist(fixes[0], fixes[1]);
-        ok &= (spacing - car.spacing_px).abs() <= p.spacing_tolerance * car.spacing_px.max(1.0);
+        ok &= spacing_fits(cal, fixes, car.spacing_px, p.spacing_tolerance);
+        if p.guard {
+            ok &= car.motion.is_none_or(|m| {
+                let (speed, slack) = gate_px(car.spacing_px, cal, p.max_speed_m_s);
+                m.admits(t_s, midpoint(fixes), speed, slack)
+            });
+        }
         if let Some(last) = car.last.filter(|l| l.heading_rad.is_finite()) {
             ok &= angle_diff(heading(fixes), last.heading_rad).abs() <= p.max_turn_rad;
         }
@@ -270,8 +294,10 @@ impl Tracker {
         frame: &Image,
         all: &[Colour],
         global: &mut Option<Vec<Blob>>,
+        t_s: f64,
     ) -> Option<LedPair> {
         let p = &self.params;
+        let cal = self.calibration.as_ref().filter(|_| p.guard);
         let car = &self.cars[i];
         let colours = [car.pair.front, car.pair.rear];
         let known = (car.spacing_px > 0.0).then_some(car.spacing_px);
@@ -283,8 +309,26 @@ impl Tracker {
             mid: (l.x_px, l.y_px),
         });
         let max_pair = p.max_pair_frac * frame.width() as f64;
+        let (speed, slack) = gate_px(car.spacing_px, cal, p.max_speed_m_s);
+        let motion = car.motion.filter(|_| p.guard);
+        // With a calibration, a pair is judged by its spacing in the LEDs' plane (its
+        // error there is the cost without a prior); a known car must also keep to its
+        // motion.
+        let judge = |pair: LedPair| -> Option<f64> {
+            if motion.is_some_and(|m| !m.admits(t_s, midpoint(pair), speed, slack)) {
+                return None;
+            }
+            match cal {
+                Some(c) => {
+                    let d = spacing_m(c, pair)?;
+                    let off = (d - c.marker_spacing_m).abs();
+                    (off <= p.spacing_tolerance * c.marker_spacing_m).then_some(off)
+                }
+                None => Some(dist(pair[0], pair[1])),
+            }
+        };
         let pick = |blobs: &[Blob], fi: usize, ri: usize| {
-            best_pair(blobs, fi, ri, prior, max_pair, p.spacing_tolerance)
+            best_pair(blobs, fi, ri, prior, max_pair, p.spacing_tolerance, &judge)
         };
         let mut found = None;
         if let Some(last) = car.last.filter(|l| l.x_px.is_finite()) {
@@ -298,7 +342,13 @@ impl Tracker {
             let fi = all.iter().position(|c| *c == colours[0])?;
             found = pick(blobs, fi, fi + 1);
         }
-        let pair = found?;
+        let mut pair = found?;
+        if p.guard {
+            let r = WINDOW_SPACINGS * dist(pair[0], pair[1]).max(MIN_SPACING_PX);
+            for (k, at) in pair.iter_mut().enumerate() {
+                *at = window_centroid(frame, colours[k], *at, r);
+            }
+        }
         let crop = p.search.crop_px;
         let car = &mut self.cars[i];
         car.leds = Some(pair.map(|at| Led {
@@ -357,28 +407,27 @@ impl Tracker {
         }
         if !lost {
             car.good_frame = self.frame;
+            car.motion = Some(Motion::next(car.motion, t_s, (t.x_px, t.y_px)));
         }
         t
     }
 }
 
-/// Rear -> front direction, image frame.
-fn heading(p: LedPair) -> f64 {
-    (p[0].1 - p[1].1).atan2(p[0].0 - p[1].0)
+/// The guard's centring window, in marker spacings (see `super::gate`).
+const WINDOW_SPACINGS: f64 = 0.3;
+/// A spacing below this many pixels is taken as this (a car far off or not yet seen).
+const MIN_SPACING_PX: f64 = 8.0;
+
+/// The motion gate in pixels: top speed, pixels a second (the marker spacing scales
+/// metres to pixels), and the slack of half a spacing.
+fn gate_px(spacing_px: f64, cal: Option<&Calibration>, max_speed_m_s: f64) -> (f64, f64) {
+    let spacing_m = cal.map_or(DEFAULT_MARKER_SPACING_M, |c| c.marker_spacing_m);
+    let px = spacing_px.max(MIN_SPACING_PX);
+    (max_speed_m_s * px / spacing_m, 0.5 * px)
 }
 
-/// a - b wrapped into (-pi, pi].
-fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(std::f64::consts::TAU);
-    if d > std::f64::consts::PI {
-        d - std::f64::consts::TAU
-    } else {
-        d
-    }
-}
-
-fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
-    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+fn midpoint(p: LedPair) -> (f64, f64) {
+    ((p[0].0 + p[1].0) / 2.0, (p[0].1 + p[1].1) / 2.0)
 }
 
 /// The blob of `colour` nearest `at`, within `r` (a distractor beside the LED must not
@@ -392,131 +441,9 @@ fn nearest_blob(frame: &Image, colour: Colour, at: (f64, f64), r: f64, min: u32)
         .map(|(_, b)| b)
 }
 
-/// What a car looked like when last seen, to pick its LEDs among look-alikes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Prior {
-    spacing_px: f64,
-    heading_rad: f64,
-    /// How far the heading can have turned since (frames since the last good fix x
-    /// `max_turn_rad`).
-    max_turn_rad: f64,
-    mid: (f64, f64),
-}
-
-/// The (front, rear) blob pair of colour indices (`fi`, `ri`) most like the car's
-/// `prior`: the cost is the spacing change + the front's move on the circle around the
-/// rear (spacing x heading change) + a tenth of the midpoint's move, all pixels; the
-/// spacing may change by at most `tolerance` and the heading by at most the prior's
-/// `max_turn_rad`. With no prior, the closest pair at most `max_pair` apart.
-fn best_pair(
-    blobs: &[Blob],
-    fi: usize,
-    ri: usize,
-    prior: Option<Prior>,
-    max_pair: f64,
-    tolerance: f64,
-) -> Option<LedPair> {
-    let mut best: Option<(f64, LedPair)> = None;
-    for f in blobs.iter().filter(|b| b.colour == fi).take(8) {
-        for r in blobs.iter().filter(|b| b.colour == ri).take(8) {
-            let pair = [(f.cx, f.cy), (r.cx, r.cy)];
-            let d = dist(pair[0], pair[1]);
-            let cost = match prior {
-                Some(q) => {
-                    let turn = angle_diff(heading(pair), q.heading_rad).abs();
-                    if (d - q.spacing_px).abs() > tolerance * q.spacing_px || turn > q.max_turn_rad
-                    {
-                        continue;
-                    }
-                    let mid = ((pair[0].0 + pair[1].0) / 2.0, (pair[0].1 + pair[1].1) / 2.0);
-                    (d - q.spacing_px).abs() + q.spacing_px * turn + 0.1 * dist(mid, q.mid)
-                }
-                None if d > max_pair => continue,
-                None => d,
-            };
-            if best.is_none_or(|(c, _)| cost < c) {
-                best = Some((cost, [(f.cx, f.cy), (r.cx, r.cy)]));
-            }
-        }
-    }
-    best.map(|(_, p)| p)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::f64::consts::{PI, TAU};
-
-    fn blob(colour: usize, cx: f64, cy: f64) -> Blob {
-        Blob {
-            colour,
-            area: 20,
-            cx,
-            cy,
-        }
-    }
-
-    #[test]
-    fn pairing_prefers_the_known_spacing_over_a_nearer_distractor() {
-        // Front blobs (colour 0) at x = 100 (the LED) and 108 (a distractor); the rear
-        // LED (colour 1) 18 px away from the true front.
-        let blobs = [
-            blob(0, 108.0, 50.0),
-            blob(0, 100.0, 50.0),
-            blob(1, 118.0, 50.0),
-        ];
-        let unknown = best_pair(&blobs, 0, 1, None, 60.0, 0.35).unwrap();
-        assert_eq!(
-            unknown[0],
-            (108.0, 50.0),
-            "closest pair when the spacing is unknown"
-        );
-        let prior = |spacing_px, heading_rad| Prior {
-            spacing_px,
-            heading_rad,
-            max_turn_rad: 10.0,
-            mid: (109.0, 50.0),
-        };
-        let known = best_pair(&blobs, 0, 1, Some(prior(18.0, PI)), 60.0, 0.35).unwrap();
-        assert_eq!(known, [(100.0, 50.0), (118.0, 50.0)]);
-        // Too far apart for one car, or far from the known spacing: no pair.
-        assert!(best_pair(&blobs, 0, 1, None, 5.0, 0.35).is_none());
-        assert!(best_pair(&blobs, 0, 1, Some(prior(40.0, PI)), 60.0, 0.35).is_none());
-        assert!(best_pair(&blobs, 0, 2, None, 60.0, 0.35).is_none());
-    }
-
-    #[test]
-    fn pairing_keeps_the_heading_when_a_look_alike_is_as_far() {
-        // Rear at (100, 50). The front LED is 18 px to its right (heading 0); a
-        // distractor of the front's colour is 18 px below it (heading pi/2).
-        let blobs = [
-            blob(0, 100.0, 68.0),
-            blob(0, 118.0, 50.0),
-            blob(1, 100.0, 50.0),
-        ];
-        let prior = Prior {
-            spacing_px: 18.0,
-            heading_rad: 0.1,
-            max_turn_rad: 10.0,
-            mid: (109.0, 50.0),
-        };
-        let got = best_pair(&blobs, 0, 1, Some(prior), 60.0, 0.35).unwrap();
-        assert_eq!(got[0], (118.0, 50.0));
-        // Only the look-alike left, a quarter turn away, one frame after the last fix:
-        // no pair, rather than a confident wrong one.
-        let one_frame = Prior {
-            max_turn_rad: 0.8,
-            ..prior
-        };
-        let look_alike = [blobs[0].clone(), blobs[2].clone()];
-        assert!(best_pair(&look_alike, 0, 1, Some(one_frame), 60.0, 0.35).is_none());
-        let later = Prior {
-            max_turn_rad: 2.4,
-            ..prior
-        };
-        assert!(best_pair(&look_alike, 0, 1, Some(later), 60.0, 0.35).is_some());
-        assert!((angle_diff(-3.0, 3.0) - (TAU - 6.0)).abs() < 1e-12);
-    }
 
     #[test]
     fn a_car_never_seen_is_lost_with_no_pose() {

@@ -417,6 +417,7 @@ mod tests {
                 omega_rad_s: 0.0,
                 front: [255, 20, 20],
                 rear: [20, 255, 40],
+                digit: None,
             });
             let scene = CameraScene {
                 grid: &self.grid,

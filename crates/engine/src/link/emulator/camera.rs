@@ -256,6 +256,8 @@ impl CameraWriter {
                     Some(m) => m.map(|c| [c.r, c.g, c.b]),
                     None => self.opts.markers.get(k).copied().unwrap_or([[90; 3]; 2]),
                 };
+                // The firmware shows the car's id until the host lights its markers.
+                let digit = set.is_none().then_some((k % 10) as u8);
                 RobotMarkers {
                     x_m: p.x_m,
                     y_m: p.y_m,
@@ -264,6 +266,7 @@ impl CameraWriter {
                     omega_rad_s: w,
                     front,
                     rear,
+                    digit,
                 }
             })
             .collect();
@@ -322,14 +325,18 @@ fn lattice_calibration(
             (click(p.0), click(p.1))
         })
         .collect();
-    Calibration::fit(
+    let fit = Calibration::fit(
         &pixels,
         &floor,
         floor_m,
         model.size(),
         model.params.led_height_m,
         FitOptions::distortion(false),
-    )
+    )?;
+    Ok(Calibration {
+        marker_spacing_m: model.params.led_spacing_m,
+        ..fit
+    })
 }
 
 /// Stickers of the markers' colours at corners of free cells, a cell's margin from

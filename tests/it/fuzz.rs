@@ -423,6 +423,17 @@ fn link_seeds() -> Vec<(PathBuf, Vec<u8>)> {
             robot: 1,
             seq: 65535,
             battery_mv: 0,
+            car: None,
+        }),
+        Message::Heartbeat(Heartbeat {
+            robot: 7,
+            seq: 0,
+            battery_mv: 0,
+            car: Some(amrlab_engine::link::protocol::CarIdentity {
+                serial: u32::MAX,
+                version: 255,
+                markers_crc: 255,
+            }),
         }),
         Message::Error {
             code: ErrorCode::BAD_FRAME,

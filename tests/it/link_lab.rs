@@ -70,9 +70,10 @@ fn lockstep_heartbeats_come_at_the_same_world_times_every_run() {
     let (d2, n2) = count();
     assert_eq!(d1, d2);
     assert_eq!(n1, n2);
-    // One per car at world time 0, 0.2, 0.4, ... up to the end of the drive.
+    // One per car at world time 0, 0.2, 0.4, ... up to the end of the drive, and one
+    // per car answering the ping of `open` (the world stands still then).
     let periods = (d1.time_s / 0.2 + 1e-9).floor() as u64 + 1;
-    assert_eq!(n1, 3 * periods, "{} s of world time", d1.time_s);
+    assert_eq!(n1, 3 * periods + 3, "{} s of world time", d1.time_s);
 }
 
 #[test]

@@ -3,8 +3,8 @@
 //! decodes only as often as a 16-bit checksum allows.
 
 use amrlab_engine::link::protocol::{
-    DecodeError, ErrorCode, HEADING_MAX_URAD, Heartbeat, LineReader, MAX_FRAME, MAX_RADIO_BAND,
-    Message, Rgb, Telemetry, WireFrame, crc16, decode,
+    CarIdentity, DecodeError, ErrorCode, HEADING_MAX_URAD, Heartbeat, LineReader, MAX_FRAME,
+    MAX_RADIO_BAND, Message, Rgb, Telemetry, WireFrame, crc16, decode,
 };
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -48,13 +48,24 @@ fn message() -> impl Strategy<Value = Message> {
             rear: Rgb::new(c[3], c[4], c[5]),
         }),
         (0u8..=MAX_RADIO_BAND).prop_map(|band| Message::Band { band }),
-        (any::<u8>(), any::<u16>(), any::<u16>()).prop_map(|(robot, seq, battery_mv)| {
-            Message::Heartbeat(Heartbeat {
-                robot,
-                seq,
-                battery_mv,
-            })
-        }),
+        (
+            any::<u8>(),
+            any::<u16>(),
+            any::<u16>(),
+            proptest::option::of(any::<(u32, u8, u8)>())
+        )
+            .prop_map(|(robot, seq, battery_mv, id)| {
+                Message::Heartbeat(Heartbeat {
+                    robot,
+                    seq,
+                    battery_mv,
+                    car: id.map(|(serial, version, markers_crc)| CarIdentity {
+                        serial,
+                        version,
+                        markers_crc,
+                    }),
+                })
+            }),
         (
             1u8..=255,
             any::<u8>(),

@@ -7,7 +7,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use amrlab_engine::link::{Emulator, EmulatorOptions, EmulatorReport, Faults, MicrobitOptions};
+use amrlab_engine::link::{
+    EmulatedCars, Emulator, EmulatorOptions, EmulatorReport, Faults, MicrobitOptions,
+};
 use amrlab_engine::robot::{Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose};
 
 /// Wheel speed at command 255 (m/s) and wheel track (m): Tiny:bit-like numbers.
@@ -206,10 +208,23 @@ pub fn emulate_world(
     lockstep: bool,
     faults: Faults,
 ) -> Running {
+    emulate_cars(tag, world, log, lockstep, faults, EmulatedCars::default())
+}
+
+/// Like [`emulate_world`], with the cars' identities and faults.
+pub fn emulate_cars(
+    tag: &str,
+    world: Box<dyn Backend>,
+    log: CommandLog,
+    lockstep: bool,
+    faults: Faults,
+    cars: EmulatedCars,
+) -> Running {
     let link = link_path(tag);
     let mut opts = EmulatorOptions::new(&link);
     opts.lockstep = lockstep;
     opts.faults = faults;
+    opts.cars = cars;
     let emu = Emulator::start(opts, world).expect("start emulator");
     let stop = emu.stop_handle();
     let thread = std::thread::spawn(move || emu.run().expect("emulator run"));

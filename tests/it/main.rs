@@ -25,6 +25,7 @@ mod link_lab;
 mod link_latency;
 mod link_protocol;
 mod link_pty;
+mod link_ready;
 mod link_support;
 mod mask;
 mod plots;

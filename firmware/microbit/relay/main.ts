@@ -44,6 +44,10 @@ let pendingMotors: Buffer[] = []
 let pendingLeds: Buffer[] = []
 let nextRobot = 0
 let outSeq = 0
+let radioSeq = 0
+// The link token: chosen at power-up, in every packet; cars obey only the relay whose
+// token they took (robot/main.ts).
+const TOKEN = randint(1, 65535)
 
 // ---- checksums and numbers ----
 
@@ -150,11 +154,13 @@ function reply(seq: number, body: string): void {
 
 // ---- radio packets ----
 
+// Packets: magic, type, link token (2), robot (0xff: all), payload, crc8.
 function packet(type: number, robot: number, len: number): Buffer {
     const p = pins.createBuffer(len)
     p[0] = PKT_MAGIC
     p[1] = type
-    p[2] = robot
+    p.setNumber(NumberFormat.UInt16LE, 2, TOKEN)
+    p[4] = robot
     return p
 }
 
@@ -163,29 +169,31 @@ function seal(p: Buffer): Buffer {
     return p
 }
 
+// The radio sequence is stamped when the packet goes out (send), so a car can drop one
+// that is not newer than the last it applied.
 function motorPacket(robot: number, seq: number, left: number, right: number): Buffer {
-    const p = packet(PKT_MOTORS, robot, 10)
-    p.setNumber(NumberFormat.UInt16LE, 3, seq)
-    p.setNumber(NumberFormat.Int16LE, 5, left)
-    p.setNumber(NumberFormat.Int16LE, 7, right)
-    return seal(p)
+    const p = packet(PKT_MOTORS, robot, 14)
+    p.setNumber(NumberFormat.UInt16LE, 5, seq)
+    p.setNumber(NumberFormat.Int16LE, 7, left)
+    p.setNumber(NumberFormat.Int16LE, 9, right)
+    return p
 }
 
 function ledPacket(robot: number, rgb: number[]): Buffer {
-    const p = packet(PKT_LEDS, robot, 10)
-    for (let i = 0; i < 6; i++) p[3 + i] = rgb[i]
+    const p = packet(PKT_LEDS, robot, 12)
+    for (let i = 0; i < 6; i++) p[5 + i] = rgb[i]
     return seal(p)
 }
 
 function stopPacket(seq: number): Buffer {
-    const p = packet(PKT_STOP, 0xff, 6)
-    p.setNumber(NumberFormat.UInt16LE, 3, seq)
+    const p = packet(PKT_STOP, 0xff, 8)
+    p.setNumber(NumberFormat.UInt16LE, 5, seq)
     return seal(p)
 }
 
 function bandPacket(b: number): Buffer {
-    const p = packet(PKT_BAND, 0xff, 5)
-    p[3] = b
+    const p = packet(PKT_BAND, 0xff, 7)
+    p[5] = b
     return seal(p)
 }
 
@@ -355,8 +363,15 @@ function drainSerial(): void {
 
 // ---- radio out: at most one packet per call ----
 
+// A motor packet's radio sequence and checksum, as it goes out.
+function stamp(p: Buffer): Buffer {
+    radioSeq = (radioSeq + 1) % 65536
+    p.setNumber(NumberFormat.UInt16LE, 11, radioSeq)
+    return seal(p)
+}
+
 function send(p: Buffer): void {
-    radio.sendBuffer(p)
+    radio.sendBuffer(p[1] == PKT_MOTORS ? stamp(p) : p)
 }
 
 // Stop first, then a band change, then motor commands (robots in turn), then LED
@@ -411,14 +426,20 @@ function pumpRadio(now: number): boolean {
 
 // ---- radio in: heartbeats from the cars ----
 
+// Heartbeat: magic, type, token (2), id, applied seq (2), serial (4), firmware version,
+// crc8 of the marker colours, battery (2), crc8. Only our cars' (our token).
 function handlePacket(p: Buffer): void {
-    if (p.length != 8 || p[0] != PKT_MAGIC || p[1] != PKT_HEARTBEAT || crc8(p, 7) != p[7]) return
-    if (p[2] >= MAX_ROBOTS) return
-    const seq = p.getNumber(NumberFormat.UInt16LE, 3)
-    const battery = p.getNumber(NumberFormat.UInt16LE, 5)
+    if (p.length != 16 || p[0] != PKT_MAGIC || p[1] != PKT_HEARTBEAT || crc8(p, 15) != p[15]) return
+    if (p.getNumber(NumberFormat.UInt16LE, 2) != TOKEN || p[4] >= MAX_ROBOTS) return
+    const seq = p.getNumber(NumberFormat.UInt16LE, 5)
+    const serialHex = hex4(p.getNumber(NumberFormat.UInt16LE, 9)) + hex4(p.getNumber(NumberFormat.UInt16LE, 7))
+    const battery = p.getNumber(NumberFormat.UInt16LE, 13)
     outSeq = (outSeq + 1) % 65536
     // Droppable: a full queue means the host is not reading, and the next beat comes soon.
-    emit(frameOf(outSeq, "H," + p[2] + "," + seq + "," + battery), true)
+    emit(
+        frameOf(outSeq, "H," + p[4] + "," + seq + "," + battery + "," + serialHex + "," + p[11] + "," + p[12]),
+        true
+    )
 }
 
 // ---- start ----

@@ -5,15 +5,18 @@ const assert = require('node:assert/strict');
 const { frame } = require('./shim');
 const { lab, wheels, commands, frames, replies } = require('./lab');
 
-test('heartbeats reach the host: id, last command seq, about 5 per second per car', () => {
-  const { ether, relay } = lab(2);
+test('heartbeats reach the host: id, last command seq, serial number, version, about 5 per second per car', () => {
+  const { ether, relay, cars } = lab(2);
   relay.hostWrite(frame(41, 'M,0,30,30') + frame(42, 'M,1,0,0'));
   ether.run(2000);
   const beats = frames(relay).filter((r) => r.type === 'H');
   for (const k of [0, 1]) {
     const mine = beats.filter((b) => b.args[0] === k);
     assert.ok(mine.length >= 8 && mine.length <= 11, `car ${k}: ${mine.length} heartbeats in 2 s`);
-    assert.deepEqual(mine.at(-1).args, [k, 41 + k, 0], 'robot, last seq applied, battery not measured');
+    const [robot, applied, battery, serial, version, echo] = mine.at(-1).args;
+    assert.deepEqual([robot, applied, battery], [k, 41 + k, 0], 'robot, last seq applied, battery not measured');
+    assert.equal(String(serial).padStart(8, '0'), cars[k].serial.toString(16).toUpperCase().padStart(8, '0'), 'its serial number, hex');
+    assert.deepEqual([version, echo], [2, 0], 'firmware version; no marker colours yet');
   }
   const seqs = beats.map((b) => b.seq);
   assert.equal(new Set(seqs).size, seqs.length, 'the relay numbers them');
@@ -38,21 +41,23 @@ test('stop all is sent three times: a car still stops when two of them are lost'
 });
 
 test('with 30% radio loss, refreshed commands keep a car driving and every frame is answered', () => {
-  const { ether, relay, cars } = lab(1, 7);
-  ether.randomLoss(0.3);
-  let seq = 1;
+  // Ten labs, each its own loss pattern: the watchdog stops a car only after two
+  // refreshes in a row are lost (p = 0.09 a check), and the next one drives it again.
   let stopped = 0;
-  for (let i = 0; i < 30; i++) {
-    relay.hostWrite(frame(seq++, 'M,0,120,120'));
-    ether.run(100);
-    if (wheels(cars[0])[0] === 0) stopped++;
+  for (let seed = 1; seed <= 10; seed++) {
+    const { ether, relay, cars } = lab(1, seed);
+    ether.randomLoss(0.3);
+    let seq = 1;
+    for (let i = 0; i < 30; i++) {
+      relay.hostWrite(frame(seq++, 'M,0,120,120'));
+      ether.run(100);
+      if (wheels(cars[0])[0] === 0) stopped++;
+    }
+    assert.ok(cars[0].radioLost > 3, 'packets were lost');
+    assert.deepEqual(wheels(cars[0]), [120, 120]);
+    assert.equal(replies(relay).filter((r) => r.type === 'A').length, 30, 'the serial link is not the radio');
   }
-  assert.ok(cars[0].radioLost > 3, 'packets were lost');
-  // The watchdog stops the car only after two refreshes in a row are lost (p = 0.09),
-  // and the next one that arrives drives it again.
-  assert.ok(stopped <= 6, `stopped at ${stopped} of 30 checks`);
-  assert.deepEqual(wheels(cars[0]), [120, 120]);
-  assert.equal(replies(relay).filter((r) => r.type === 'A').length, 30, 'the serial link is not the radio');
+  assert.ok(stopped <= 45, `stopped at ${stopped} of 300 checks`);
 });
 
 test('the host moves the band: cars follow, and one that missed it falls back and is fetched', () => {

@@ -31,7 +31,10 @@ test('a motor frame is acked, sent by radio and drives the right car', () => {
   assert.equal(relay.hostRead()[0], '$17,A*85C6');
   const sent = commands(relay);
   assert.equal(sent.length, 1);
-  assert.deepEqual(sent[0].bytes.slice(0, 5), [0xa7, 1, 0, 17, 0], 'magic, type, robot, host seq');
+  const b = sent[0].bytes;
+  assert.deepEqual([b[0], b[1], b[4], b[5], b[6]], [0xa7, 1, 0, 17, 0], 'magic, type, robot, host seq');
+  assert.equal(b[2] + 256 * b[3], relay.context.TOKEN, 'the link token');
+  assert.equal(b.length, 14);
   assert.deepEqual(wheels(cars[0]), [120, -80]);
   assert.deepEqual(cars[0].motors, [120, 0, 0, 80], 'forward/back channels per wheel');
   assert.deepEqual(wheels(cars[1]), [0, 0], 'the other car stays still');

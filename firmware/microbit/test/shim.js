@@ -40,6 +40,7 @@ class MBuffer extends Uint8Array {
     if (fmt === 'Int16LE') dv.setInt16(offset, value, true);
     else if (fmt === 'UInt16LE') dv.setUint16(offset, value, true);
     else if (fmt === 'UInt8LE') dv.setUint8(offset, value);
+    else if (fmt === 'Int32LE') dv.setInt32(offset, value, true);
     else throw new Error('shim: NumberFormat ' + fmt);
   }
   getNumber(fmt, offset) {
@@ -47,6 +48,7 @@ class MBuffer extends Uint8Array {
     if (fmt === 'Int16LE') return dv.getInt16(offset, true);
     if (fmt === 'UInt16LE') return dv.getUint16(offset, true);
     if (fmt === 'UInt8LE') return dv.getUint8(offset);
+    if (fmt === 'Int32LE') return dv.getInt32(offset, true);
     throw new Error('shim: NumberFormat ' + fmt);
   }
   slice(offset = 0, length = this.length - offset) {
@@ -105,7 +107,7 @@ class Ether {
   }
   broadcast(from, bytes) {
     for (const d of this.devices) {
-      if (d === from || d.group !== from.group || d.band !== from.band || !d.radioOn) continue;
+      if (d === from || d.group !== from.group || d.band !== from.band || !d.radioOn || d.unplugged) continue;
       if (this.loss(from, d, bytes)) {
         d.radioLost++;
         continue;
@@ -118,8 +120,8 @@ class Ether {
     const end = this.now + ms;
     while (this.now < end) {
       this.now += 1;
-      for (const d of this.devices) d.isr();
-      for (const d of this.devices) d.schedule();
+      for (const d of this.devices) if (!d.unplugged) d.isr();
+      for (const d of this.devices) if (!d.unplugged) d.schedule();
     }
   }
 }
@@ -127,6 +129,9 @@ class Ether {
 class Device {
   constructor(ether, file, constants) {
     this.ether = ether;
+    // Its serial number: distinct per device, the high bit set on some (signed on
+    // the device).
+    this.serial = (0x9e3779b1 * (ether.devices.length + 1)) >>> 0;
     this.group = 0;
     this.band = RADIO_DEFAULT_BAND;
     this.radioOn = false;
@@ -159,12 +164,15 @@ class Device {
     this.leds = null; // WS2812 on P12: [[r, g, b], [r, g, b]]
     this.display = null;
     this.calls = [];
+    this.unplugged = false; // set by a test: the device stops running and hearing
     let code = compile(file);
     for (const [k, v] of Object.entries(constants)) {
       const re = new RegExp('const ' + k + ' = [^\\n;]+');
       if (!re.test(code)) throw new Error('shim: no constant ' + k + ' in ' + file);
       code = code.replace(re, 'const ' + k + ' = ' + JSON.stringify(v));
     }
+    // Top-level state as properties of the context, so tests can read it (device.context.X).
+    code = code.replace(/^(const|let) /gm, 'var ');
     this.context = vm.createContext(this.globals());
     vm.runInContext(code, this.context, { filename: file });
   }
@@ -174,7 +182,7 @@ class Device {
     const now = () => dev.ether.now;
     const loop = (fn, period) => dev.loops.push({ fn, period, next: now() + 1 });
     return {
-      NumberFormat: { Int16LE: 'Int16LE', UInt16LE: 'UInt16LE', UInt8LE: 'UInt8LE' },
+      NumberFormat: { Int16LE: 'Int16LE', UInt16LE: 'UInt16LE', UInt8LE: 'UInt8LE', Int32LE: 'Int32LE' },
       Delimiters: { NewLine: '\n' },
       BaudRate: { BaudRate115200: 115200 },
       DigitalPin: { P12 },
@@ -191,6 +199,9 @@ class Device {
         showNumber: (n) => {
           dev.display = String(n);
         },
+        clearScreen: () => {
+          dev.display = '';
+        },
       },
       loops: { everyInterval: (ms, fn) => loop(fn, Math.max(1, ms)) },
       input: {
@@ -199,7 +210,8 @@ class Device {
           dev.onButton[b] = fn;
         },
       },
-      control: { millis: now },
+      // A signed 32-bit number, as the device's is.
+      control: { millis: now, deviceSerialNumber: () => dev.serial | 0 },
       serial: {
         redirectToUSB: () => dev.calls.push(['redirectToUSB']),
         setBaudRate: (b) => dev.calls.push(['setBaudRate', b]),
@@ -348,7 +360,9 @@ function parse(line) {
   const m = /^\$([0-9A-Z,-]+)\*([0-9A-F]{4})$/.exec(line);
   if (!m || crc16(m[1]) !== parseInt(m[2], 16)) return null;
   const f = m[1].split(',');
-  return { seq: Number(f[0]), type: f[1], args: f.slice(2).map(Number) };
+  // Decimal fields as numbers; others (a hex serial number) as text.
+  const field = (a) => (/^-?[0-9]+$/.test(a) ? Number(a) : a);
+  return { seq: Number(f[0]), type: f[1], args: f.slice(2).map(field) };
 }
 
 module.exports = { Ether, MBuffer, frame, parse, crc16, RADIO_QUEUE, RADIO_MAX, P12 };

@@ -87,6 +87,15 @@ pub struct MicrobitSpec {
     /// The micro:bit radio band, 0..=83 (2400 + band MHz); the relay is told at start
     /// (default 76, outside Wi-Fi channels 1, 6 and 11: docs/protocol.md).
     pub radio_band: u8,
+    /// Car k's micro:bit serial number, 8 hex digits (`amrlab cars` lists them); the
+    /// ready check refuses a car of another serial under id k. Empty: any.
+    pub cars: Vec<String>,
+    /// The robot firmware version the ready check asks for (default: this amrlab's).
+    pub firmware_version: u8,
+    /// How long the ready check waits for every car, s (default 3).
+    pub ready_timeout_s: f64,
+    /// A car silent this long during a run stops every car, s (default 0.5).
+    pub silence_limit_s: f64,
 }
 
 impl Default for MicrobitSpec {
@@ -97,6 +106,10 @@ impl Default for MicrobitSpec {
             radio_group: None,
             lockstep: false,
             radio_band: crate::link::DEFAULT_RADIO_BAND,
+            cars: Vec::new(),
+            firmware_version: crate::link::emulator::ROBOT_FIRMWARE_VERSION,
+            ready_timeout_s: 3.0,
+            silence_limit_s: 0.5,
         }
     }
 }
@@ -108,6 +121,9 @@ impl MicrobitSpec {
             crate::ranges::KeyRange::whole("baud", 1, 4_000_000, "baud"),
             crate::ranges::KeyRange::whole("radio_group", 0, 255, ""),
             crate::ranges::KeyRange::whole("radio_band", 0, 83, "2400 + band MHz"),
+            crate::ranges::KeyRange::whole("firmware_version", 1, 255, ""),
+            crate::ranges::KeyRange::above("ready_timeout_s", 0.0, 600.0, "s"),
+            crate::ranges::KeyRange::above("silence_limit_s", 0.0, 60.0, "s"),
         ],
         tables: &[],
     };
@@ -135,7 +151,51 @@ impl MicrobitSpec {
         if self.baud == 0 {
             return Err("robot.baud must be a positive speed (the relay uses 115200)".into());
         }
+        self.serials()?;
         Ok(())
+    }
+}
+
+impl MicrobitSpec {
+    /// `cars` as numbers.
+    pub fn serials(&self) -> Result<Vec<u32>, String> {
+        self.cars
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let t = s.trim();
+                (t.len() == 8)
+                    .then(|| u32::from_str_radix(t, 16).ok())
+                    .flatten()
+                    .ok_or_else(|| {
+                        format!(
+                            "robot.cars[{k}] is `{s}`: a micro:bit serial number is 8 hex digits \
+                             (like \"9E370000\"; `amrlab cars --port P` lists them)"
+                        )
+                    })
+            })
+            .collect()
+    }
+
+    /// The ready check of a run with `robots` cars.
+    fn ready_check(&self, run: &RunSetup<'_>, robots: usize) -> crate::link::ReadyCheck {
+        let mut c = crate::link::ReadyCheck::new(robots, self.firmware_version);
+        c.serials = self.serials().unwrap_or_default();
+        c.timeout = std::time::Duration::from_secs_f64(self.ready_timeout_s);
+        c.silence_limit = std::time::Duration::from_secs_f64(self.silence_limit_s);
+        if run.tracking.is_camera() {
+            let rgb = |c: [u8; 3]| Rgb::new(c[0], c[1], c[2]);
+            c.markers = run
+                .tracking
+                .markers
+                .iter()
+                .map(|m| (rgb(m.front.rgb), rgb(m.rear.rgb)))
+                .collect();
+            // In lockstep the camera films only as the world moves: the run's first
+            // frames show whether the tracker finds the cars.
+            c.camera = !self.lockstep;
+        }
+        c
     }
 }
 
@@ -181,6 +241,9 @@ impl RobotBackend for MicrobitSpec {
                 }
             }
         }
+        // Before anything moves: every car heard, of the right firmware and serial, its
+        // markers confirmed, in view of the camera.
+        b.ready(&self.ready_check(run, run.start.len()))?;
         match b.place(run.start) {
             Ok(()) => {}
             Err(e @ BackendError::LinkLost(_)) => return Err(e),

@@ -27,12 +27,12 @@ pub const DEFAULT_RADIO_BAND: u8 = 76;
 
 pub use camera::CameraPoses;
 pub use emulator::{
-    CameraOptions, CameraRealism, Emulator, EmulatorError, EmulatorOptions, EmulatorReport, Faults,
-    run_emulator,
+    CameraOptions, CameraRealism, EmulatedCars, Emulator, EmulatorError, EmulatorOptions,
+    EmulatorReport, Faults, run_emulator,
 };
 pub use microbit::{
     CarStatus, LinkStats, MicrobitBackend, MicrobitOptions, PortChoice, PortInfo, PoseSource,
-    TelemetryFault, TelemetryFeed, TelemetryLimits, emergency_stop, halt, halted,
+    ReadyCheck, TelemetryFault, TelemetryFeed, TelemetryLimits, emergency_stop, halt, halted,
     install_signal_stop, keep_running_on_signals, list_ports,
 };
 pub use protocol::Rgb;

@@ -10,7 +10,7 @@
 use std::time::{Duration, Instant};
 
 use super::{Emulator, EmulatorError, WATCHDOG, WatchdogStop};
-use crate::link::protocol::{Heartbeat, Message, Telemetry, WireFrame};
+use crate::link::protocol::{CarIdentity, Heartbeat, Message, Telemetry, WireFrame, markers_crc};
 
 /// A car sends a heartbeat this often (robot/main.ts: 190 ms plus 0-20 ms of jitter).
 pub const HEARTBEAT: Duration = Duration::from_millis(200);
@@ -25,6 +25,7 @@ impl Emulator {
         right: i16,
         now: Instant,
     ) -> Result<(), EmulatorError> {
+        let (left, right) = if self.dead(k) { (0, 0) } else { (left, right) };
         self.last_cmd[k] = Some(now);
         self.last_cmd_lock[k] = self.lock_time_s;
         self.applied_seq[k] = seq;
@@ -146,16 +147,60 @@ impl Emulator {
         }
     }
 
-    fn send_heartbeats(&mut self) {
+    /// Whether car `k` has died ([`super::EmulatedCars::dies_after`]).
+    pub(super) fn dead(&self, k: usize) -> bool {
+        match self.opts.cars.dies_after {
+            Some((car, after)) if usize::from(car) == k => {
+                if self.opts.lockstep {
+                    self.lock_time_s >= after.as_secs_f64()
+                } else {
+                    self.started.elapsed() >= after
+                }
+            }
+            _ => false,
+        }
+    }
+
+    /// Whether a marker frame for car `k` is lost on the radio
+    /// ([`super::EmulatedCars::lost_marker_frames`]); counts it.
+    pub(super) fn marker_frame_lost(&mut self, k: usize) -> bool {
+        match self.opts.cars.lost_marker_frames {
+            Some((car, n)) if usize::from(car) == k && self.markers_lost < n => {
+                self.markers_lost += 1;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    pub(super) fn send_heartbeats(&mut self) {
         for k in 0..self.robots {
-            self.out_seq = self.out_seq.wrapping_add(1);
-            let beat = Heartbeat {
-                robot: k as u8,
-                seq: self.applied_seq[k],
-                battery_mv: 0,
-            };
-            self.report.heartbeats += 1;
-            self.send(WireFrame::new(self.out_seq, Message::Heartbeat(beat)));
+            if self.dead(k) {
+                continue;
+            }
+            let [front, rear] = self.report.markers[k];
+            let car = Some(CarIdentity {
+                serial: self.opts.cars.serial(k),
+                version: self.opts.cars.firmware_version,
+                markers_crc: markers_crc(front, rear),
+            });
+            let mut ids = vec![k as u8];
+            if let Some((c, id)) = self.opts.cars.duplicate_id
+                && usize::from(c) == k
+            {
+                ids.push(id);
+            }
+            for robot in ids {
+                self.out_seq = self.out_seq.wrapping_add(1);
+                let beat = Heartbeat {
+                    robot,
+                    seq: self.applied_seq[k],
+                    battery_mv: 0,
+                    car,
+                };
+                self.report.heartbeats += 1;
+                self.send(WireFrame::new(self.out_seq, Message::Heartbeat(beat)));
+            }
         }
     }
 }

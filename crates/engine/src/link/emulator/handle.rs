@@ -77,14 +77,18 @@ impl Emulator {
                 let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
                 };
-                self.report.markers[k] = [Rgb::new(r, g, b); 2];
+                if !self.marker_frame_lost(k) {
+                    self.report.markers[k] = [Rgb::new(r, g, b); 2];
+                }
                 self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Markers { robot, front, rear } => {
                 let Some(k) = self.known_robot(seq, robot) else {
                     return Ok(());
                 };
-                self.report.markers[k] = [front, rear];
+                if !self.marker_frame_lost(k) {
+                    self.report.markers[k] = [front, rear];
+                }
                 self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Band { band } => {
@@ -92,6 +96,11 @@ impl Emulator {
                 self.send(WireFrame::new(seq, Message::Ack));
             }
             Message::Ping => {
+                if self.opts.lockstep {
+                    // The world stands still between ticks: a host waiting on it (its
+                    // ready check pings) hears the cars as it would real ones.
+                    self.send_heartbeats();
+                }
                 let uptime_ms = self.started.elapsed().as_millis().min(u32::MAX as u128) as u32;
                 self.send(WireFrame::new(
                     seq,

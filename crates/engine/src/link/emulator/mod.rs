@@ -44,7 +44,7 @@ use crate::robot::{Backend, BackendError, MotorCommand};
 
 pub use camera::{CameraOptions, CameraRealism, REALTIME_FPS};
 pub use cars::HEARTBEAT;
-pub use options::{EmulatorOptions, Faults};
+pub use options::{EmulatedCars, EmulatorOptions, Faults, ROBOT_FIRMWARE_VERSION};
 pub use report::{EmulatorReport, WatchdogStop};
 
 /// A robot stops once no valid motor frame for it came for this long. 250 ms so that,
@@ -84,6 +84,8 @@ pub struct Emulator {
     last_cmd_lock: Vec<f64>,
     /// Per robot: host seq of the last motion frame applied (for heartbeats).
     applied_seq: Vec<u16>,
+    /// Marker frames lost on purpose so far ([`EmulatedCars::lost_marker_frames`]).
+    markers_lost: u32,
     next_beat: Instant,
     next_beat_lock_s: f64,
     last_tick_seq: Option<u16>,
@@ -154,6 +156,7 @@ impl Emulator {
             lock_time_s: 0.0,
             last_cmd_lock: vec![0.0; robots],
             applied_seq: vec![0; robots],
+            markers_lost: 0,
             next_beat: Instant::now(),
             next_beat_lock_s: 0.0,
             last_tick_seq: None,

@@ -39,6 +39,49 @@ impl Default for Faults {
     }
 }
 
+/// The firmware version the emulated cars report (robot/main.ts's `FIRMWARE_VERSION`).
+pub const ROBOT_FIRMWARE_VERSION: u8 = 2;
+
+/// What the emulated cars say of themselves, and what goes wrong with them on purpose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmulatedCars {
+    /// Car k's micro:bit serial number (default [`EmulatedCars::serial`]).
+    pub serials: Vec<u32>,
+    /// The firmware version their heartbeats report (default [`ROBOT_FIRMWARE_VERSION`]).
+    pub firmware_version: u8,
+    /// (car, id): that car's heartbeats claim this id too, as a second car given the
+    /// same id with its buttons would.
+    pub duplicate_id: Option<(u8, u8)>,
+    /// (car, n): the first n marker frames (`L`, `C`) for that car are lost on the radio
+    /// (acked by the relay, never shown by the car).
+    pub lost_marker_frames: Option<(u8, u32)>,
+    /// (car, after): that car dies this long after the emulator started (world time in
+    /// lockstep): no heartbeat, no motion.
+    pub dies_after: Option<(u8, Duration)>,
+}
+
+impl Default for EmulatedCars {
+    fn default() -> Self {
+        EmulatedCars {
+            serials: Vec::new(),
+            firmware_version: ROBOT_FIRMWARE_VERSION,
+            duplicate_id: None,
+            lost_marker_frames: None,
+            dies_after: None,
+        }
+    }
+}
+
+impl EmulatedCars {
+    /// Car k's serial number.
+    pub fn serial(&self, k: usize) -> u32 {
+        self.serials
+            .get(k)
+            .copied()
+            .unwrap_or(0x9E37_0000_u32.wrapping_add(0x1111 * k as u32))
+    }
+}
+
 /// Options of `amrlab emulate`.
 #[derive(Debug, Clone)]
 pub struct EmulatorOptions {
@@ -58,6 +101,7 @@ pub struct EmulatorOptions {
     pub stop: Arc<AtomicBool>,
     /// `--camera-dir`: render camera frames there and send no pose telemetry.
     pub camera: Option<super::CameraOptions>,
+    pub cars: EmulatedCars,
 }
 
 impl EmulatorOptions {
@@ -71,6 +115,7 @@ impl EmulatorOptions {
             radio_group: crate::link::DEFAULT_RADIO_GROUP,
             stop: Arc::new(AtomicBool::new(false)),
             camera: None,
+            cars: EmulatedCars::default(),
         }
     }
 

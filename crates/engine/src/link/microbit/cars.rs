@@ -2,7 +2,7 @@
 
 use std::time::{Duration, Instant};
 
-use crate::link::protocol::Heartbeat;
+use crate::link::protocol::{CarIdentity, Heartbeat};
 
 /// One car as the host last heard it, for the console.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,7 +20,16 @@ pub struct CarStatus {
     /// or without its id).
     pub age: Option<Duration>,
     pub heartbeats: u64,
+    /// Serial number, firmware version and marker colours' CRC of its last heartbeat
+    /// (firmware 2 on).
+    pub identity: Option<CarIdentity>,
+    /// Other serial numbers that claimed this id in the last [`DUPLICATE_WINDOW`]: a
+    /// second car given the same id.
+    pub also_claimed_by: Vec<u32>,
 }
+
+/// Two serial numbers heard for one id within this long are a duplicated id.
+pub const DUPLICATE_WINDOW: Duration = Duration::from_secs(2);
 
 impl CarStatus {
     /// What the status bar shows of it.
@@ -41,11 +50,15 @@ impl CarStatus {
     }
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Heard {
     beat: Heartbeat,
     at: Instant,
+    /// Lockstep world time of the backend when it came, s.
+    at_world_s: f64,
     count: u64,
+    /// Every serial heard for this id, with when it was last heard.
+    serials: Vec<(u32, Instant)>,
 }
 
 /// Heartbeats and the seq of the latest motor frame, per robot id.
@@ -63,14 +76,29 @@ fn slot<T: Default + Clone>(v: &mut Vec<T>, k: usize) -> &mut T {
 }
 
 impl CarBoard {
-    pub(super) fn heartbeat(&mut self, beat: Heartbeat, now: Instant) {
+    pub(super) fn heartbeat(&mut self, beat: Heartbeat, now: Instant, world_s: f64) {
         let s = slot(&mut self.heard, beat.robot as usize);
-        let count = s.map_or(0, |h| h.count) + 1;
+        let count = s.as_ref().map_or(0, |h| h.count) + 1;
+        let mut serials = s.take().map(|h| h.serials).unwrap_or_default();
+        if let Some(id) = beat.car {
+            serials.retain(|(x, at)| *x != id.serial && now.duration_since(*at) < DUPLICATE_WINDOW);
+            serials.push((id.serial, now));
+        }
         *s = Some(Heard {
             beat,
             at: now,
+            at_world_s: world_s,
             count,
+            serials,
         });
+    }
+
+    /// Robot `k`'s last heartbeat: when (real, world time s), if ever.
+    pub(super) fn last_heard(&self, k: usize) -> Option<(Instant, f64)> {
+        self.heard
+            .get(k)
+            .and_then(Option::as_ref)
+            .map(|h| (h.at, h.at_world_s))
     }
 
     pub(super) fn commanded(&mut self, robot: u8, seq: u16) {
@@ -82,19 +110,32 @@ impl CarBoard {
         let n = self.heard.len().max(self.commanded.len());
         (0..n)
             .filter_map(|k| {
-                let heard = self.heard.get(k).copied().flatten();
+                let heard = self.heard.get(k).cloned().flatten();
                 let commanded_seq = self.commanded.get(k).copied().flatten();
                 if heard.is_none() && commanded_seq.is_none() {
                     return None;
                 }
+                let h = heard.as_ref();
+                let identity = h.and_then(|h| h.beat.car);
                 Some(CarStatus {
                     robot: k as u8,
-                    applied_seq: heard.map(|h| h.beat.seq),
+                    applied_seq: h.map(|h| h.beat.seq),
                     commanded_seq,
-                    battery_mv: heard
+                    battery_mv: h
                         .and_then(|h| (h.beat.battery_mv > 0).then_some(h.beat.battery_mv)),
-                    age: heard.map(|h| now.saturating_duration_since(h.at)),
-                    heartbeats: heard.map_or(0, |h| h.count),
+                    age: h.map(|h| now.saturating_duration_since(h.at)),
+                    heartbeats: h.map_or(0, |h| h.count),
+                    identity,
+                    also_claimed_by: h.map_or(Vec::new(), |h| {
+                        h.serials
+                            .iter()
+                            .filter(|(x, at)| {
+                                Some(*x) != identity.map(|i| i.serial)
+                                    && now.saturating_duration_since(*at) < DUPLICATE_WINDOW
+                            })
+                            .map(|(x, _)| *x)
+                            .collect()
+                    }),
                 })
             })
             .collect()
@@ -115,16 +156,20 @@ mod tests {
                 robot: 0,
                 seq: 7,
                 battery_mv: 0,
+                car: None,
             },
             t0,
+            0.0,
         );
         b.heartbeat(
             Heartbeat {
                 robot: 0,
                 seq: 9,
                 battery_mv: 3700,
+                car: None,
             },
             t0 + Duration::from_millis(200),
+            0.2,
         );
         let s = b.status(t0 + Duration::from_millis(250));
         assert_eq!(s.len(), 2);

@@ -22,6 +22,7 @@ mod cars;
 mod check;
 mod estop;
 mod ports;
+mod ready;
 mod telemetry;
 mod transport;
 
@@ -43,6 +44,7 @@ pub use estop::{
 pub use ports::{
     DEFAULT_BAUD, MICROBIT_PID, MICROBIT_VID, PortChoice, PortInfo, find_microbit, list_ports,
 };
+pub use ready::ReadyCheck;
 use telemetry::TelemetryTable;
 pub use telemetry::{PoseSource, TelemetryFeed};
 
@@ -169,6 +171,10 @@ pub struct MicrobitBackend {
     stats: LinkStats,
     lost: Option<String>,
     slot: Option<estop::StopSlot>,
+    /// After the ready check: the cars 0..n watched for silence, and the limit.
+    watch: Option<(usize, Duration)>,
+    /// Lockstep: world time advanced so far, s.
+    world_s: f64,
 }
 
 impl MicrobitBackend {
@@ -195,6 +201,8 @@ impl MicrobitBackend {
             stats: LinkStats::default(),
             lost: None,
             slot: None,
+            watch: None,
+            world_s: 0.0,
             opts,
         };
         b.connect()?;
@@ -318,6 +326,7 @@ fn motors(c: MotorCommand) -> Message {
 
 impl Backend for MicrobitBackend {
     fn observe(&mut self) -> Result<Observation, BackendError> {
+        self.check_silence()?;
         if self.opts.lockstep {
             if let Ok(o) = self.poses.poses() {
                 return Ok(o);
@@ -372,10 +381,11 @@ impl Backend for MicrobitBackend {
                 .unwrap_or_else(|p| p.into_inner())
                 .requested(dt_us as f64 * 1e-6);
             self.request(Message::Tick { dt_us })?;
+            self.world_s += dt_us as f64 * 1e-6;
             for h in &mut self.held {
                 h.lock_since_s += dt_us as f64 * 1e-6;
             }
-            return Ok(());
+            return self.check_silence();
         }
         // Ticks keep to their period: the time the tick's own frames waited for their
         // acks (about one round trip each on a slow link) is part of it, not added to it.
@@ -388,6 +398,7 @@ impl Backend for MicrobitBackend {
         };
         self.paced_until = Some(end);
         loop {
+            self.check_silence()?;
             self.refresh_due()?;
             if self.last_ping.elapsed() >= self.opts.heartbeat {
                 self.ping()?;
@@ -410,17 +421,7 @@ impl Backend for MicrobitBackend {
     }
 
     fn stop_all(&mut self) {
-        let stopped: Vec<MotorCommand> = self
-            .held
-            .iter()
-            .map(|h| MotorCommand {
-                left: 0,
-                right: 0,
-                ..h.cmd
-            })
-            .collect();
-        self.poses.commanded(&stopped);
-        self.held.clear();
+        self.forget_held();
         if self.port.is_some() && self.lost.is_none() {
             let _ = self.exchange(Message::StopAll);
         } else {

@@ -10,7 +10,7 @@ use serialport::SerialPort;
 use super::estop::{guarded_write, register_port};
 use super::ports::find_microbit;
 use super::telemetry::Stored;
-use super::{MicrobitBackend, PortChoice, motors};
+use super::{MicrobitBackend, PortChoice};
 use crate::link::protocol::{self, ErrorCode, Message, WireFrame};
 use crate::robot::BackendError;
 
@@ -83,10 +83,11 @@ impl MicrobitBackend {
                 Ok(()) => match self.exchange(Message::Ping) {
                     Ok(()) => {
                         self.lost = None;
-                        // The robots stopped meanwhile: give them their commands again.
-                        for h in self.held.clone() {
-                            let _ = self.exchange(motors(h.cmd));
-                        }
+                        // The robots stopped meanwhile, and the held commands are as
+                        // old as the outage: stop, and let the next tick command anew
+                        // from a fresh observation.
+                        let _ = self.exchange(Message::StopAll);
+                        self.forget_held();
                         return Ok(());
                     }
                     Err(Ok(LinkFail(r))) => last = r,
@@ -247,6 +248,7 @@ impl MicrobitBackend {
         let cars = &mut self.cars;
         let limits = &self.opts.telemetry_limits;
         let now = Instant::now();
+        let world_s = self.world_s;
         let mut table = self.table.lock().unwrap_or_else(|p| p.into_inner());
         self.reader.feed(&buf[..n], |r| {
             match &r {
@@ -273,7 +275,7 @@ impl MicrobitBackend {
                     ..
                 }) => {
                     stats.heartbeats += 1;
-                    cars.heartbeat(*h, now);
+                    cars.heartbeat(*h, now, world_s);
                 }
                 Err(_) => stats.bad_rx += 1,
                 _ => {}

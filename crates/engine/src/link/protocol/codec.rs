@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use super::message::{ErrorCode, Heartbeat, Message, Rgb, Telemetry};
+use super::message::{CarIdentity, ErrorCode, Heartbeat, Message, Rgb, Telemetry};
 use super::{HEADING_MAX_URAD, MAX_FRAME, MAX_LINE, MAX_RADIO_BAND, MOTOR_MAX, crc16};
 
 /// A message with its sequence number. Replies echo the seq of the frame they answer;
@@ -101,7 +101,14 @@ impl WireFrame {
                 ",{},{},{},{},{},{}",
                 t.robot, t.robots, t.x_um, t.y_um, t.heading_urad, t.time_us
             ),
-            Message::Heartbeat(h) => write!(c, ",{},{},{}", h.robot, h.seq, h.battery_mv),
+            Message::Heartbeat(h) => match h.car {
+                None => write!(c, ",{},{},{}", h.robot, h.seq, h.battery_mv),
+                Some(id) => write!(
+                    c,
+                    ",{},{},{},{:08X},{},{}",
+                    h.robot, h.seq, h.battery_mv, id.serial, id.version, id.markers_crc
+                ),
+            },
             Message::Error { code } => write!(c, ",{}", code.0),
             Message::StopAll | Message::Ping | Message::Ack => Ok(()),
         };
@@ -319,11 +326,36 @@ pub fn decode(line: &[u8]) -> Result<WireFrame, DecodeError> {
             Message::Telemetry(t)
         }
         b'H' => {
-            want(3)?;
+            // Firmware 1: robot, seq, battery; 2 on: serial (hex), version, markers' CRC.
+            let car = match count {
+                3 => None,
+                6 => {
+                    let hex = args[3];
+                    let digit = |b: u8| match b {
+                        b'0'..=b'9' => Some(b - b'0'),
+                        b'A'..=b'F' => Some(b - b'A' + 10),
+                        _ => None,
+                    };
+                    let serial = (hex.len() == 8)
+                        .then(|| {
+                            hex.iter()
+                                .try_fold(0u32, |v, &b| Some(v << 4 | u32::from(digit(b)?)))
+                        })
+                        .flatten()
+                        .ok_or(bad)?;
+                    Some(CarIdentity {
+                        serial,
+                        version: u(4, 255)? as u8,
+                        markers_crc: u(5, 255)? as u8,
+                    })
+                }
+                _ => return Err(bad),
+            };
             Message::Heartbeat(Heartbeat {
                 robot: u(0, 255)? as u8,
                 seq: u(1, u16::MAX as u64)? as u16,
                 battery_mv: u(2, u16::MAX as u64)? as u16,
+                car,
             })
         }
         b'E' => {
@@ -394,9 +426,28 @@ mod tests {
                 robot: 0,
                 seq: 17,
                 battery_mv: 0,
+                car: None,
             }),
         );
         assert_eq!(beat.encode().as_bytes(), b"$12,H,0,17,0*85C8\n");
+        let id = CarIdentity {
+            serial: 0x9E37_79B1,
+            version: 2,
+            markers_crc: 0x5A,
+        };
+        let beat2 = WireFrame::new(
+            13,
+            Message::Heartbeat(Heartbeat {
+                robot: 1,
+                seq: 17,
+                battery_mv: 0,
+                car: Some(id),
+            }),
+        );
+        let line = String::from_utf8(beat2.encode().as_bytes().to_vec()).unwrap();
+        assert!(line.starts_with("$13,H,1,17,0,9E3779B1,2,90*"), "{line}");
+        let back = decode(line.trim_end().as_bytes()).unwrap();
+        assert_eq!(back, beat2);
         let led = WireFrame::new(
             5,
             Message::Led {

@@ -123,6 +123,36 @@ pub struct Heartbeat {
     pub seq: u16,
     /// Battery voltage; 0 when the car cannot measure it (the Tiny:bit cannot).
     pub battery_mv: u16,
+    /// Who the car is, from firmware 2 on (`None` from older firmware).
+    pub car: Option<CarIdentity>,
+}
+
+/// What a heartbeat of firmware 2 or later says of its car beyond its id.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CarIdentity {
+    /// The micro:bit's serial number (8 hex digits on the wire).
+    pub serial: u32,
+    /// The robot firmware's version.
+    pub version: u8,
+    /// CRC-8 (polynomial 0x07) of the six marker colour bytes the car shows, front r, g,
+    /// b then rear: the host confirms its `C` frame by it ([`markers_crc`]).
+    pub markers_crc: u8,
+}
+
+/// The CRC-8 a car echoes for marker colours `front`, `rear` (robot/main.ts's `crc8`).
+pub fn markers_crc(front: Rgb, rear: Rgb) -> u8 {
+    let mut crc = 0u8;
+    for b in [front.r, front.g, front.b, rear.r, rear.g, rear.b] {
+        crc ^= b;
+        for _ in 0..8 {
+            crc = if crc & 0x80 != 0 {
+                (crc << 1) ^ 0x07
+            } else {
+                crc << 1
+            };
+        }
+    }
+    crc
 }
 
 /// What a frame says. Host to relay: `M S L C F P T W`; relay to host: `A R D H E`.

@@ -21,7 +21,9 @@ mod message;
 
 pub use codec::{DecodeError, Encoded, WireFrame, decode};
 pub use lines::LineReader;
-pub use message::{ErrorCode, Heartbeat, Message, Rgb, Telemetry, pose_of, quantise_pose};
+pub use message::{
+    CarIdentity, ErrorCode, Heartbeat, Message, Rgb, Telemetry, markers_crc, pose_of, quantise_pose,
+};
 
 /// Longest frame on the wire, counting the leading `$` and the final `\n`.
 pub const MAX_FRAME: usize = 96;

@@ -8,7 +8,7 @@ use amrlab_engine::ranges::excerpt;
 use clap::{CommandFactory, Parser, Subcommand};
 use cli::calibrate::{CalibrateArgs, cmd_calibrate};
 use cli::firmware::cmd_firmware;
-use cli::link::{EmulateArgs, cmd_emulate, cmd_ports};
+use cli::link::{CarsArgs, EmulateArgs, cmd_cars, cmd_emulate, cmd_ports};
 use cli::map::cmd_map_show;
 use cli::map_image::{FromImageArgs, cmd_map_from_image};
 use cli::merge::{MergeArgs, cmd_merge};
@@ -48,6 +48,9 @@ enum Command {
     Scen(ScenArgs),
     /// List serial ports and mark the micro:bits (USB 0D28:0204).
     Ports,
+    /// List the cars a relay hears: id, micro:bit serial number (for `[robot] cars`),
+    /// firmware version, and ids claimed twice.
+    Cars(CarsArgs),
     /// Write the micro:bit firmware (relay.hex, robot.hex) to DIR, to drag onto the boards.
     Firmware {
         /// The folder to write relay.hex and robot.hex into (created if missing).
@@ -180,6 +183,7 @@ fn main() -> ExitCode {
         Some(Command::Merge(args)) => cmd_merge(&args),
         Some(Command::Scen(args)) => cmd_scen(&args),
         Some(Command::Ports) => cmd_ports(),
+        Some(Command::Cars(args)) => cmd_cars(&args),
         Some(Command::Firmware { out }) => cmd_firmware(&out),
         Some(Command::Emulate(args)) => cmd_emulate(&args),
         Some(Command::Check { experiment }) => cmd_check(&experiment),

@@ -49,6 +49,28 @@ pub struct EmulateArgs {
     /// (`[tracking] source = "camera"`, `frames = "dir:DIR"`).
     #[arg(long, value_name = "DIR")]
     pub camera_dir: Option<PathBuf>,
+    /// The camera without a lab's troubles: straight down, no lens distortion, LEDs on
+    /// the floor, no look-alikes, no delay, and its exact calibration written. By default
+    /// it films as a phone on a ceiling mount does (tilt, barrel distortion, LEDs 4 cm
+    /// up, stickers of the markers' colours, 150 ms delay) and writes the calibration
+    /// fitted to the map's 3x3 lattice.
+    #[arg(long, requires = "camera_dir")]
+    pub camera_exact: bool,
+    /// The camera's delay, ms (what a frame shows is this much older than when it is
+    /// written; default 150).
+    #[arg(long, requires = "camera_dir", value_parser = parse_delay_ms)]
+    pub camera_delay_ms: Option<Duration>,
+}
+
+/// The options of `amrlab cars`.
+#[derive(clap::Args)]
+pub struct CarsArgs {
+    /// Serial port of the relay; default: the micro:bit found by its USB id.
+    #[arg(long)]
+    pub port: Option<PathBuf>,
+    /// Listen this long, seconds.
+    #[arg(long, default_value = "1.5", value_parser = parse_seconds)]
+    pub listen_s: Duration,
 }
 
 /// Longest `--disconnect-after-s`: a day (any longer and the fault never comes).
@@ -112,6 +134,58 @@ pub fn cmd_ports() -> Result<(), Failure> {
     Ok(())
 }
 
+/// `amrlab cars`: the cars the relay hears, with their serial numbers and firmware.
+pub fn cmd_cars(args: &CarsArgs) -> Result<(), Failure> {
+    use amrlab_engine::link::{MicrobitBackend, MicrobitOptions, PortChoice};
+    use amrlab_engine::robot::Backend;
+    let port = match &args.port {
+        Some(p) => PortChoice::Path(p.clone()),
+        None => PortChoice::Auto,
+    };
+    let mut b = MicrobitBackend::open(MicrobitOptions::new(port)).map_err(failed)?;
+    b.advance(args.listen_s.as_secs_f64()).map_err(failed)?;
+    let cars = b.cars();
+    let heard: Vec<_> = cars.iter().filter(|c| c.age.is_some()).collect();
+    println!(
+        "relay on {}: {} car(s) heard in {:.1} s",
+        b.port_path().display(),
+        heard.len(),
+        args.listen_s.as_secs_f64()
+    );
+    if heard.is_empty() {
+        println!(
+            "(none: are the cars on, each with its id chosen with its buttons, on the relay's \
+             radio group and band?)"
+        );
+        return Ok(());
+    }
+    println!("id  serial    firmware  heartbeats  last heard  note");
+    for c in heard {
+        let (serial, version) = match c.identity {
+            Some(i) => (format!("{:08X}", i.serial), i.version.to_string()),
+            None => ("-".into(), "1 (old)".into()),
+        };
+        let note = match c.also_claimed_by.as_slice() {
+            [] => String::new(),
+            others => format!(
+                "id also claimed by {}: give each car its own id",
+                others
+                    .iter()
+                    .map(|s| format!("{s:08X}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        println!(
+            "{:<3} {serial:<9} {version:<9} {:<11} {:<11} {note}",
+            c.robot,
+            c.heartbeats,
+            format!("{:.2} s ago", c.age.unwrap_or_default().as_secs_f64())
+        );
+    }
+    Ok(())
+}
+
 pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
     let opts = args.options();
     opts.validate().map_err(bad_input)?;
@@ -131,12 +205,19 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
                 args.experiment.display()
             )));
         };
-        opts.camera = Some(amrlab_engine::link::CameraOptions::new(
+        let mut camera = amrlab_engine::link::CameraOptions::new(
             dir.clone(),
             exp.world.grid.clone(),
             exp.cell_size_m,
             markers.iter().map(|m| [m.front.rgb, m.rear.rgb]).collect(),
-        ));
+        );
+        if args.camera_exact {
+            camera.realism = amrlab_engine::link::CameraRealism::exact();
+        }
+        if let Some(d) = args.camera_delay_ms {
+            camera.realism.delay_s = d.as_secs_f64();
+        }
+        opts.camera = Some(camera);
     }
     let stop = opts.stop.clone();
     install_stop_flag(stop);

@@ -68,3 +68,39 @@ fn ctrl_c_prints_a_short_summary() {
     assert!(stderr.lines().count() <= 4, "{stderr}");
     assert!(!link.exists(), "the link is removed");
 }
+
+/// `amrlab cars` lists the emulated cars with their serial numbers and firmware.
+#[test]
+fn cars_lists_what_the_relay_hears() {
+    let dir = tempfile::tempdir().unwrap();
+    let link = dir.path().join("link");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
+        .args(["emulate", "experiments/paper-dynamic.toml", "--link"])
+        .arg(&link)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("starts");
+    let t0 = std::time::Instant::now();
+    while !link.exists() && t0.elapsed() < std::time::Duration::from_secs(20) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let (code, out, err) = amrlab(&[
+        "cars",
+        "--port",
+        link.to_str().unwrap(),
+        "--listen-s",
+        "0.6",
+    ]);
+    // SAFETY: signalling our own child by its pid.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+    }
+    let _ = child.wait();
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("car(s) heard"), "{out}");
+    assert!(out.contains("\n0   9E370000  2"), "{out}");
+    assert!(out.contains("\n1   9E371111  2"), "{out}");
+    let (code, _, err) = amrlab(&["cars", "--port", "/nonexistent/tty"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("/nonexistent/tty"), "{err}");
+}

@@ -25,7 +25,9 @@ pub mod live;
 mod newest;
 mod spec;
 
-pub use spec::{DEFAULT_MARKERS, FramesSpec, PoseSourceKind, TrackingSpec, default_markers};
+pub use spec::{
+    DEFAULT_MARKERS, FramesSpec, PoseSourceKind, REPEATS_FROZEN, TrackingSpec, default_markers,
+};
 
 use std::collections::VecDeque;
 use std::path::Path;
@@ -76,6 +78,13 @@ pub struct CameraPoses {
     /// The last tracked poses (at capture), and when a pipe frame arrived.
     last: Option<(Observation, Option<Instant>)>,
     truth: Option<TruthReader>,
+    /// Real time: a stall is no new frame for this long.
+    stall: Duration,
+    /// When the last new frame came (real time), and polls without one (lockstep).
+    last_new: Instant,
+    polls_without: u32,
+    /// The last frame's content hash and how many frames in a row had it.
+    last_hash: Option<(u64, u32)>,
     frames: u64,
     lost_frames: u64,
     error_sum_m: f64,
@@ -138,6 +147,10 @@ impl CameraPoses {
             lost_in_row: 0,
             last: None,
             truth,
+            stall: Duration::from_secs_f64(spec.stall_ms.max(1.0) * 1e-3),
+            last_new: Instant::now(),
+            polls_without: 0,
+            last_hash: None,
             frames: 0,
             lost_frames: 0,
             error_sum_m: 0.0,
@@ -153,6 +166,9 @@ impl CameraPoses {
     fn forget(&mut self) -> Result<(), BackendError> {
         self.last = None;
         self.lost_in_row = 0;
+        self.last_new = Instant::now();
+        self.polls_without = 0;
+        self.last_hash = None;
         if let Feed::Live(index) = &mut self.feed {
             index.fresh().map_err(err)?;
         }
@@ -254,6 +270,34 @@ impl CameraPoses {
         arrived: Option<Instant>,
         image: &Image,
     ) -> Result<(), BackendError> {
+        let c = &self.calibration;
+        if (image.width(), image.height()) != (c.image_width, c.image_height) {
+            return Err(err(format!(
+                "link fault: frame {index} is {}x{}, but the calibration is of a {}x{} camera \
+                 (a camera that changed its resolution, or frames of another camera)",
+                image.width(),
+                image.height(),
+                c.image_width,
+                c.image_height
+            )));
+        }
+        let hash = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            image.as_raw().hash(&mut h);
+            h.finish()
+        };
+        let repeats = match self.last_hash {
+            Some((h, n)) if h == hash => n + 1,
+            _ => 1,
+        };
+        self.last_hash = Some((hash, repeats));
+        if repeats >= REPEATS_FROZEN {
+            return Err(err(format!(
+                "link fault: camera frozen, the same frame {repeats} times in a row (up to \
+                 frame {index}): every car was stopped"
+            )));
+        }
         let cars = self.tracker.track(image, t_s);
         self.frames += 1;
         if let Some(k) = cars.iter().position(|c| c.lost) {
@@ -302,7 +346,28 @@ impl CameraPoses {
 
 impl PoseSource for CameraPoses {
     fn poses(&mut self) -> Result<Observation, BackendError> {
-        for (index, t_s, arrived, image) in self.next_frames()? {
+        let fresh = self.next_frames()?;
+        if fresh.is_empty() && self.last.is_some() {
+            self.polls_without += 1;
+            let stalled = if self.lockstep {
+                // Every tick films a frame: three ticks without one is no camera.
+                self.polls_without >= 3
+            } else {
+                self.last_new.elapsed() >= self.stall
+            };
+            if stalled {
+                return Err(err(format!(
+                    "link fault: camera stalled, no new frame for {:.2} s ({} polls): every \
+                     car was stopped",
+                    self.last_new.elapsed().as_secs_f64(),
+                    self.polls_without
+                )));
+            }
+        } else if !fresh.is_empty() {
+            self.polls_without = 0;
+            self.last_new = Instant::now();
+        }
+        for (index, t_s, arrived, image) in fresh {
             self.take(index, t_s, arrived, &image)?;
         }
         self.predicted()
@@ -354,151 +419,4 @@ fn dir_source(d: &Path, fps: f64) -> Result<DirSource, BackendError> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::Rng;
-    use crate::grid::Grid;
-    use crate::vision::{
-        CameraModel, CameraScene, FrameRenderer, RenderParams, RobotMarkers, View,
-    };
-    use live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
-    use rand::SeedableRng;
-    use std::fs::File;
-    use std::io::Write;
-
-    /// A live directory written by hand, one frame at a time, as the emulator does.
-    struct Film {
-        dir: tempfile::TempDir,
-        grid: Grid,
-        renderer: FrameRenderer,
-        frames: File,
-        truth: File,
-        index: u64,
-    }
-
-    impl Film {
-        fn new() -> Film {
-            let dir = tempfile::tempdir().unwrap();
-            let grid = Grid::new(10, 8);
-            let cam =
-                CameraModel::overhead(0.5, 0.4, (200, 160), View::down(), RenderParams::default())
-                    .unwrap();
-            cam.write_calibration(dir.path()).unwrap();
-            let scene = CameraScene {
-                grid: &grid,
-                cell_size_m: 0.05,
-                robots: vec![],
-                distractors: vec![],
-            };
-            let renderer = FrameRenderer::new(&scene, &cam);
-            let mut frames = File::create(dir.path().join("frames.csv")).unwrap();
-            writeln!(frames, "{FRAMES_HEADER}").unwrap();
-            let mut truth = File::create(dir.path().join("truth.csv")).unwrap();
-            writeln!(truth, "{TRUTH_HEADER}").unwrap();
-            Film {
-                dir,
-                grid,
-                renderer,
-                frames,
-                truth,
-                index: 0,
-            }
-        }
-
-        /// The next frame, 50 ms after the last: the car at (x, 0.2) facing +x, or none.
-        fn shoot(&mut self, x: Option<f64>) {
-            self.index += 1;
-            let k = self.index;
-            let robots = x.map(|x| RobotMarkers {
-                x_m: x,
-                y_m: 0.2,
-                heading_rad: 0.0,
-                v_m_s: 0.0,
-                omega_rad_s: 0.0,
-                front: [255, 20, 20],
-                rear: [20, 255, 40],
-                digit: None,
-            });
-            let scene = CameraScene {
-                grid: &self.grid,
-                cell_size_m: 0.05,
-                robots: robots.into_iter().collect(),
-                distractors: vec![],
-            };
-            let image = self.renderer.render(&scene, &mut Rng::seed_from_u64(k));
-            image
-                .save_png(&self.dir.path().join(frame_file(k)))
-                .unwrap();
-            if let Some(x) = x {
-                writeln!(self.truth, "{k},0,{x},0.2,0").unwrap();
-            }
-            writeln!(self.frames, "{k},{},{}", k * 50_000, frame_file(k)).unwrap();
-        }
-
-        fn spec(&self) -> TrackingSpec {
-            let text = format!(
-                "source = \"camera\"\nframes = \"dir:{}\"\nmax_lost_frames = 3",
-                self.dir.path().display()
-            );
-            toml::from_str::<TrackingSpec>(&text)
-                .unwrap()
-                .resolve(Path::new("."), 1)
-                .unwrap()
-        }
-    }
-
-    #[test]
-    fn tracks_new_frames_predicts_over_the_latency_and_stops_when_lost() {
-        let mut film = Film::new();
-        film.shoot(Some(0.1)); // before the source opened: never taken
-        let drive = DriveParams::default();
-        let mut cam = CameraPoses::open(&film.spec(), &drive, true).unwrap();
-        assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
-        for k in 0..3 {
-            let x = 0.2 + 0.01 * k as f64;
-            film.shoot(Some(x));
-            let obs = cam.poses().unwrap();
-            assert!((obs.poses[0].x_m - x).abs() < 0.002, "{obs:?}");
-            assert!(obs.poses[0].heading_rad.abs() < 0.05, "{obs:?}");
-            assert!((obs.time_s - (k + 2) as f64 * 0.05).abs() < 1e-9);
-        }
-        // No new frame: the same observation again.
-        assert!((cam.poses().unwrap().poses[0].x_m - 0.22).abs() < 0.002);
-        let t = cam.tracking().unwrap();
-        assert_eq!((t.frames, t.lost_frames), (3, 0));
-        assert!(t.mean_error_m.unwrap() < 0.002 && t.max_error_m.unwrap() < 0.003);
-
-        // 100 ms of camera latency at wheels (100, 100): carried 4.4 cm forward.
-        let mut spec = film.spec();
-        spec.latency_ms = 100.0;
-        let mut cam = CameraPoses::open(&spec, &drive, true).unwrap();
-        cam.commanded(&[MotorCommand {
-            robot: 0,
-            left: 100,
-            right: 100,
-        }]);
-        film.shoot(Some(0.2));
-        let obs = cam.poses().unwrap();
-        let ahead = 0.1 * drive.wheel_speed_mps(100);
-        assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002, "{obs:?}");
-        assert!((obs.time_s - film.index as f64 * 0.05).abs() < 1e-9);
-
-        // Lost: the last pose is kept, until 3 frames in a row.
-        for _ in 0..2 {
-            film.shoot(None);
-            let obs = cam.poses().unwrap();
-            assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002);
-        }
-        film.shoot(None);
-        let e = cam.poses().unwrap_err().to_string();
-        assert!(
-            e.contains("robot 0's markers (red front, green rear) lost in 3 frames in a row"),
-            "{e}"
-        );
-        assert_eq!(cam.tracking().unwrap().lost_frames, 3);
-
-        // Placed elsewhere: frames from before are void.
-        cam.placed().unwrap();
-        assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
-    }
-}
+mod tests;

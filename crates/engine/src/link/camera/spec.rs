@@ -31,6 +31,10 @@ pub enum PoseSourceKind {
     Camera,
 }
 
+/// A camera that sends the very same frame this many times in a row is frozen (a
+/// sensor's noise makes every real frame differ).
+pub const REPEATS_FROZEN: u32 = 3;
+
 /// The `[tracking]` table as written.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -51,6 +55,10 @@ pub struct TrackingSpec {
     /// Fixed delay of the camera itself (exposure to pipe), added to the measured age of
     /// each frame before the pose is predicted forward, ms (default 0).
     pub latency_ms: f64,
+    /// Real time: a camera that delivers no new frame for this long has stalled, and the
+    /// run stops, ms (default 500). The same frame [`REPEATS_FROZEN`] times in a row is a
+    /// frozen camera.
+    pub stall_ms: f64,
     /// Frame rate stamped on the files of a recorded `dir:` (no `frames.csv`), 1/s.
     pub fps: f64,
 }
@@ -66,6 +74,7 @@ impl Default for TrackingSpec {
             calibration: None,
             max_lost_frames: 15,
             latency_ms: 0.0,
+            stall_ms: 500.0,
             fps: 30.0,
         }
     }
@@ -94,6 +103,7 @@ impl TrackingSpec {
             KeyRange::whole("height", 8, 8192, "pixels"),
             KeyRange::whole("max_lost_frames", 1, 100_000, "frames in a row"),
             KeyRange::real("latency_ms", 0.0, 5000.0, "ms"),
+            KeyRange::above("stall_ms", 0.0, 60_000.0, "ms"),
             KeyRange::above("fps", 0.0, 1000.0, "frames/s"),
         ],
         tables: &[],

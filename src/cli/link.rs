@@ -60,6 +60,22 @@ pub struct EmulateArgs {
     /// written; default 150).
     #[arg(long, requires = "camera_dir", value_parser = parse_delay_ms)]
     pub camera_delay_ms: Option<Duration>,
+    /// Lying telemetry: from this world time on, robot 0's reported pose stays put.
+    #[arg(long, value_parser = parse_seconds)]
+    pub freeze_pose_after_s: Option<Duration>,
+    /// Lying telemetry: robot 0's reported pose drifts along +x at this speed, m/s ...
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_drift)]
+    pub drift_m_s: f64,
+    /// ... from this world time on.
+    #[arg(long, default_value = "0", value_parser = parse_seconds)]
+    pub drift_after_s: Duration,
+}
+
+fn parse_drift(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v.abs() <= 10.0 => Ok(v),
+        _ => Err(format!("expected a speed in -10..=10 m/s, found `{s}`")),
+    }
 }
 
 /// The options of `amrlab cars`.
@@ -116,6 +132,9 @@ impl EmulateArgs {
             disconnect_after: self.disconnect_after_s,
             hang_up: self.hang_up,
             seed: self.seed,
+            freeze_pose_after_s: self.freeze_pose_after_s.map(|d| d.as_secs_f64()),
+            drift_m_s: self.drift_m_s,
+            drift_after_s: self.drift_after_s.as_secs_f64(),
         };
         opts
     }

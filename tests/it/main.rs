@@ -21,6 +21,7 @@ mod link_camera;
 mod link_emulator_input;
 mod link_estop;
 mod link_experiment;
+mod link_faults;
 mod link_lab;
 mod link_latency;
 mod link_protocol;

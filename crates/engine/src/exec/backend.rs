@@ -221,6 +221,10 @@ impl RobotBackend for MicrobitSpec {
             run.world.grid.width() as f64 * cs,
             run.world.grid.height() as f64 * cs,
         ));
+        // Every pose is checked against the motion its commands predict.
+        o.plausibility = Some(crate::link::microbit::Plausibility::new(
+            run.params.drive.clone(),
+        ));
         let mut b = MicrobitBackend::open(o)?;
         let mut warnings = Vec::new();
         if run.tracking.is_camera() {

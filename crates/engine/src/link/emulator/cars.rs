@@ -121,10 +121,32 @@ impl Emulator {
         let obs = self.world.observe()?;
         let robots = obs.poses.len().min(255) as u8;
         for (k, pose) in obs.poses.iter().enumerate().take(255) {
-            let t = Telemetry::from_pose(k as u8, robots, pose, obs.time_s);
+            let pose = if k == 0 {
+                self.lie(*pose, obs.time_s)
+            } else {
+                *pose
+            };
+            let t = Telemetry::from_pose(k as u8, robots, &pose, obs.time_s);
             self.send(WireFrame::new(seq, Message::Telemetry(t)));
         }
         Ok(())
+    }
+
+    /// Car 0's pose as the lying telemetry of [`super::Faults`] reports it.
+    fn lie(&mut self, pose: crate::robot::Pose, time_s: f64) -> crate::robot::Pose {
+        let f = &self.opts.faults;
+        if let Some(after) = f.freeze_pose_after_s
+            && time_s >= after
+        {
+            return *self.frozen_pose.get_or_insert(pose);
+        }
+        if f.drift_m_s != 0.0 && time_s > f.drift_after_s {
+            return crate::robot::Pose {
+                x_m: pose.x_m + f.drift_m_s * (time_s - f.drift_after_s),
+                ..pose
+            };
+        }
+        pose
     }
 
     /// Real time: every car's heartbeat every [`HEARTBEAT`] of wall-clock time.

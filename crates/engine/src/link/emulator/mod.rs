@@ -86,6 +86,8 @@ pub struct Emulator {
     applied_seq: Vec<u16>,
     /// Marker frames lost on purpose so far ([`EmulatedCars::lost_marker_frames`]).
     markers_lost: u32,
+    /// Where lying telemetry froze car 0 ([`Faults::freeze_pose_after_s`]).
+    frozen_pose: Option<crate::robot::Pose>,
     next_beat: Instant,
     next_beat_lock_s: f64,
     last_tick_seq: Option<u16>,
@@ -157,6 +159,7 @@ impl Emulator {
             last_cmd_lock: vec![0.0; robots],
             applied_seq: vec![0; robots],
             markers_lost: 0,
+            frozen_pose: None,
             next_beat: Instant::now(),
             next_beat_lock_s: 0.0,
             last_tick_seq: None,

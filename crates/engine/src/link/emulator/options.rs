@@ -23,6 +23,12 @@ pub struct Faults {
     pub hang_up: bool,
     /// Seed of the fault generator.
     pub seed: u64,
+    /// Telemetry that lies, as a faulty tracker or a proxy would: from this world time
+    /// on, car 0's reported pose stays where it was (the clock advances) ...
+    pub freeze_pose_after_s: Option<f64>,
+    /// ... or drifts along +x at this speed from world time `drift_after_s`, m/s.
+    pub drift_m_s: f64,
+    pub drift_after_s: f64,
 }
 
 impl Default for Faults {
@@ -35,6 +41,9 @@ impl Default for Faults {
             disconnect_after: None,
             hang_up: false,
             seed: 0,
+            freeze_pose_after_s: None,
+            drift_m_s: 0.0,
+            drift_after_s: 0.0,
         }
     }
 }

@@ -21,6 +21,7 @@
 mod cars;
 mod check;
 mod estop;
+mod plausible;
 mod ports;
 mod ready;
 mod telemetry;
@@ -41,6 +42,7 @@ pub use check::{MAX_WORLD_TIME_US, RESYNC_AFTER, TelemetryFault, TelemetryLimits
 pub use estop::{
     STOP_FRAME, emergency_stop, halt, halted, install_signal_stop, keep_running_on_signals,
 };
+pub use plausible::Plausibility;
 pub use ports::{
     DEFAULT_BAUD, MICROBIT_PID, MICROBIT_VID, PortChoice, PortInfo, find_microbit, list_ports,
 };
@@ -80,6 +82,8 @@ pub struct MicrobitOptions {
     /// What telemetry is believed (see [`TelemetryLimits`]); the map size is the
     /// experiment's to fill in.
     pub telemetry_limits: TelemetryLimits,
+    /// Compare every pose with the commanded motion ([`Plausibility`]); `None`: off.
+    pub plausibility: Option<Plausibility>,
 }
 
 impl MicrobitOptions {
@@ -98,6 +102,7 @@ impl MicrobitOptions {
             radio_group: None,
             radio_band: crate::link::DEFAULT_RADIO_BAND,
             telemetry_limits: TelemetryLimits::default(),
+            plausibility: None,
         }
     }
 
@@ -175,6 +180,7 @@ pub struct MicrobitBackend {
     watch: Option<(usize, Duration)>,
     /// Lockstep: world time advanced so far, s.
     world_s: f64,
+    pose_check: Option<plausible::PoseCheck>,
 }
 
 impl MicrobitBackend {
@@ -203,6 +209,7 @@ impl MicrobitBackend {
             slot: None,
             watch: None,
             world_s: 0.0,
+            pose_check: opts.plausibility.clone().map(plausible::PoseCheck::new),
             opts,
         };
         b.connect()?;
@@ -327,25 +334,22 @@ fn motors(c: MotorCommand) -> Message {
 impl Backend for MicrobitBackend {
     fn observe(&mut self) -> Result<Observation, BackendError> {
         self.check_silence()?;
-        if self.opts.lockstep {
-            if let Ok(o) = self.poses.poses() {
-                return Ok(o);
-            }
-            self.request(Message::Tick { dt_us: 0 })?; // fetches every robot's telemetry
-            return self.poses.poses();
+        let obs = self.observe_poses()?;
+        let held = &self.held;
+        let checked = match self.pose_check.as_mut() {
+            Some(c) => c.observe(&obs, &|k| {
+                held.iter()
+                    .find(|h| usize::from(h.cmd.robot) == k)
+                    .map(|h| h.cmd)
+            }),
+            None => Ok(()),
+        };
+        if let Err(e) = checked {
+            self.pose_check = None;
+            self.stop_all();
+            return Err(e);
         }
-        self.service(Duration::ZERO)?;
-        let end = Instant::now() + self.opts.reply_budget;
-        loop {
-            match self.poses.poses() {
-                Ok(o) => return Ok(o),
-                Err(e) if Instant::now() >= end => return Err(e),
-                Err(_) => {
-                    self.ping()?; // tells the emulator a host listens
-                    self.service(Duration::from_millis(20))?;
-                }
-            }
-        }
+        Ok(obs)
     }
 
     fn command(&mut self, cmds: &[MotorCommand]) -> Result<(), BackendError> {
@@ -452,6 +456,9 @@ impl Backend for MicrobitBackend {
             })?;
         }
         self.held.clear();
+        if let Some(c) = self.pose_check.as_mut() {
+            c.reset();
+        }
         *self.table.lock().unwrap_or_else(|p| p.into_inner()) = TelemetryTable::default();
         self.poses.placed()
     }
@@ -483,6 +490,31 @@ impl Backend for MicrobitBackend {
             round_trip_ms: self.stats.rtt_smoothed_ms,
             frames_dropped: self.stats.retransmits + self.stats.bad_rx,
             cars: self.cars().iter().map(CarStatus::health).collect(),
+        }
+    }
+}
+
+impl MicrobitBackend {
+    /// The pose source's observation, fetched as the mode needs.
+    fn observe_poses(&mut self) -> Result<Observation, BackendError> {
+        if self.opts.lockstep {
+            if let Ok(o) = self.poses.poses() {
+                return Ok(o);
+            }
+            self.request(Message::Tick { dt_us: 0 })?; // fetches every robot's telemetry
+            return self.poses.poses();
+        }
+        self.service(Duration::ZERO)?;
+        let end = Instant::now() + self.opts.reply_budget;
+        loop {
+            match self.poses.poses() {
+                Ok(o) => return Ok(o),
+                Err(e) if Instant::now() >= end => return Err(e),
+                Err(_) => {
+                    self.ping()?; // tells the emulator a host listens
+                    self.service(Duration::from_millis(20))?;
+                }
+            }
         }
     }
 }

@@ -80,6 +80,10 @@ pub struct CameraPoses {
     truth: Option<TruthReader>,
     /// Real time: a stall is no new frame for this long.
     stall: Duration,
+    /// Per robot: distance driven on dead reckoning since its markers were lost, m.
+    blind_m: Vec<f64>,
+    /// A lost car's commands are scaled to stop it within this, m.
+    blind_limit_m: f64,
     /// When the last new frame came (real time), and polls without one (lockstep).
     last_new: Instant,
     polls_without: u32,
@@ -148,6 +152,8 @@ impl CameraPoses {
             last: None,
             truth,
             stall: Duration::from_secs_f64(spec.stall_ms.max(1.0) * 1e-3),
+            blind_m: vec![0.0; spec.markers.len()],
+            blind_limit_m: spec.blind_distance_m,
             last_new: Instant::now(),
             polls_without: 0,
             last_hash: None,
@@ -315,7 +321,22 @@ impl CameraPoses {
             self.lost_in_row = 0;
         }
         let mut poses = Vec::with_capacity(cars.len());
+        let prev = self.last.as_ref().map(|(o, _)| o.clone());
         for (k, c) in cars.iter().enumerate() {
+            // Lost: its last pose carried along its latest command (dead reckoning), so
+            // it neither freezes nor drives blind unnoticed ([`PoseSource::speed_scale`]).
+            if let (true, Some(p)) = (c.lost, prev.as_ref().and_then(|o| o.poses.get(k))) {
+                let dt = (t_s - prev.as_ref().map_or(t_s, |o| o.time_s)).max(0.0);
+                let (l, r) = self.wheels[k].back().map_or((0, 0), |e| e.1);
+                let (v, w) = self
+                    .drive
+                    .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+                let carried = integrate(*p, v, w, dt);
+                self.blind_m[k] += (carried.x_m - p.x_m).hypot(carried.y_m - p.y_m);
+                poses.push(carried);
+                continue;
+            }
+            self.blind_m[k] = 0.0;
             let Some(m) = c.metres else {
                 let m = self.markers[k];
                 return Err(err(format!(
@@ -387,7 +408,25 @@ impl PoseSource for CameraPoses {
         }
     }
 
+    fn speed_scale(&self, robot: usize) -> f64 {
+        // The car slows as it drives blind and stands once it used the blind distance,
+        // the distance the camera's latency adds counted in.
+        let Some(&blind) = self.blind_m.get(robot) else {
+            return 1.0;
+        };
+        if blind == 0.0 {
+            return 1.0;
+        }
+        let (l, r) = self.wheels[robot].back().map_or((0, 0), |e| e.1);
+        let (v, _) = self
+            .drive
+            .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+        let ahead = blind + v.abs() * self.latency_s;
+        (1.0 - ahead / self.blind_limit_m.max(1e-6)).clamp(0.0, 1.0)
+    }
+
     fn placed(&mut self) -> Result<(), BackendError> {
+        self.blind_m.fill(0.0);
         self.wheels.iter_mut().for_each(VecDeque::clear);
         // The cars were moved: acquire them afresh rather than search where they were.
         self.tracker = new_tracker(&self.markers, &self.calibration)?;

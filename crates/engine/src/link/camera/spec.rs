@@ -59,6 +59,9 @@ pub struct TrackingSpec {
     /// run stops, ms (default 500). The same frame [`REPEATS_FROZEN`] times in a row is a
     /// frozen camera.
     pub stall_ms: f64,
+    /// A car whose markers are lost drives on dead reckoning, its commands scaled down to
+    /// stand within this distance, m (default 0.025: half a 5 cm cell).
+    pub blind_distance_m: f64,
     /// Frame rate stamped on the files of a recorded `dir:` (no `frames.csv`), 1/s.
     pub fps: f64,
 }
@@ -75,6 +78,7 @@ impl Default for TrackingSpec {
             max_lost_frames: 15,
             latency_ms: 0.0,
             stall_ms: 500.0,
+            blind_distance_m: 0.025,
             fps: 30.0,
         }
     }
@@ -104,6 +108,7 @@ impl TrackingSpec {
             KeyRange::whole("max_lost_frames", 1, 100_000, "frames in a row"),
             KeyRange::real("latency_ms", 0.0, 5000.0, "ms"),
             KeyRange::above("stall_ms", 0.0, 60_000.0, "ms"),
+            KeyRange::above("blind_distance_m", 0.0, 1.0, "m"),
             KeyRange::above("fps", 0.0, 1000.0, "frames/s"),
         ],
         tables: &[],

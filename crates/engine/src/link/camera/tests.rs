@@ -134,11 +134,16 @@ fn tracks_new_frames_predicts_over_the_latency_and_stops_when_lost() {
     assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002, "{obs:?}");
     assert!((obs.time_s - film.index as f64 * 0.05).abs() < 1e-9);
 
-    // Lost: the last pose is kept, until 3 frames in a row.
-    for _ in 0..2 {
+    // Lost: the pose is carried along the command (50 ms a frame at 100: 2.2 cm), the
+    // car slowed to stand within the 2.5 cm blind distance, until 3 frames in a row.
+    assert_eq!(cam.speed_scale(0), 1.0);
+    let step = 0.05 * drive.wheel_speed_mps(100);
+    for n in 1..=2 {
         film.shoot(None);
         let obs = cam.poses().unwrap();
-        assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002);
+        let want = 0.2 + n as f64 * step + ahead;
+        assert!((obs.poses[0].x_m - want).abs() < 0.003, "{obs:?} vs {want}");
+        assert!(cam.speed_scale(0) < 0.2, "{}", cam.speed_scale(0));
     }
     film.shoot(None);
     let e = cam.poses().unwrap_err().to_string();

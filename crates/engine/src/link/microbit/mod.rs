@@ -360,6 +360,12 @@ impl Backend for MicrobitBackend {
                     c.robot, c.left, c.right
                 )));
             }
+            let scale = self.poses.speed_scale(usize::from(c.robot));
+            let c = &MotorCommand {
+                left: (f64::from(c.left) * scale).round() as i16,
+                right: (f64::from(c.right) * scale).round() as i16,
+                ..*c
+            };
             self.send_motors(*c)?;
             self.poses.commanded(std::slice::from_ref(c));
             let fresh = Held {

@@ -24,6 +24,12 @@ pub trait PoseSource: Send {
     fn tracking(&self) -> Option<TrackingStats> {
         None
     }
+    /// How much of its commanded speed robot `robot` may drive now, 0..=1: a camera
+    /// whose markers of it are lost slows it to a stop within its blind distance.
+    fn speed_scale(&self, robot: usize) -> f64 {
+        let _ = robot;
+        1.0
+    }
 }
 
 /// Each robot's latest accepted telemetry, and the stream's clock.

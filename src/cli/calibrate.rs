@@ -233,7 +233,7 @@ pub fn cmd_calibrate(args: &CalibrateArgs) -> Result<(), Failure> {
             args.marker_spacing_m
         )));
     }
-    if !(args.max_residual_mm > 0.0) {
+    if args.max_residual_mm.is_nan() || args.max_residual_mm <= 0.0 {
         return Err(bad_input(format!(
             "--max-residual-mm must be positive, found {}",
             args.max_residual_mm

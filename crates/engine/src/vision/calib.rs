@@ -316,17 +316,19 @@ impl Calibration {
             .enumerate()
             .max_by(|a, b| a.1.residual_mm.total_cmp(&b.1.residual_mm));
         match worst {
-            Some((i, p)) if !(p.residual_mm <= max_mm) => Err(VisionError::Invalid(format!(
-                "point {} (pixel {:.1},{:.1} for floor {:.3},{:.3} m) is {:.1} mm off the \
+            Some((i, p)) if p.residual_mm.is_nan() || p.residual_mm > max_mm => {
+                Err(VisionError::Invalid(format!(
+                    "point {} (pixel {:.1},{:.1} for floor {:.3},{:.3} m) is {:.1} mm off the \
                  fitted lens, more than {max_mm} mm: its pixel or its floor point is wrong, \
                  or the points are not in the same order",
-                i + 1,
-                p.pixel[0],
-                p.pixel[1],
-                p.floor_m[0],
-                p.floor_m[1],
-                p.residual_mm
-            ))),
+                    i + 1,
+                    p.pixel[0],
+                    p.pixel[1],
+                    p.floor_m[0],
+                    p.floor_m[1],
+                    p.residual_mm
+                )))
+            }
             _ => Ok(()),
         }
     }
@@ -396,7 +398,8 @@ impl Calibration {
             .chain(l.translation_m);
         let finite = numbers.into_iter().all(f64::is_finite);
         let height = -l.position_m().z;
-        if !finite || !(l.focal_px > 0.0) || !(height > 0.0 && height < MAX_CAMERA_DISTANCE_M) {
+        let camera_ok = l.focal_px > 0.0 && height > 0.0 && height < MAX_CAMERA_DISTANCE_M;
+        if !finite || !camera_ok {
             return Err(file(
                 "table `lens`: not a camera above the floor (finite numbers, focal_px > 0, \
                  the camera 0 to 50 m up); write the file again with `amrlab calibrate`"

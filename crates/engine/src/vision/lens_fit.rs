@@ -119,7 +119,7 @@ pub fn fit_lens(
         r.iter().all(|v| v.is_finite()).then_some(r)
     };
     let mut p = to_params(&start);
-    let mut r = residuals(&p).ok_or_else(|| bad_start())?;
+    let mut r = residuals(&p).ok_or_else(bad_start)?;
     let mut cost = r.norm_squared();
     let mut lambda = 1e-3;
     for _ in 0..LM_ITERATIONS {
@@ -156,7 +156,7 @@ pub fn fit_lens(
         }
     }
     let lens = from_params(&p);
-    if !(lens.focal_px > 0.0) || lens.position_m().z >= 0.0 {
+    if lens.focal_px.is_nan() || lens.focal_px <= 0.0 || lens.position_m().z >= 0.0 {
         return Err(bad_start());
     }
     Ok(lens)

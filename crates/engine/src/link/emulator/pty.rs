@@ -28,7 +28,7 @@ pub(super) fn open_pty() -> io::Result<(OwnedFd, OwnedFd, PathBuf)> {
     let fl = rustix::fs::fcntl_getfl(&master)?;
     rustix::fs::fcntl_setfl(&master, fl | OFlags::NONBLOCK)?;
     let path = PathBuf::from(name.to_string_lossy().into_owned());
-    Ok((master.into(), slave.into(), path))
+    Ok((master, slave, path))
 }
 
 pub(super) fn make_link(target: &Path, link: &Path) -> io::Result<()> {

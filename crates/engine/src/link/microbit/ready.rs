@@ -66,7 +66,7 @@ impl MicrobitBackend {
             let now = Instant::now();
             let cars = self.cars();
             let mut missing = Vec::new();
-            for k in 0..check.robots {
+            for (k, sent_at) in sent.iter_mut().enumerate() {
                 let car = cars.iter().find(|c| usize::from(c.robot) == k);
                 let Some(car) = car.filter(|c| c.age.is_some()) else {
                     missing.push(format!(
@@ -106,9 +106,9 @@ impl MicrobitBackend {
                 if let Some(&(front, rear)) = check.markers.get(k)
                     && id.markers_crc != markers_crc(front, rear)
                 {
-                    if sent[k].is_none_or(|t| now.duration_since(t) >= MARKERS_AGAIN) {
+                    if sent_at.is_none_or(|t| now.duration_since(t) >= MARKERS_AGAIN) {
                         self.set_markers(k as u8, front, rear)?;
-                        sent[k] = Some(now);
+                        *sent_at = Some(now);
                     }
                     missing.push(format!(
                         "robot {k} (serial {:08X}) does not confirm its marker colours \

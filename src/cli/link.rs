@@ -49,6 +49,44 @@ pub struct EmulateArgs {
     /// (`[tracking] source = "camera"`, `frames = "dir:DIR"`).
     #[arg(long, value_name = "DIR")]
     pub camera_dir: Option<PathBuf>,
+    /// The camera without a lab's troubles: straight down, no lens distortion, LEDs on
+    /// the floor, no look-alikes, no delay, and its exact calibration written. By default
+    /// it films as a phone on a ceiling mount does (tilt, barrel distortion, LEDs 4 cm
+    /// up, stickers of the markers' colours, 150 ms delay) and writes the calibration
+    /// fitted to the map's 3x3 lattice.
+    #[arg(long, requires = "camera_dir")]
+    pub camera_exact: bool,
+    /// The camera's delay, ms (what a frame shows is this much older than when it is
+    /// written; default 150).
+    #[arg(long, requires = "camera_dir", value_parser = parse_delay_ms)]
+    pub camera_delay_ms: Option<Duration>,
+    /// Lying telemetry: from this world time on, robot 0's reported pose stays put.
+    #[arg(long, value_parser = parse_seconds)]
+    pub freeze_pose_after_s: Option<Duration>,
+    /// Lying telemetry: robot 0's reported pose drifts along +x at this speed, m/s ...
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = parse_drift)]
+    pub drift_m_s: f64,
+    /// ... from this world time on.
+    #[arg(long, default_value = "0", value_parser = parse_seconds)]
+    pub drift_after_s: Duration,
+}
+
+fn parse_drift(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v.abs() <= 10.0 => Ok(v),
+        _ => Err(format!("expected a speed in -10..=10 m/s, found `{s}`")),
+    }
+}
+
+/// The options of `amrlab cars`.
+#[derive(clap::Args)]
+pub struct CarsArgs {
+    /// Serial port of the relay; default: the micro:bit found by its USB id.
+    #[arg(long)]
+    pub port: Option<PathBuf>,
+    /// Listen this long, seconds.
+    #[arg(long, default_value = "1.5", value_parser = parse_seconds)]
+    pub listen_s: Duration,
 }
 
 /// Longest `--disconnect-after-s`: a day (any longer and the fault never comes).
@@ -94,6 +132,9 @@ impl EmulateArgs {
             disconnect_after: self.disconnect_after_s,
             hang_up: self.hang_up,
             seed: self.seed,
+            freeze_pose_after_s: self.freeze_pose_after_s.map(|d| d.as_secs_f64()),
+            drift_m_s: self.drift_m_s,
+            drift_after_s: self.drift_after_s.as_secs_f64(),
         };
         opts
     }
@@ -108,6 +149,58 @@ pub fn cmd_ports() -> Result<(), Failure> {
     }
     for p in ports {
         println!("{p}");
+    }
+    Ok(())
+}
+
+/// `amrlab cars`: the cars the relay hears, with their serial numbers and firmware.
+pub fn cmd_cars(args: &CarsArgs) -> Result<(), Failure> {
+    use amrlab_engine::link::{MicrobitBackend, MicrobitOptions, PortChoice};
+    use amrlab_engine::robot::Backend;
+    let port = match &args.port {
+        Some(p) => PortChoice::Path(p.clone()),
+        None => PortChoice::Auto,
+    };
+    let mut b = MicrobitBackend::open(MicrobitOptions::new(port)).map_err(failed)?;
+    b.advance(args.listen_s.as_secs_f64()).map_err(failed)?;
+    let cars = b.cars();
+    let heard: Vec<_> = cars.iter().filter(|c| c.age.is_some()).collect();
+    println!(
+        "relay on {}: {} car(s) heard in {:.1} s",
+        b.port_path().display(),
+        heard.len(),
+        args.listen_s.as_secs_f64()
+    );
+    if heard.is_empty() {
+        println!(
+            "(none: are the cars on, each with its id chosen with its buttons, on the relay's \
+             radio group and band?)"
+        );
+        return Ok(());
+    }
+    println!("id  serial    firmware  heartbeats  last heard  note");
+    for c in heard {
+        let (serial, version) = match c.identity {
+            Some(i) => (format!("{:08X}", i.serial), i.version.to_string()),
+            None => ("-".into(), "1 (old)".into()),
+        };
+        let note = match c.also_claimed_by.as_slice() {
+            [] => String::new(),
+            others => format!(
+                "id also claimed by {}: give each car its own id",
+                others
+                    .iter()
+                    .map(|s| format!("{s:08X}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        };
+        println!(
+            "{:<3} {serial:<9} {version:<9} {:<11} {:<11} {note}",
+            c.robot,
+            c.heartbeats,
+            format!("{:.2} s ago", c.age.unwrap_or_default().as_secs_f64())
+        );
     }
     Ok(())
 }
@@ -131,12 +224,19 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
                 args.experiment.display()
             )));
         };
-        opts.camera = Some(amrlab_engine::link::CameraOptions::new(
+        let mut camera = amrlab_engine::link::CameraOptions::new(
             dir.clone(),
             exp.world.grid.clone(),
             exp.cell_size_m,
             markers.iter().map(|m| [m.front.rgb, m.rear.rgb]).collect(),
-        ));
+        );
+        if args.camera_exact {
+            camera.realism = amrlab_engine::link::CameraRealism::exact();
+        }
+        if let Some(d) = args.camera_delay_ms {
+            camera.realism.delay_s = d.as_secs_f64();
+        }
+        opts.camera = Some(camera);
     }
     let stop = opts.stop.clone();
     install_stop_flag(stop);

@@ -6,7 +6,7 @@ use crate::vision_support;
 
 use amrlab_engine::Rng;
 use amrlab_engine::grid::read_map;
-use amrlab_engine::vision::{Calibration, Scene, render_frame};
+use amrlab_engine::vision::{Calibration, CameraScene, render_frame};
 use common::amrlab;
 use rand::SeedableRng;
 use std::path::Path;
@@ -56,7 +56,7 @@ fn track_writes_one_row_per_frame_and_car_in_pixels_and_metres() {
         let [f, b] = seq.truth[frame][robot];
         let (tx, ty) = ((f.0 + b.0) / 2.0, (f.1 + b.1) / 2.0);
         assert!((v(2) - tx).hypot(v(3) - ty) < 1.0, "{r:?} vs ({tx}, {ty})");
-        let m = seq.camera.calibration.to_metres((tx, ty)).unwrap();
+        let m = seq.camera.calibration.marker_metres((tx, ty)).unwrap();
         assert!((v(5) - m.0).hypot(v(6) - m.1) < 0.005, "{r:?} vs {m:?}");
         assert_eq!(r[7], "false");
     }
@@ -115,11 +115,39 @@ fn track_reads_raw_frames_from_a_pipe() {
         "--markers",
         "red,green",
     ]);
-    assert_eq!(code, 1, "a stream that ends mid-frame is a failed run");
-    assert!(err.contains("bytes"), "{err}");
+    assert_eq!(code, 1, "frames of another size are a failed run");
+    assert!(err.contains("640x480 frames, not the 641x480"), "{err}");
+    for wrong in ["320x240", "640x360", "1280x720"] {
+        let (code, out, err) = amrlab(&["track", &pipe, "--size", wrong, "--markers", "red,green"]);
+        assert_eq!(code, 1, "{wrong}: {out}");
+        assert!(
+            err.contains(&format!("640x480 frames, not the {wrong} expected")),
+            "{wrong}: {err}"
+        );
+    }
     let (code, _, err) = amrlab(&["track", &pipe, "--markers", "red,green"]);
     assert_eq!(code, 2);
     assert!(err.contains("frame size"), "{err}");
+}
+
+#[test]
+fn a_dead_pipe_fails_with_its_status() {
+    let track = |pipe: &str| amrlab(&["track", pipe, "--size", "64x48", "--markers", "red,green"]);
+    let (code, out, err) = track("pipe:false");
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        err.contains("`false` ended (exit status: 1) after 0 frame"),
+        "{err}"
+    );
+    let (code, _, err) = track("pipe:no-such-camera-command");
+    assert_eq!(code, 1);
+    assert!(err.contains("exit status: 127"), "{err}");
+    let (code, _, err) = track("pipe:true");
+    assert_eq!(code, 1);
+    assert!(err.contains("after 0 frame"), "{err}");
+    let (code, _, err) = track("pipe:");
+    assert_eq!(code, 2, "an empty command is bad input");
+    assert!(err.contains("needs a command"), "{err}");
 }
 
 #[test]
@@ -235,7 +263,7 @@ fn calibrate_recovers_the_cameras_homography() {
 fn map_from_image_reads_the_arena_back() {
     let seq = sequence(6, 1, 1, false);
     // The empty arena as the camera sees it: no cars.
-    let scene = Scene {
+    let scene = CameraScene {
         grid: &seq.grid,
         cell_size_m: CELL_M,
         robots: vec![],

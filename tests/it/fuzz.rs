@@ -377,7 +377,7 @@ fn fuzz_console_script_parser() {
 
 /// Valid frames of every message type, from the encoder, and the corpus lines.
 fn link_seeds() -> Vec<(PathBuf, Vec<u8>)> {
-    use amrlab_engine::link::protocol::{ErrorCode, Frame, Heartbeat, Message, Rgb, Telemetry};
+    use amrlab_engine::link::protocol::{ErrorCode, Heartbeat, Message, Rgb, Telemetry, WireFrame};
     let msgs = [
         Message::Motors {
             robot: 0,
@@ -423,6 +423,17 @@ fn link_seeds() -> Vec<(PathBuf, Vec<u8>)> {
             robot: 1,
             seq: 65535,
             battery_mv: 0,
+            car: None,
+        }),
+        Message::Heartbeat(Heartbeat {
+            robot: 7,
+            seq: 0,
+            battery_mv: 0,
+            car: Some(amrlab_engine::link::protocol::CarIdentity {
+                serial: u32::MAX,
+                version: 255,
+                markers_crc: 255,
+            }),
         }),
         Message::Error {
             code: ErrorCode::BAD_FRAME,
@@ -434,7 +445,7 @@ fn link_seeds() -> Vec<(PathBuf, Vec<u8>)> {
         .map(|(i, m)| {
             (
                 PathBuf::from("encoder"),
-                Frame::new(i as u16, *m).encode().as_bytes().to_vec(),
+                WireFrame::new(i as u16, *m).encode().as_bytes().to_vec(),
             )
         })
         .collect();

@@ -7,7 +7,7 @@ use amrlab_engine::Rng;
 use amrlab_engine::grid::{Cell, Grid};
 use amrlab_engine::vision::render::FrameRenderer;
 use amrlab_engine::vision::{
-    CameraModel, Distractor, Image, MarkerPair, RenderParams, RobotMarkers, Scene,
+    CameraModel, CameraScene, Distractor, Image, MarkerPair, RenderParams, RobotMarkers, View,
 };
 use rand::{RngExt, SeedableRng};
 
@@ -19,6 +19,10 @@ pub struct Sequence {
     pub frames: Vec<Image>,
     /// Per frame, per car: (front, rear) LED pixels.
     pub truth: Vec<Vec<[(f64, f64); 2]>>,
+    /// Per frame, per car: its position on the floor, metres.
+    pub truth_m: Vec<Vec<(f64, f64)>>,
+    /// Per frame, its capture time, s.
+    pub t_s: Vec<f64>,
     pub camera: CameraModel,
     pub grid: Grid,
     pub markers: Vec<MarkerPair>,
@@ -80,6 +84,7 @@ fn trajectories(g: &Grid, cars: usize, frames: usize, rng: &mut Rng) -> Vec<Vec<
                 omega_rad_s: 0.0,
                 front: pairs[k].front.rgb,
                 rear: pairs[k].rear.rgb,
+                digit: None,
             }
         })
         .collect();
@@ -110,20 +115,74 @@ fn trajectories(g: &Grid, cars: usize, frames: usize, rng: &mut Rng) -> Vec<Vec<
     out
 }
 
-/// A rendered sequence of `frames` frames of `cars` cars (at most 3).
+/// A rendered sequence of `frames` frames of `cars` cars (at most 3), through a camera
+/// tilted 3 degrees with an undistorted lens.
 pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Sequence {
+    let d = if distractors {
+        Distractors::OnPath
+    } else {
+        Distractors::None
+    };
+    sequence_through(seed, cars, frames, d, View::tilted(3.0), false)
+}
+
+/// Look-alikes in a sequence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Distractors {
+    None,
+    /// A light of car 0's front colour on its path half-way (it drives over it), a
+    /// sticker of its rear colour and an orange one beside it.
+    OnPath,
+    /// Lights and stickers of every car's colours 6-9 cm beside its path, every 30
+    /// frames of it.
+    Beside,
+}
+
+/// The same through the camera `view`, with each car's id digit lit on its LED matrix
+/// when `digits`.
+pub fn sequence_through(
+    seed: u64,
+    cars: usize,
+    frames: usize,
+    distractors: Distractors,
+    view: View,
+    digits: bool,
+) -> Sequence {
     let mut rng = Rng::seed_from_u64(seed);
     let grid = arena(&mut rng);
-    let poses = trajectories(&grid, cars, frames, &mut rng);
+    let mut poses = trajectories(&grid, cars, frames, &mut rng);
+    if digits {
+        for frame in &mut poses {
+            for (k, r) in frame.iter_mut().enumerate() {
+                r.digit = Some(k as u8);
+            }
+        }
+    }
     let params = RenderParams {
         floor_seed: seed,
         ..RenderParams::default()
     };
     let (w, h) = (37.0 * CELL_M, 29.0 * CELL_M);
-    let camera = CameraModel::overhead(w, h, (640, 480), 0.04, params).unwrap();
+    let camera = CameraModel::overhead(w, h, (640, 480), view, params).unwrap();
     let markers = MarkerPair::parse_list(MARKERS).unwrap()[..cars].to_vec();
     let mut ds = Vec::new();
-    if distractors {
+    if distractors == Distractors::Beside {
+        for (k, m) in markers.iter().enumerate() {
+            for (j, frame) in poses.iter().enumerate().step_by(30).skip(1) {
+                let r = &frame[k];
+                let side = r.heading_rad + std::f64::consts::FRAC_PI_2;
+                let d = if j % 60 == 0 { 0.06 } else { -0.09 };
+                ds.push(Distractor {
+                    x_m: r.x_m + d * side.cos(),
+                    y_m: r.y_m + d * side.sin(),
+                    radius_m: if j % 60 == 0 { 0.006 } else { 0.012 },
+                    rgb: if j % 60 == 0 { m.front.rgb } else { m.rear.rgb },
+                    glow: j % 60 == 0,
+                });
+            }
+        }
+    }
+    if distractors == Distractors::OnPath {
         // On car 0's path half-way, a light of its front colour (the car drives over it);
         // beside the path a sticker of its rear colour and an orange one (the hue next
         // to red).
@@ -160,7 +219,7 @@ pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Seq
             },
         ];
     }
-    let empty = Scene {
+    let empty = CameraScene {
         grid: &grid,
         cell_size_m: CELL_M,
         robots: vec![],
@@ -170,8 +229,9 @@ pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Seq
     let mut noise = Rng::seed_from_u64(seed ^ 0x5EED);
     let mut frames_out = Vec::with_capacity(frames);
     let mut truth = Vec::with_capacity(frames);
+    let mut truth_m = Vec::with_capacity(frames);
     for robots in &poses {
-        let scene = Scene {
+        let scene = CameraScene {
             grid: &grid,
             cell_size_m: CELL_M,
             robots: robots.clone(),
@@ -179,10 +239,13 @@ pub fn sequence(seed: u64, cars: usize, frames: usize, distractors: bool) -> Seq
         };
         frames_out.push(renderer.render(&scene, &mut noise));
         truth.push(robots.iter().map(|r| camera.led_pixels(r)).collect());
+        truth_m.push(robots.iter().map(|r| (r.x_m, r.y_m)).collect());
     }
     Sequence {
         frames: frames_out,
+        t_s: (0..truth.len()).map(|i| i as f64 / FPS).collect(),
         truth,
+        truth_m,
         camera,
         grid,
         markers,

@@ -93,6 +93,15 @@ pub struct MicrobitSpec {
     pub radio_band: u8,
     /// The cars' drive train (`[robot.drive]`).
     pub drive: DriveParams,
+    /// Car k's micro:bit serial number, 8 hex digits (`amrlab cars` lists them); the
+    /// ready check refuses a car of another serial under id k. Empty: any.
+    pub cars: Vec<String>,
+    /// The robot firmware version the ready check asks for (default: this amrlab's).
+    pub firmware_version: u8,
+    /// How long the ready check waits for every car, s (default 3).
+    pub ready_timeout_s: f64,
+    /// A car silent this long during a run stops every car, s (default 0.5).
+    pub silence_limit_s: f64,
 }
 
 impl Default for MicrobitSpec {
@@ -104,6 +113,10 @@ impl Default for MicrobitSpec {
             lockstep: false,
             radio_band: crate::link::DEFAULT_RADIO_BAND,
             drive: DriveParams::default(),
+            cars: Vec::new(),
+            firmware_version: crate::link::emulator::ROBOT_FIRMWARE_VERSION,
+            ready_timeout_s: 3.0,
+            silence_limit_s: 0.5,
         }
     }
 }
@@ -115,6 +128,9 @@ impl MicrobitSpec {
             crate::ranges::KeyRange::whole("baud", 1, 4_000_000, "baud"),
             crate::ranges::KeyRange::whole("radio_group", 0, 255, ""),
             crate::ranges::KeyRange::whole("radio_band", 0, 83, "2400 + band MHz"),
+            crate::ranges::KeyRange::whole("firmware_version", 1, 255, ""),
+            crate::ranges::KeyRange::above("ready_timeout_s", 0.0, 600.0, "s"),
+            crate::ranges::KeyRange::above("silence_limit_s", 0.0, 60.0, "s"),
         ],
         tables: &[("drive", &DriveParams::RANGES)],
     };
@@ -129,6 +145,49 @@ impl MicrobitSpec {
         o.lockstep = self.lockstep;
         o.radio_band = self.radio_band;
         o
+    }
+}
+
+impl MicrobitSpec {
+    /// `cars` as numbers.
+    pub fn serials(&self) -> Result<Vec<u32>, String> {
+        self.cars
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let t = s.trim();
+                (t.len() == 8)
+                    .then(|| u32::from_str_radix(t, 16).ok())
+                    .flatten()
+                    .ok_or_else(|| {
+                        format!(
+                            "robot.cars[{k}] is `{s}`: a micro:bit serial number is 8 hex digits \
+                             (like \"9E370000\"; `amrlab cars --port P` lists them)"
+                        )
+                    })
+            })
+            .collect()
+    }
+
+    /// The ready check of a run with `robots` cars.
+    fn ready_check(&self, run: &RunSetup<'_>, robots: usize) -> crate::link::ReadyCheck {
+        let mut c = crate::link::ReadyCheck::new(robots, self.firmware_version);
+        c.serials = self.serials().unwrap_or_default();
+        c.timeout = std::time::Duration::from_secs_f64(self.ready_timeout_s);
+        c.silence_limit = std::time::Duration::from_secs_f64(self.silence_limit_s);
+        if run.tracking.is_camera() {
+            let rgb = |c: [u8; 3]| Rgb::new(c[0], c[1], c[2]);
+            c.markers = run
+                .tracking
+                .markers
+                .iter()
+                .map(|m| (rgb(m.front.rgb), rgb(m.rear.rgb)))
+                .collect();
+            // In lockstep the camera films only as the world moves: the run's first
+            // frames show whether the tracker finds the cars.
+            c.camera = !self.lockstep;
+        }
+        c
     }
 }
 
@@ -154,6 +213,8 @@ impl RobotBackend for MicrobitSpec {
             run.world.grid.width() as f64 * cs,
             run.world.grid.height() as f64 * cs,
         ));
+        // Every pose is checked against the motion its commands predict.
+        o.plausibility = Some(crate::link::microbit::Plausibility::new(self.drive.clone()));
         let mut b = MicrobitBackend::open(o)?;
         let mut warnings = Vec::new();
         if run.tracking.is_camera() {
@@ -174,6 +235,9 @@ impl RobotBackend for MicrobitSpec {
                 }
             }
         }
+        // Before anything moves: every car heard, of the right firmware and serial, its
+        // markers confirmed, in view of the camera.
+        b.ready(&self.ready_check(run, run.start.len()))?;
         match b.place(run.start) {
             Ok(()) => {}
             Err(e @ BackendError::LinkLost(_)) => return Err(e),
@@ -216,7 +280,13 @@ impl<'de> serde::Deserialize<'de> for RobotSpec {
         let rest = toml::Value::Table(table);
         match backend.as_str() {
             "sim" => SimSpec::deserialize(rest).map(RobotSpec::Sim),
-            "microbit" => MicrobitSpec::deserialize(rest).map(RobotSpec::Microbit),
+            "microbit" => {
+                let spec =
+                    MicrobitSpec::deserialize(rest).map_err(|e| D::Error::custom(e.message()))?;
+                // A serial's form is no range: checked here, where the table is read.
+                spec.serials().map_err(D::Error::custom)?;
+                return Ok(RobotSpec::Microbit(spec));
+            }
             other => {
                 let known: Vec<&str> = BACKENDS.iter().map(|(b, _)| *b).collect();
                 return Err(D::Error::custom(format!(

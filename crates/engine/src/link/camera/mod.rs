@@ -10,10 +10,12 @@
 //! - Latency (CHOICE, kept simple): the frame's age (a pipe's frame: since its last byte
 //!   arrived, read by a background thread that keeps only the newest frames, so no backlog
 //!   builds up; a live directory's in real time: since its `wall_us`, which needs host and
-//!   emulator on one machine; 0 in lockstep, whose frames are the world's present, and for
-//!   recorded frames) plus `[tracking] latency_ms`, the camera's own delay. Each call carries each car's last tracked pose
-//!   forward over it along the arc its last commanded wheel speeds give ([`integrate`]);
-//!   the observation's clock is the capture time plus that latency.
+//!   emulator on one machine; 0 in lockstep, whose frames arrive in the world's present,
+//!   and for recorded frames) plus `[tracking] latency_ms`, the camera's own delay (what a
+//!   frame shows is that much older than its arrival; `amrlab rig latency` measures it).
+//!   Each call carries each car's last tracked pose forward over both along the arc its
+//!   last commanded wheel speeds give ([`integrate`]); the observation's clock is the
+//!   frame's arrival stamp plus its age.
 //! - Lost markers: a lost car keeps its last pose and the frame counts as lost; after
 //!   `max_lost_frames` lost frames in a row the run stops with an error naming the car.
 //! - Truth: when the live directory has a `truth.csv`, the tracked positions (at capture,
@@ -23,8 +25,11 @@ pub mod live;
 mod newest;
 mod spec;
 
-pub use spec::{DEFAULT_MARKERS, FramesSpec, PoseSourceKind, TrackingSpec, default_markers};
+pub use spec::{
+    DEFAULT_MARKERS, FramesSpec, PoseSourceKind, REPEATS_FROZEN, TrackingSpec, default_markers,
+};
 
+use std::collections::VecDeque;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -47,6 +52,9 @@ enum Feed {
     Recorded(Box<dyn FrameSource + Send>),
 }
 
+/// How far back commands are kept beyond the latency, s: a frame can be this late.
+const HISTORY_S: f64 = 2.0;
+
 /// Real time: how long `poses` waits for a first frame from a pipe.
 const FIRST_FRAME_WAIT: Duration = Duration::from_secs(2);
 
@@ -57,8 +65,11 @@ pub struct CameraPoses {
     calibration: Calibration,
     tracker: Tracker,
     drive: DriveParams,
-    /// Last commanded (left, right) per robot.
-    wheels: Vec<(i16, i16)>,
+    /// Per robot, the (left, right) commands of the last [`HISTORY_S`] with the clock
+    /// ([`CameraPoses::clock`]) they were given at, oldest first.
+    wheels: Vec<VecDeque<(f64, (i16, i16))>>,
+    /// Real time: the zero of the clock.
+    epoch: Instant,
     latency_s: f64,
     /// Lockstep: frames show the world's present; their wall clock is not used.
     lockstep: bool,
@@ -67,6 +78,17 @@ pub struct CameraPoses {
     /// The last tracked poses (at capture), and when a pipe frame arrived.
     last: Option<(Observation, Option<Instant>)>,
     truth: Option<TruthReader>,
+    /// Real time: a stall is no new frame for this long.
+    stall: Duration,
+    /// Per robot: distance driven on dead reckoning since its markers were lost, m.
+    blind_m: Vec<f64>,
+    /// A lost car's commands are scaled to stop it within this, m.
+    blind_limit_m: f64,
+    /// When the last new frame came (real time), and polls without one (lockstep).
+    last_new: Instant,
+    polls_without: u32,
+    /// The last frame's content hash and how many frames in a row had it.
+    last_hash: Option<(u64, u32)>,
     frames: u64,
     lost_frames: u64,
     error_sum_m: f64,
@@ -117,7 +139,8 @@ impl CameraPoses {
         let tracker = new_tracker(&spec.markers, &calibration)?;
         let mut c = CameraPoses {
             feed,
-            wheels: vec![(0, 0); spec.markers.len()],
+            wheels: vec![VecDeque::new(); spec.markers.len()],
+            epoch: Instant::now(),
             markers: spec.markers.clone(),
             calibration,
             tracker,
@@ -128,6 +151,12 @@ impl CameraPoses {
             lost_in_row: 0,
             last: None,
             truth,
+            stall: Duration::from_secs_f64(spec.stall_ms.max(1.0) * 1e-3),
+            blind_m: vec![0.0; spec.markers.len()],
+            blind_limit_m: spec.blind_distance_m,
+            last_new: Instant::now(),
+            polls_without: 0,
+            last_hash: None,
             frames: 0,
             lost_frames: 0,
             error_sum_m: 0.0,
@@ -143,6 +172,9 @@ impl CameraPoses {
     fn forget(&mut self) -> Result<(), BackendError> {
         self.last = None;
         self.lost_in_row = 0;
+        self.last_new = Instant::now();
+        self.polls_without = 0;
+        self.last_hash = None;
         if let Feed::Live(index) = &mut self.feed {
             index.fresh().map_err(err)?;
         }
@@ -190,19 +222,47 @@ impl CameraPoses {
         }
     }
 
-    /// The last tracked poses carried forward over their age and the camera's latency.
+    /// The clock commands and frames are placed on, s: world time in lockstep and for
+    /// recorded frames (the last frame's stamp: commands follow the observation they
+    /// answer), real time since the source opened otherwise.
+    fn clock(&self) -> f64 {
+        match (&self.last, self.lockstep) {
+            (_, false) if !matches!(self.feed, Feed::Recorded(_)) => {
+                self.epoch.elapsed().as_secs_f64()
+            }
+            (Some((obs, _)), _) => obs.time_s,
+            (None, _) => 0.0,
+        }
+    }
+
+    /// The last tracked poses carried forward over their age and the camera's latency,
+    /// along the commands given over that span, each from when it was given.
     fn predicted(&self) -> Option<Observation> {
         let (obs, arrived) = self.last.as_ref()?;
         let age = arrived.map_or(0.0, |a| a.elapsed().as_secs_f64());
-        let dt = age + self.latency_s;
+        let now = self.clock();
+        let shown = now - age - self.latency_s;
         let mut out = obs.clone();
-        out.time_s += dt;
-        if dt > 0.0 {
-            for (p, &(l, r)) in out.poses.iter_mut().zip(&self.wheels) {
+        out.time_s += age;
+        for (p, history) in out.poses.iter_mut().zip(&self.wheels) {
+            let mut t = shown;
+            while t < now - 1e-12 {
+                let (l, r) = history
+                    .iter()
+                    .rev()
+                    .find(|(at, _)| *at <= t + 1e-9)
+                    .map_or((0, 0), |e| e.1);
+                let next = history
+                    .iter()
+                    .map(|e| e.0)
+                    .find(|at| *at > t + 1e-9)
+                    .unwrap_or(now)
+                    .min(now);
                 let (v, w) = self
                     .drive
                     .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
-                *p = integrate(*p, v, w, dt);
+                *p = integrate(*p, v, w, next - t);
+                t = next;
             }
         }
         Some(out)
@@ -216,6 +276,34 @@ impl CameraPoses {
         arrived: Option<Instant>,
         image: &Image,
     ) -> Result<(), BackendError> {
+        let c = &self.calibration;
+        if (image.width(), image.height()) != (c.image_width, c.image_height) {
+            return Err(err(format!(
+                "link fault: frame {index} is {}x{}, but the calibration is of a {}x{} camera \
+                 (a camera that changed its resolution, or frames of another camera)",
+                image.width(),
+                image.height(),
+                c.image_width,
+                c.image_height
+            )));
+        }
+        let hash = {
+            use std::hash::{Hash, Hasher};
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            image.as_raw().hash(&mut h);
+            h.finish()
+        };
+        let repeats = match self.last_hash {
+            Some((h, n)) if h == hash => n + 1,
+            _ => 1,
+        };
+        self.last_hash = Some((hash, repeats));
+        if repeats >= REPEATS_FROZEN {
+            return Err(err(format!(
+                "link fault: camera frozen, the same frame {repeats} times in a row (up to \
+                 frame {index}): every car was stopped"
+            )));
+        }
         let cars = self.tracker.track(image, t_s);
         self.frames += 1;
         if let Some(k) = cars.iter().position(|c| c.lost) {
@@ -233,7 +321,22 @@ impl CameraPoses {
             self.lost_in_row = 0;
         }
         let mut poses = Vec::with_capacity(cars.len());
+        let prev = self.last.as_ref().map(|(o, _)| o.clone());
         for (k, c) in cars.iter().enumerate() {
+            // Lost: its last pose carried along its latest command (dead reckoning), so
+            // it neither freezes nor drives blind unnoticed ([`PoseSource::speed_scale`]).
+            if let (true, Some(p)) = (c.lost, prev.as_ref().and_then(|o| o.poses.get(k))) {
+                let dt = (t_s - prev.as_ref().map_or(t_s, |o| o.time_s)).max(0.0);
+                let (l, r) = self.wheels[k].back().map_or((0, 0), |e| e.1);
+                let (v, w) = self
+                    .drive
+                    .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+                let carried = integrate(*p, v, w, dt);
+                self.blind_m[k] += (carried.x_m - p.x_m).hypot(carried.y_m - p.y_m);
+                poses.push(carried);
+                continue;
+            }
+            self.blind_m[k] = 0.0;
             let Some(m) = c.metres else {
                 let m = self.markers[k];
                 return Err(err(format!(
@@ -264,7 +367,28 @@ impl CameraPoses {
 
 impl PoseSource for CameraPoses {
     fn poses(&mut self) -> Result<Observation, BackendError> {
-        for (index, t_s, arrived, image) in self.next_frames()? {
+        let fresh = self.next_frames()?;
+        if fresh.is_empty() && self.last.is_some() {
+            self.polls_without += 1;
+            let stalled = if self.lockstep {
+                // Every tick films a frame: three ticks without one is no camera.
+                self.polls_without >= 3
+            } else {
+                self.last_new.elapsed() >= self.stall
+            };
+            if stalled {
+                return Err(err(format!(
+                    "link fault: camera stalled, no new frame for {:.2} s ({} polls): every \
+                     car was stopped",
+                    self.last_new.elapsed().as_secs_f64(),
+                    self.polls_without
+                )));
+            }
+        } else if !fresh.is_empty() {
+            self.polls_without = 0;
+            self.last_new = Instant::now();
+        }
+        for (index, t_s, arrived, image) in fresh {
             self.take(index, t_s, arrived, &image)?;
         }
         self.predicted()
@@ -272,15 +396,38 @@ impl PoseSource for CameraPoses {
     }
 
     fn commanded(&mut self, cmds: &[MotorCommand]) {
+        let now = self.clock();
+        let keep = now - self.latency_s - HISTORY_S;
         for c in cmds {
-            if let Some(w) = self.wheels.get_mut(c.robot as usize) {
-                *w = (c.left, c.right);
+            if let Some(h) = self.wheels.get_mut(c.robot as usize) {
+                h.push_back((now, (c.left, c.right)));
+                while h.len() > 1 && h[1].0 <= keep {
+                    h.pop_front();
+                }
             }
         }
     }
 
+    fn speed_scale(&self, robot: usize) -> f64 {
+        // The car slows as it drives blind and stands once it used the blind distance,
+        // the distance the camera's latency adds counted in.
+        let Some(&blind) = self.blind_m.get(robot) else {
+            return 1.0;
+        };
+        if blind == 0.0 {
+            return 1.0;
+        }
+        let (l, r) = self.wheels[robot].back().map_or((0, 0), |e| e.1);
+        let (v, _) = self
+            .drive
+            .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+        let ahead = blind + v.abs() * self.latency_s;
+        (1.0 - ahead / self.blind_limit_m.max(1e-6)).clamp(0.0, 1.0)
+    }
+
     fn placed(&mut self) -> Result<(), BackendError> {
-        self.wheels.fill((0, 0));
+        self.blind_m.fill(0.0);
+        self.wheels.iter_mut().for_each(VecDeque::clear);
         // The cars were moved: acquire them afresh rather than search where they were.
         self.tracker = new_tracker(&self.markers, &self.calibration)?;
         self.forget()
@@ -311,147 +458,4 @@ fn dir_source(d: &Path, fps: f64) -> Result<DirSource, BackendError> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::Rng;
-    use crate::grid::Grid;
-    use crate::vision::{CameraModel, FrameRenderer, RenderParams, RobotMarkers, Scene};
-    use live::{FRAMES_HEADER, TRUTH_HEADER, frame_file};
-    use rand::SeedableRng;
-    use std::fs::File;
-    use std::io::Write;
-
-    /// A live directory written by hand, one frame at a time, as the emulator does.
-    struct Film {
-        dir: tempfile::TempDir,
-        grid: Grid,
-        renderer: FrameRenderer,
-        frames: File,
-        truth: File,
-        index: u64,
-    }
-
-    impl Film {
-        fn new() -> Film {
-            let dir = tempfile::tempdir().unwrap();
-            let grid = Grid::new(10, 8);
-            let cam =
-                CameraModel::overhead(0.5, 0.4, (200, 160), 0.0, RenderParams::default()).unwrap();
-            cam.write_calibration(dir.path()).unwrap();
-            let scene = Scene {
-                grid: &grid,
-                cell_size_m: 0.05,
-                robots: vec![],
-                distractors: vec![],
-            };
-            let renderer = FrameRenderer::new(&scene, &cam);
-            let mut frames = File::create(dir.path().join("frames.csv")).unwrap();
-            writeln!(frames, "{FRAMES_HEADER}").unwrap();
-            let mut truth = File::create(dir.path().join("truth.csv")).unwrap();
-            writeln!(truth, "{TRUTH_HEADER}").unwrap();
-            Film {
-                dir,
-                grid,
-                renderer,
-                frames,
-                truth,
-                index: 0,
-            }
-        }
-
-        /// The next frame, 50 ms after the last: the car at (x, 0.2) facing +x, or none.
-        fn shoot(&mut self, x: Option<f64>) {
-            self.index += 1;
-            let k = self.index;
-            let robots = x.map(|x| RobotMarkers {
-                x_m: x,
-                y_m: 0.2,
-                heading_rad: 0.0,
-                v_m_s: 0.0,
-                omega_rad_s: 0.0,
-                front: [255, 20, 20],
-                rear: [20, 255, 40],
-            });
-            let scene = Scene {
-                grid: &self.grid,
-                cell_size_m: 0.05,
-                robots: robots.into_iter().collect(),
-                distractors: vec![],
-            };
-            let image = self.renderer.render(&scene, &mut Rng::seed_from_u64(k));
-            image
-                .save_png(&self.dir.path().join(frame_file(k)))
-                .unwrap();
-            if let Some(x) = x {
-                writeln!(self.truth, "{k},0,{x},0.2,0").unwrap();
-            }
-            writeln!(self.frames, "{k},{},{}", k * 50_000, frame_file(k)).unwrap();
-        }
-
-        fn spec(&self) -> TrackingSpec {
-            let text = format!(
-                "source = \"camera\"\nframes = \"dir:{}\"\nmax_lost_frames = 3",
-                self.dir.path().display()
-            );
-            toml::from_str::<TrackingSpec>(&text)
-                .unwrap()
-                .resolve(Path::new("."), 1)
-                .unwrap()
-        }
-    }
-
-    #[test]
-    fn tracks_new_frames_predicts_over_the_latency_and_stops_when_lost() {
-        let mut film = Film::new();
-        film.shoot(Some(0.1)); // before the source opened: never taken
-        let drive = DriveParams::default();
-        let mut cam = CameraPoses::open(&film.spec(), &drive, true).unwrap();
-        assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
-        for k in 0..3 {
-            let x = 0.2 + 0.01 * k as f64;
-            film.shoot(Some(x));
-            let obs = cam.poses().unwrap();
-            assert!((obs.poses[0].x_m - x).abs() < 0.002, "{obs:?}");
-            assert!(obs.poses[0].heading_rad.abs() < 0.05, "{obs:?}");
-            assert!((obs.time_s - (k + 2) as f64 * 0.05).abs() < 1e-9);
-        }
-        // No new frame: the same observation again.
-        assert!((cam.poses().unwrap().poses[0].x_m - 0.22).abs() < 0.002);
-        let t = cam.tracking().unwrap();
-        assert_eq!((t.frames, t.lost_frames), (3, 0));
-        assert!(t.mean_error_m.unwrap() < 0.002 && t.max_error_m.unwrap() < 0.003);
-
-        // 100 ms of camera latency at wheels (100, 100): carried 4.4 cm forward.
-        let mut spec = film.spec();
-        spec.latency_ms = 100.0;
-        let mut cam = CameraPoses::open(&spec, &drive, true).unwrap();
-        cam.commanded(&[MotorCommand {
-            robot: 0,
-            left: 100,
-            right: 100,
-        }]);
-        film.shoot(Some(0.2));
-        let obs = cam.poses().unwrap();
-        let ahead = 0.1 * drive.wheel_speed_mps(100);
-        assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002, "{obs:?}");
-        assert!((obs.time_s - (film.index as f64 * 0.05 + 0.1)).abs() < 1e-9);
-
-        // Lost: the last pose is kept, until 3 frames in a row.
-        for _ in 0..2 {
-            film.shoot(None);
-            let obs = cam.poses().unwrap();
-            assert!((obs.poses[0].x_m - (0.2 + ahead)).abs() < 0.002);
-        }
-        film.shoot(None);
-        let e = cam.poses().unwrap_err().to_string();
-        assert!(
-            e.contains("robot 0's markers (red front, green rear) lost in 3 frames in a row"),
-            "{e}"
-        );
-        assert_eq!(cam.tracking().unwrap().lost_frames, 3);
-
-        // Placed elsewhere: frames from before are void.
-        cam.placed().unwrap();
-        assert!(cam.poses().unwrap_err().to_string().contains("no frame"));
-    }
-}
+mod tests;

@@ -42,9 +42,9 @@ use super::protocol::{DecodeError, LineReader, Rgb};
 use crate::Rng;
 use crate::robot::{Backend, BackendError, MotorCommand};
 
-pub use camera::{CameraOptions, REALTIME_FPS};
+pub use camera::{CameraOptions, CameraRealism, REALTIME_FPS};
 pub use cars::HEARTBEAT;
-pub use options::{EmulatorOptions, Faults};
+pub use options::{EmulatedCars, EmulatorOptions, Faults, ROBOT_FIRMWARE_VERSION};
 pub use report::{EmulatorReport, WatchdogStop};
 
 /// A robot stops once no valid motor frame for it came for this long. 250 ms so that,
@@ -84,6 +84,10 @@ pub struct Emulator {
     last_cmd_lock: Vec<f64>,
     /// Per robot: host seq of the last motion frame applied (for heartbeats).
     applied_seq: Vec<u16>,
+    /// Marker frames lost on purpose so far ([`EmulatedCars::lost_marker_frames`]).
+    markers_lost: u32,
+    /// Where lying telemetry froze car 0 ([`Faults::freeze_pose_after_s`]).
+    frozen_pose: Option<crate::robot::Pose>,
     next_beat: Instant,
     next_beat_lock_s: f64,
     last_tick_seq: Option<u16>,
@@ -116,8 +120,7 @@ impl Emulator {
         mut world: Box<dyn Backend>,
     ) -> Result<Self, EmulatorError> {
         opts.validate().map_err(EmulatorError::Options)?;
-        let (master, slave) = pty::open_pty().map_err(EmulatorError::Pty)?;
-        let slave_path = pty::tty_name(&slave).map_err(EmulatorError::Pty)?;
+        let (master, slave, slave_path) = pty::open_pty().map_err(EmulatorError::Pty)?;
         pty::make_link(&slave_path, &opts.link).map_err(|source| EmulatorError::Link {
             path: opts.link.clone(),
             source,
@@ -155,6 +158,8 @@ impl Emulator {
             lock_time_s: 0.0,
             last_cmd_lock: vec![0.0; robots],
             applied_seq: vec![0; robots],
+            markers_lost: 0,
+            frozen_pose: None,
             next_beat: Instant::now(),
             next_beat_lock_s: 0.0,
             last_tick_seq: None,

@@ -21,11 +21,12 @@
 mod cars;
 mod check;
 mod estop;
+mod plausible;
 mod ports;
+mod ready;
 mod telemetry;
 mod transport;
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -38,10 +39,14 @@ use crate::robot::{
 use cars::CarBoard;
 pub use cars::CarStatus;
 pub use check::{MAX_WORLD_TIME_US, RESYNC_AFTER, TelemetryFault, TelemetryLimits};
-pub use estop::{STOP_FRAME, emergency_stop, install_signal_stop, keep_running_on_signals};
+pub use estop::{
+    STOP_FRAME, emergency_stop, halt, halted, install_signal_stop, keep_running_on_signals,
+};
+pub use plausible::Plausibility;
 pub use ports::{
     DEFAULT_BAUD, MICROBIT_PID, MICROBIT_VID, PortChoice, PortInfo, find_microbit, list_ports,
 };
+pub use ready::ReadyCheck;
 use telemetry::TelemetryTable;
 pub use telemetry::{PoseSource, TelemetryFeed};
 
@@ -77,6 +82,8 @@ pub struct MicrobitOptions {
     /// What telemetry is believed (see [`TelemetryLimits`]); the map size is the
     /// experiment's to fill in.
     pub telemetry_limits: TelemetryLimits,
+    /// Compare every pose with the commanded motion ([`Plausibility`]); `None`: off.
+    pub plausibility: Option<Plausibility>,
 }
 
 impl MicrobitOptions {
@@ -95,6 +102,7 @@ impl MicrobitOptions {
             radio_group: None,
             radio_band: crate::link::DEFAULT_RADIO_BAND,
             telemetry_limits: TelemetryLimits::default(),
+            plausibility: None,
         }
     }
 
@@ -167,7 +175,12 @@ pub struct MicrobitBackend {
     cars: CarBoard,
     stats: LinkStats,
     lost: Option<String>,
-    slot: Option<usize>,
+    slot: Option<estop::StopSlot>,
+    /// After the ready check: the cars 0..n watched for silence, and the limit.
+    watch: Option<(usize, Duration)>,
+    /// Lockstep: world time advanced so far, s.
+    world_s: f64,
+    pose_check: Option<plausible::PoseCheck>,
 }
 
 impl MicrobitBackend {
@@ -194,6 +207,9 @@ impl MicrobitBackend {
             stats: LinkStats::default(),
             lost: None,
             slot: None,
+            watch: None,
+            world_s: 0.0,
+            pose_check: opts.plausibility.clone().map(plausible::PoseCheck::new),
             opts,
         };
         b.connect()?;
@@ -317,25 +333,23 @@ fn motors(c: MotorCommand) -> Message {
 
 impl Backend for MicrobitBackend {
     fn observe(&mut self) -> Result<Observation, BackendError> {
-        if self.opts.lockstep {
-            if let Ok(o) = self.poses.poses() {
-                return Ok(o);
-            }
-            self.request(Message::Tick { dt_us: 0 })?; // fetches every robot's telemetry
-            return self.poses.poses();
+        self.check_silence()?;
+        let obs = self.observe_poses()?;
+        let held = &self.held;
+        let checked = match self.pose_check.as_mut() {
+            Some(c) => c.observe(&obs, &|k| {
+                held.iter()
+                    .find(|h| usize::from(h.cmd.robot) == k)
+                    .map(|h| h.cmd)
+            }),
+            None => Ok(()),
+        };
+        if let Err(e) = checked {
+            self.pose_check = None;
+            self.stop_all();
+            return Err(e);
         }
-        self.service(Duration::ZERO)?;
-        let end = Instant::now() + self.opts.reply_budget;
-        loop {
-            match self.poses.poses() {
-                Ok(o) => return Ok(o),
-                Err(e) if Instant::now() >= end => return Err(e),
-                Err(_) => {
-                    self.ping()?; // tells the emulator a host listens
-                    self.service(Duration::from_millis(20))?;
-                }
-            }
-        }
+        Ok(obs)
     }
 
     fn command(&mut self, cmds: &[MotorCommand]) -> Result<(), BackendError> {
@@ -346,6 +360,12 @@ impl Backend for MicrobitBackend {
                     c.robot, c.left, c.right
                 )));
             }
+            let scale = self.poses.speed_scale(usize::from(c.robot));
+            let c = &MotorCommand {
+                left: (f64::from(c.left) * scale).round() as i16,
+                right: (f64::from(c.right) * scale).round() as i16,
+                ..*c
+            };
             self.send_motors(*c)?;
             self.poses.commanded(std::slice::from_ref(c));
             let fresh = Held {
@@ -371,10 +391,11 @@ impl Backend for MicrobitBackend {
                 .unwrap_or_else(|p| p.into_inner())
                 .requested(dt_us as f64 * 1e-6);
             self.request(Message::Tick { dt_us })?;
+            self.world_s += dt_us as f64 * 1e-6;
             for h in &mut self.held {
                 h.lock_since_s += dt_us as f64 * 1e-6;
             }
-            return Ok(());
+            return self.check_silence();
         }
         // Ticks keep to their period: the time the tick's own frames waited for their
         // acks (about one round trip each on a slow link) is part of it, not added to it.
@@ -387,6 +408,7 @@ impl Backend for MicrobitBackend {
         };
         self.paced_until = Some(end);
         loop {
+            self.check_silence()?;
             self.refresh_due()?;
             if self.last_ping.elapsed() >= self.opts.heartbeat {
                 self.ping()?;
@@ -409,23 +431,13 @@ impl Backend for MicrobitBackend {
     }
 
     fn stop_all(&mut self) {
-        let stopped: Vec<MotorCommand> = self
-            .held
-            .iter()
-            .map(|h| MotorCommand {
-                left: 0,
-                right: 0,
-                ..h.cmd
-            })
-            .collect();
-        self.poses.commanded(&stopped);
-        self.held.clear();
+        self.forget_held();
         if self.port.is_some() && self.lost.is_none() {
             let _ = self.exchange(Message::StopAll);
         } else {
             // Best effort on a link we gave up on: the robots' watchdogs stop them anyway.
             if let Some(p) = self.port.as_mut() {
-                let _ = p.write_all(&STOP_FRAME);
+                let _ = estop::guarded_write(p, &STOP_FRAME, true);
             }
         }
     }
@@ -450,6 +462,9 @@ impl Backend for MicrobitBackend {
             })?;
         }
         self.held.clear();
+        if let Some(c) = self.pose_check.as_mut() {
+            c.reset();
+        }
         *self.table.lock().unwrap_or_else(|p| p.into_inner()) = TelemetryTable::default();
         self.poses.placed()
     }
@@ -481,6 +496,31 @@ impl Backend for MicrobitBackend {
             round_trip_ms: self.stats.rtt_smoothed_ms,
             frames_dropped: self.stats.retransmits + self.stats.bad_rx,
             cars: self.cars().iter().map(CarStatus::health).collect(),
+        }
+    }
+}
+
+impl MicrobitBackend {
+    /// The pose source's observation, fetched as the mode needs.
+    fn observe_poses(&mut self) -> Result<Observation, BackendError> {
+        if self.opts.lockstep {
+            if let Ok(o) = self.poses.poses() {
+                return Ok(o);
+            }
+            self.request(Message::Tick { dt_us: 0 })?; // fetches every robot's telemetry
+            return self.poses.poses();
+        }
+        self.service(Duration::ZERO)?;
+        let end = Instant::now() + self.opts.reply_budget;
+        loop {
+            match self.poses.poses() {
+                Ok(o) => return Ok(o),
+                Err(e) if Instant::now() >= end => return Err(e),
+                Err(_) => {
+                    self.ping()?; // tells the emulator a host listens
+                    self.service(Duration::from_millis(20))?;
+                }
+            }
         }
     }
 }

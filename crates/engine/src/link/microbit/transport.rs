@@ -1,17 +1,17 @@
 //! Stop-and-wait over the serial port: send a frame, wait for its reply, send it again on
 //! a timeout or a garbled answer, and reconnect when the link is lost.
 
-use std::io::{Read, Write};
-use std::os::fd::AsRawFd;
+use std::io::Read;
+use std::os::fd::{AsRawFd, BorrowedFd};
 use std::time::{Duration, Instant};
 
 use serialport::SerialPort;
 
-use super::estop::{register_fd, unregister_fd};
+use super::estop::{guarded_write, register_port};
 use super::ports::find_microbit;
 use super::telemetry::Stored;
-use super::{MicrobitBackend, PortChoice, motors};
-use crate::link::protocol::{self, ErrorCode, Frame, Message};
+use super::{MicrobitBackend, PortChoice};
+use crate::link::protocol::{self, ErrorCode, Message, WireFrame};
 use crate::robot::BackendError;
 
 /// A reason the link failed, before any reconnect.
@@ -30,7 +30,8 @@ impl MicrobitBackend {
             .map_err(|e| BackendError::LinkLost(format!("cannot open {}: {e}", path.display())))?;
         // Bytes of a previous session are noise now.
         let _ = port.clear(serialport::ClearBuffer::All);
-        self.slot = register_fd(port.as_raw_fd());
+        // SAFETY: `port` is open for this whole call (serialport's TTYPort has no AsFd).
+        self.slot = register_port(unsafe { BorrowedFd::borrow_raw(port.as_raw_fd()) });
         self.port = Some(port);
         self.path = path;
         self.reader.clear();
@@ -38,10 +39,8 @@ impl MicrobitBackend {
     }
 
     pub(super) fn disconnect(&mut self) {
-        if let Some(slot) = self.slot.take() {
-            unregister_fd(slot);
-        }
         self.port = None;
+        self.slot = None; // out of the stop registry once no stop can be using its fd
     }
 
     pub(super) fn next_seq(&mut self) -> u16 {
@@ -84,10 +83,11 @@ impl MicrobitBackend {
                 Ok(()) => match self.exchange(Message::Ping) {
                     Ok(()) => {
                         self.lost = None;
-                        // The robots stopped meanwhile: give them their commands again.
-                        for h in self.held.clone() {
-                            let _ = self.exchange(motors(h.cmd));
-                        }
+                        // The robots stopped meanwhile, and the held commands are as
+                        // old as the outage: stop, and let the next tick command anew
+                        // from a fresh observation.
+                        let _ = self.exchange(Message::StopAll);
+                        self.forget_held();
                         return Ok(());
                     }
                     Err(Ok(LinkFail(r))) => last = r,
@@ -111,7 +111,7 @@ impl MicrobitBackend {
     /// `Err(Err(_))` a refusal by the relay (it will not help).
     pub(super) fn exchange(&mut self, msg: Message) -> Result<(), Result<LinkFail, BackendError>> {
         let seq = self.next_seq();
-        let bytes = Frame::new(seq, msg).encode();
+        let bytes = WireFrame::new(seq, msg).encode();
         let is_tick = matches!(msg, Message::Tick { .. });
         // The round-trip time counts from the first send: a reply slower than the reply
         // timeout answers the first copy, and timing it from the repeat would make a slow
@@ -135,7 +135,7 @@ impl MicrobitBackend {
             }
             sends += 1;
             let sent_at = Instant::now();
-            self.write(&bytes).map_err(Ok)?;
+            self.write(&bytes, matches!(msg, Message::StopAll))?;
             self.stats.frames_sent += 1;
             let deadline = (sent_at + self.opts.reply_timeout).min(start + self.opts.reply_budget);
             loop {
@@ -203,21 +203,32 @@ impl MicrobitBackend {
         }
     }
 
-    pub(super) fn write(&mut self, bytes: &[u8]) -> Result<(), LinkFail> {
+    /// Write one frame; after a stop signal, only a stop (`Err(Err(_))` otherwise: no
+    /// reconnect helps).
+    pub(super) fn write(
+        &mut self,
+        bytes: &[u8],
+        is_stop: bool,
+    ) -> Result<(), Result<LinkFail, BackendError>> {
         let path = self.path.display().to_string();
         let port = self
             .port
             .as_mut()
-            .ok_or_else(|| LinkFail(format!("port {path} is closed")))?;
-        port.write_all(bytes)
-            .map_err(|e| LinkFail(format!("write to {path} failed: {e}")))
+            .ok_or_else(|| Ok(LinkFail(format!("port {path} is closed"))))?;
+        match guarded_write(port, bytes, is_stop) {
+            Ok(true) => Ok(()),
+            Ok(false) => Err(Err(BackendError::LinkLost(
+                "stopped by a signal: every robot was sent stop, and nothing else is sent".into(),
+            ))),
+            Err(e) => Err(Ok(LinkFail(format!("write to {path} failed: {e}")))),
+        }
     }
 
     /// Read what arrives within `wait` (at least one poll), decode it, store telemetry.
     pub(super) fn read_some(
         &mut self,
         wait: Duration,
-        events: &mut Vec<Result<Frame, protocol::DecodeError>>,
+        events: &mut Vec<Result<WireFrame, protocol::DecodeError>>,
     ) -> Result<(), LinkFail> {
         let path = self.path.display().to_string();
         let port = self
@@ -237,10 +248,11 @@ impl MicrobitBackend {
         let cars = &mut self.cars;
         let limits = &self.opts.telemetry_limits;
         let now = Instant::now();
+        let world_s = self.world_s;
         let mut table = self.table.lock().unwrap_or_else(|p| p.into_inner());
         self.reader.feed(&buf[..n], |r| {
             match &r {
-                Ok(Frame {
+                Ok(WireFrame {
                     msg: Message::Telemetry(t),
                     ..
                 }) => {
@@ -258,12 +270,12 @@ impl MicrobitBackend {
                         }
                     }
                 }
-                Ok(Frame {
+                Ok(WireFrame {
                     msg: Message::Heartbeat(h),
                     ..
                 }) => {
                     stats.heartbeats += 1;
-                    cars.heartbeat(*h, now);
+                    cars.heartbeat(*h, now, world_s);
                 }
                 Err(_) => stats.bad_rx += 1,
                 _ => {}

@@ -2,13 +2,13 @@
 
 use std::fmt::Write as _;
 
-use super::message::{ErrorCode, Heartbeat, Message, Rgb, Telemetry};
+use super::message::{CarIdentity, ErrorCode, Heartbeat, Message, Rgb, Telemetry};
 use super::{HEADING_MAX_URAD, MAX_FRAME, MAX_LINE, MAX_RADIO_BAND, MOTOR_MAX, crc16};
 
 /// A message with its sequence number. Replies echo the seq of the frame they answer;
 /// unsolicited frames (streamed telemetry) carry the sender's own counter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Frame {
+pub struct WireFrame {
     pub seq: u16,
     pub msg: Message,
 }
@@ -56,9 +56,9 @@ impl std::fmt::Write for Cursor<'_> {
     }
 }
 
-impl Frame {
+impl WireFrame {
     pub fn new(seq: u16, msg: Message) -> Self {
-        Frame { seq, msg }
+        WireFrame { seq, msg }
     }
 
     /// Encode to the wire form. Every message fits: the longest (telemetry with extreme
@@ -101,7 +101,14 @@ impl Frame {
                 ",{},{},{},{},{},{}",
                 t.robot, t.robots, t.x_um, t.y_um, t.heading_urad, t.time_us
             ),
-            Message::Heartbeat(h) => write!(c, ",{},{},{}", h.robot, h.seq, h.battery_mv),
+            Message::Heartbeat(h) => match h.car {
+                None => write!(c, ",{},{},{}", h.robot, h.seq, h.battery_mv),
+                Some(id) => write!(
+                    c,
+                    ",{},{},{},{:08X},{},{}",
+                    h.robot, h.seq, h.battery_mv, id.serial, id.version, id.markers_crc
+                ),
+            },
             Message::Error { code } => write!(c, ",{}", code.0),
             Message::StopAll | Message::Ping | Message::Ack => Ok(()),
         };
@@ -180,7 +187,7 @@ fn parse_i(s: &[u8], bound: i64) -> Option<i64> {
 }
 
 /// Decode one line (without its `\n`). See the module doc for what is refused.
-pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
+pub fn decode(line: &[u8]) -> Result<WireFrame, DecodeError> {
     if line.len() > MAX_LINE {
         return Err(DecodeError::TooLong);
     }
@@ -319,11 +326,36 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
             Message::Telemetry(t)
         }
         b'H' => {
-            want(3)?;
+            // Firmware 1: robot, seq, battery; 2 on: serial (hex), version, markers' CRC.
+            let car = match count {
+                3 => None,
+                6 => {
+                    let hex = args[3];
+                    let digit = |b: u8| match b {
+                        b'0'..=b'9' => Some(b - b'0'),
+                        b'A'..=b'F' => Some(b - b'A' + 10),
+                        _ => None,
+                    };
+                    let serial = (hex.len() == 8)
+                        .then(|| {
+                            hex.iter()
+                                .try_fold(0u32, |v, &b| Some(v << 4 | u32::from(digit(b)?)))
+                        })
+                        .flatten()
+                        .ok_or(bad)?;
+                    Some(CarIdentity {
+                        serial,
+                        version: u(4, 255)? as u8,
+                        markers_crc: u(5, 255)? as u8,
+                    })
+                }
+                _ => return Err(bad),
+            };
             Message::Heartbeat(Heartbeat {
                 robot: u(0, 255)? as u8,
                 seq: u(1, u16::MAX as u64)? as u16,
                 battery_mv: u(2, u16::MAX as u64)? as u16,
+                car,
             })
         }
         b'E' => {
@@ -334,7 +366,7 @@ pub fn decode(line: &[u8]) -> Result<Frame, DecodeError> {
         }
         _ => return Err(DecodeError::UnknownType { seq, letter }),
     };
-    Ok(Frame { seq, msg })
+    Ok(WireFrame { seq, msg })
 }
 
 #[cfg(test)]
@@ -344,7 +376,7 @@ mod tests {
     #[test]
     fn documented_examples() {
         // These exact bytes appear in docs/protocol.md.
-        let m = Frame::new(
+        let m = WireFrame::new(
             17,
             Message::Motors {
                 robot: 0,
@@ -354,18 +386,18 @@ mod tests {
         );
         assert_eq!(m.encode().as_bytes(), b"$17,M,0,120,-80*608A\n");
         assert_eq!(
-            Frame::new(3, Message::Ping).encode().as_bytes(),
+            WireFrame::new(3, Message::Ping).encode().as_bytes(),
             b"$3,P*4917\n"
         );
         assert_eq!(
-            Frame::new(0, Message::StopAll).encode().as_bytes(),
+            WireFrame::new(0, Message::StopAll).encode().as_bytes(),
             b"$0,S*2024\n"
         );
         assert_eq!(
-            Frame::new(17, Message::Ack).encode().as_bytes(),
+            WireFrame::new(17, Message::Ack).encode().as_bytes(),
             b"$17,A*85C6\n"
         );
-        let pong = Frame::new(
+        let pong = WireFrame::new(
             3,
             Message::Pong {
                 uptime_ms: 52113,
@@ -374,7 +406,7 @@ mod tests {
             },
         );
         assert_eq!(pong.encode().as_bytes(), b"$3,R,52113,42,76*92CC\n");
-        let markers = Frame::new(
+        let markers = WireFrame::new(
             6,
             Message::Markers {
                 robot: 0,
@@ -386,18 +418,37 @@ mod tests {
             markers.encode().as_bytes(),
             b"$6,C,0,255,0,0,0,0,255*BC12\n"
         );
-        let band = Frame::new(8, Message::Band { band: 25 });
+        let band = WireFrame::new(8, Message::Band { band: 25 });
         assert_eq!(band.encode().as_bytes(), b"$8,F,25*10E2\n");
-        let beat = Frame::new(
+        let beat = WireFrame::new(
             12,
             Message::Heartbeat(Heartbeat {
                 robot: 0,
                 seq: 17,
                 battery_mv: 0,
+                car: None,
             }),
         );
         assert_eq!(beat.encode().as_bytes(), b"$12,H,0,17,0*85C8\n");
-        let led = Frame::new(
+        let id = CarIdentity {
+            serial: 0x9E37_79B1,
+            version: 2,
+            markers_crc: 0x5A,
+        };
+        let beat2 = WireFrame::new(
+            13,
+            Message::Heartbeat(Heartbeat {
+                robot: 1,
+                seq: 17,
+                battery_mv: 0,
+                car: Some(id),
+            }),
+        );
+        let line = String::from_utf8(beat2.encode().as_bytes().to_vec()).unwrap();
+        assert!(line.starts_with("$13,H,1,17,0,9E3779B1,2,90*"), "{line}");
+        let back = decode(line.trim_end().as_bytes()).unwrap();
+        assert_eq!(back, beat2);
+        let led = WireFrame::new(
             5,
             Message::Led {
                 robot: 1,
@@ -407,9 +458,9 @@ mod tests {
             },
         );
         assert_eq!(led.encode().as_bytes(), b"$5,L,1,255,0,0*8508\n");
-        let tick = Frame::new(42, Message::Tick { dt_us: 50_000 });
+        let tick = WireFrame::new(42, Message::Tick { dt_us: 50_000 });
         assert_eq!(tick.encode().as_bytes(), b"$42,T,50000*59A4\n");
-        let place = Frame::new(
+        let place = WireFrame::new(
             7,
             Message::Place {
                 robot: 0,
@@ -428,14 +479,16 @@ mod tests {
             time_us: 12_500_000,
         };
         assert_eq!(
-            Frame::new(42, Message::Telemetry(t)).encode().as_bytes(),
+            WireFrame::new(42, Message::Telemetry(t))
+                .encode()
+                .as_bytes(),
             b"$42,D,0,3,1250000,-340500,1570796,12500000*EC66\n"
         );
         assert_eq!(
-            Frame::new(42, Message::Ack).encode().as_bytes(),
+            WireFrame::new(42, Message::Ack).encode().as_bytes(),
             b"$42,A*D273\n"
         );
-        let nak = Frame::new(
+        let nak = WireFrame::new(
             0,
             Message::Error {
                 code: ErrorCode::BAD_FRAME,
@@ -455,7 +508,7 @@ mod tests {
             heading_urad: -HEADING_MAX_URAD,
             time_us: u64::MAX,
         };
-        let e = Frame::new(u16::MAX, Message::Telemetry(t)).encode();
+        let e = WireFrame::new(u16::MAX, Message::Telemetry(t)).encode();
         assert!(e.len() <= MAX_FRAME, "{}", e.len());
         assert_eq!(
             decode(&e[..e.len() - 1]).unwrap().msg,

@@ -298,6 +298,10 @@ impl RunModel {
                     tick.mode.as_str(),
                     tick.time_s
                 ));
+                for e in &tick.recovery_events {
+                    self.log
+                        .push_at(Level::Info, format!("recovery at {:.2} s: {e}", e.time_s));
+                }
                 self.ticks_seen += 1;
                 self.tick = Some(tick.tick);
                 self.current = Some((planner, run));

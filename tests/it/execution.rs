@@ -280,4 +280,42 @@ fn recovery_replans_where_waiting_would_never_end() {
             e.recovery
         );
     }
+    // Every transition reaches the ticks (the trace's `recovery_event`, the console's
+    // log), each with its reason, as many as the counts say.
+    let ticks = Ticks::default();
+    let o = RunOptions {
+        tick_events: true,
+        ..opts()
+    };
+    let res = run(&with, &o, &ticks);
+    let events = ticks.0.into_inner().unwrap();
+    let e = res.planners[0].runs[0].execution.clone().unwrap();
+    let of_run_1: Vec<String> = events
+        .iter()
+        .filter(|(run, _)| *run == 1)
+        .map(|(_, t)| t.clone())
+        .collect();
+    let waits = of_run_1
+        .iter()
+        .filter(|t| t.starts_with("follow->wait: "))
+        .count();
+    let replans = of_run_1.iter().filter(|t| t.contains("replan")).count();
+    assert_eq!(
+        (waits as u32, replans as u32),
+        (e.recovery.waits, e.recovery.replans),
+        "{of_run_1:?}"
+    );
+}
+
+/// The recovery transitions of every tick, as text, by run.
+#[derive(Default)]
+struct Ticks(std::sync::Mutex<Vec<(u32, String)>>);
+
+impl amrlab_engine::experiment::events::Observer for Ticks {
+    fn on_event(&self, event: amrlab_engine::experiment::events::RunEvent) {
+        if let amrlab_engine::experiment::events::RunEvent::Tick { run, tick, .. } = event {
+            let mut all = self.0.lock().unwrap();
+            all.extend(tick.recovery_events.iter().map(|e| (run, e.to_string())));
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! What an execution produces: its outcome (the one execution record that every report and
 //! the console read), why it failed, and one record per control tick for traces.
 
-use super::recovery::{RecoveryCounts, RecoveryState};
+use super::recovery::{RecoveryCounts, RecoveryState, Transition};
 use crate::control::ControlMode;
 use crate::grid::Cell;
 use crate::plan::Mode;
@@ -262,6 +262,8 @@ pub struct TickRecord {
     pub plan_mode: Mode,
     /// Recovery's state.
     pub recovery: RecoveryState,
+    /// Recovery's transitions since the previous tick, each with its reason.
+    pub recovery_events: Vec<Transition>,
     /// The AMR's cell and the cell the planner chose from it.
     pub cell: Cell,
     pub next_cell: Cell,

@@ -81,13 +81,25 @@ impl RecoveryState {
     }
 }
 
-/// One transition, for traces and the console.
+/// One transition, for traces and the console. A replan keeps the state (`from == to`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Transition {
     pub time_s: f64,
     pub from: RecoveryState,
     pub to: RecoveryState,
     pub reason: String,
+}
+
+impl std::fmt::Display for Transition {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}->{}: {}",
+            self.from.as_str(),
+            self.to.as_str(),
+            self.reason
+        )
+    }
 }
 
 /// How often each recovery happened in one execution.

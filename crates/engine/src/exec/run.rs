@@ -168,6 +168,8 @@ struct Loop<'a> {
     seen_collisions: usize,
     t0: Option<f64>,
     deviation_m: f64,
+    /// Recovery's transitions already put in a tick record.
+    transitions_told: usize,
 }
 
 impl<'a> Loop<'a> {
@@ -212,6 +214,7 @@ impl<'a> Loop<'a> {
             seen_collisions: 0,
             t0: None,
             deviation_m: 0.0,
+            transitions_told: 0,
         }
     }
 
@@ -415,7 +418,7 @@ impl<'a> Loop<'a> {
     }
 
     fn record(
-        &self,
+        &mut self,
         obs: &Observation,
         commands: Vec<MotorCommand>,
         errors: Vec<Option<f64>>,
@@ -432,11 +435,20 @@ impl<'a> Loop<'a> {
                 .map_or(crate::control::ControlMode::Follow, |c| c.mode),
             plan_mode: self.online.mode,
             recovery: self.recovery.state(),
+            recovery_events: self.new_transitions(),
             cell: self.online.cell(pose),
             next_cell: self.online.next,
             distorted: self.online.distorted.clone(),
             deviation_m: self.deviation_m,
         }
+    }
+
+    /// Recovery's transitions since the last tick record.
+    fn new_transitions(&mut self) -> Vec<super::recovery::Transition> {
+        let all = &self.recovery.transitions;
+        let new = all[self.transitions_told.min(all.len())..].to_vec();
+        self.transitions_told = all.len();
+        new
     }
 
     fn finish(mut self, failure: Option<FailureReason>, wall: Instant) -> ExecutionOutcome {

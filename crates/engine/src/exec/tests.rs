@@ -456,19 +456,19 @@ fn the_trace_has_one_row_per_tick_with_every_robot() {
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3);
     assert!(lines[0].starts_with(
-        "planner,run,tick,time_s,mode,plan_mode,recovery,cell_x,cell_y,next_x,next_y,deviation_m,r0_x_m"
+        "planner,run,tick,time_s,mode,plan_mode,recovery,recovery_event,cell_x,cell_y,next_x,next_y,deviation_m,r0_x_m"
     ));
-    assert_eq!(lines[0].split(',').count(), 12 + 3 * 6);
+    assert_eq!(lines[0].split(',').count(), 13 + 3 * 6);
     let f: Vec<&str> = lines[1].split(',').collect();
-    assert_eq!(f.len(), 12 + 3 * 6, "{}", lines[1]);
+    assert_eq!(f.len(), 13 + 3 * 6, "{}", lines[1]);
     assert_eq!(&f[..4], ["A*", "1", "0", "0.0000"]);
     assert_eq!(
-        &f[5..12],
-        ["normal", "follow", "2", "14", "3", "14", "0.00000"]
+        &f[5..13],
+        ["normal", "follow", "", "2", "14", "3", "14", "0.00000"]
     );
-    assert_eq!(&f[12..14], ["0.12500", "0.72500"]);
+    assert_eq!(&f[13..15], ["0.12500", "0.72500"]);
     // Patrol 1 starts at the first cell of its line, facing down it, at cruise.
-    assert_eq!(&f[18..20], ["0.72500", "0.12500"]);
+    assert_eq!(&f[19..21], ["0.72500", "0.12500"]);
 }
 
 #[test]

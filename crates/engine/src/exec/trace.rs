@@ -1,7 +1,8 @@
 //! The execution trace as CSV (`amrlab run --trace FILE`): one row per control tick,
-//! `planner,run,tick,time_s,mode,plan_mode,recovery,cell_x,cell_y,next_x,next_y,deviation_m`, then
+//! `planner,run,tick,time_s,mode,plan_mode,recovery,recovery_event,cell_x,cell_y,next_x,next_y,deviation_m`, then
 //! per robot i `r{i}_x_m,r{i}_y_m,r{i}_heading_rad,r{i}_left,r{i}_right,r{i}_error`.
-//! An absent value (no detection, no command) is an empty field.
+//! An absent value (no detection, no command, no recovery transition) is an empty field;
+//! `recovery_event` is `from->to: reason` for each transition of recovery at that tick.
 
 use super::outcome::TickRecord;
 use std::io::Write;
@@ -16,6 +17,7 @@ pub fn header(robots: usize) -> Vec<String> {
         "mode",
         "plan_mode",
         "recovery",
+        "recovery_event",
         "cell_x",
         "cell_y",
         "next_x",
@@ -42,6 +44,11 @@ pub fn row(planner: &str, run: u32, t: &TickRecord) -> Vec<String> {
         t.mode.as_str().to_string(),
         t.plan_mode.as_str().to_string(),
         t.recovery.as_str().to_string(),
+        t.recovery_events
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("; "),
         t.cell.x.to_string(),
         t.cell.y.to_string(),
         t.next_cell.x.to_string(),

@@ -1,6 +1,7 @@
 //! The execution level through the runner: planner rows in any order give each planner
 //! the same results; every run is executed; a planner kind of this test crate runs through
-//! the registry without touching experiment/, tui/ or cli/; a cancelled run returns what
+//! the registry without touching experiment/, tui/ or cli/, and so does a local controller kind of
+//! this crate; a cancelled run returns what
 //! finished.
 
 use amrlab_engine::Rng;
@@ -318,4 +319,89 @@ impl amrlab_engine::experiment::events::Observer for Ticks {
             all.extend(tick.recovery_events.iter().map(|e| (run, e.to_string())));
         }
     }
+}
+
+/// A controller of this crate: the built-in `cone` with its wheel commands scaled, and
+/// every command counted (so the test sees that this kind, not the default, drove).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+struct GentleParams {
+    scale: f64,
+}
+
+impl Default for GentleParams {
+    fn default() -> Self {
+        GentleParams { scale: 1.0 }
+    }
+}
+
+static GENTLE_COMMANDS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+struct Gentle {
+    inner: Box<dyn amrlab_engine::control::LocalController>,
+    scale: f64,
+}
+
+impl amrlab_engine::control::LocalController for Gentle {
+    fn command(
+        &mut self,
+        input: &amrlab_engine::control::ControlInput<'_>,
+    ) -> amrlab_engine::control::ControlOutput {
+        GENTLE_COMMANDS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut out = self.inner.command(input);
+        out.left = (f64::from(out.left) * self.scale).round() as i16;
+        out.right = (f64::from(out.right) * self.scale).round() as i16;
+        out
+    }
+}
+
+impl amrlab_engine::control::registry::ControllerParams for GentleParams {
+    fn build(
+        &self,
+        setup: &amrlab_engine::control::ControllerSetup,
+    ) -> Box<dyn amrlab_engine::control::LocalController> {
+        let inner = amrlab_engine::control::cone::ConeParams::default().build(setup);
+        Box::new(Gentle {
+            inner,
+            scale: self.scale,
+        })
+    }
+}
+
+#[test]
+fn a_controller_of_another_crate_runs_through_the_registry() {
+    use amrlab_engine::control::registry::kind as controller_kind;
+    let kinds =
+        amrlab_engine::experiment::kinds::Kinds::builtin().with_controller(controller_kind::<
+            GentleParams,
+        >(
+            "gentle",
+            "the cone, slower",
+        ));
+    let file = Path::new("experiments/paper-static.toml");
+    let base = std::fs::read_to_string(file)
+        .unwrap()
+        .replace("runs = 30", "runs = 1");
+    let with = |scale: f64| {
+        let text = format!("{base}\n[execution.controller]\nkind = \"gentle\"\nscale = {scale}\n");
+        spec::parse_with(&kinds, file, &text).expect("the kinds know gentle")
+    };
+    let time = |exp: &spec::Experiment| -> Vec<Option<f64>> {
+        run(exp, &opts(), &Quiet)
+            .records()
+            .map(|r| r.execution.as_ref().unwrap().time_taken_s)
+            .collect()
+    };
+    let before = GENTLE_COMMANDS.load(std::sync::atomic::Ordering::Relaxed);
+    let full = time(&with(1.0));
+    assert!(GENTLE_COMMANDS.load(std::sync::atomic::Ordering::Relaxed) > before);
+    // Its parameter is read: slower wheels take longer on every run.
+    let slow = time(&with(0.7));
+    for (f, s) in full.iter().zip(&slow) {
+        assert!(s.unwrap() > f.unwrap(), "{f:?} vs {s:?}");
+    }
+    // The built-in loader does not know it, and says what it knows.
+    let text = format!("{base}\n[execution.controller]\nkind = \"gentle\"\n");
+    let err = spec::parse(file, &text).unwrap_err().to_string();
+    assert!(err.contains("gentle") && err.contains("cone"), "{err}");
 }

@@ -1,8 +1,7 @@
 //! The execution level through the runner: planner rows in any order give each planner
-//! the same results; every run is executed; a planner kind of this test crate runs through
-//! the registry without touching experiment/, tui/ or cli/, and so does a local controller kind of
-//! this crate; a cancelled run returns what
-//! finished.
+//! the same results; every run is executed; a planner kind and a local controller kind of
+//! this test crate run through the registries without touching experiment/, tui/ or cli/;
+//! a cancelled run returns what finished.
 
 use amrlab_engine::Rng;
 use amrlab_engine::exec::{ExecutionOutcome, FailureReason};

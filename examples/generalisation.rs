@@ -79,11 +79,18 @@ const VARIANTS: &[(&str, &str, &str, &str)] = &[
     ),
 ];
 
+#[derive(Default)]
 struct Row {
     plan_ok: u32,
     exec_ok: u32,
     runs: u32,
     reasons: BTreeMap<String, u32>,
+    /// Time taken over the successful executions, s, and their count.
+    time_s: f64,
+    timed: u32,
+    /// Online decisions in distortion mode, and those that left the table's greedy step.
+    distortion: u32,
+    overrides: u32,
 }
 
 fn reason_class(why: &str) -> String {
@@ -230,17 +237,18 @@ fn main() {
                         } else {
                             rows.entry(key)
                         }
-                        .or_insert(Row {
-                            plan_ok: 0,
-                            exec_ok: 0,
-                            runs: 0,
-                            reasons: BTreeMap::new(),
-                        });
+                        .or_default();
                         for r in &p.runs {
                             row.runs += 1;
                             row.plan_ok += u32::from(r.planning.success);
                             let e = r.execution.as_ref().expect("an [execution] table");
                             row.exec_ok += u32::from(e.success);
+                            if let (true, Some(t)) = (e.success, e.time_taken_s) {
+                                row.time_s += t;
+                                row.timed += 1;
+                            }
+                            row.distortion += e.decisions.distortion;
+                            row.overrides += e.decisions.overrides;
                             if let Some(f) = &e.failure {
                                 *row.reasons.entry(reason_class(&f.to_string())).or_default() += 1;
                             }
@@ -252,6 +260,7 @@ fn main() {
             print_row(&name, &rows, "");
         }
         print_row("ALL", &total, "all ");
+        print_times(&total);
         println!();
     }
 }
@@ -282,6 +291,25 @@ fn print_row(name: &str, rows: &BTreeMap<String, Row>, prefix: &str) {
         rate(doql, |r| r.exec_ok),
         why(ql),
         why(doql)
+    );
+}
+
+/// Pooled over everything: each planner's mean time over its successful executions, DOQL's
+/// against QL's (the paper's improvement %), and DOQL's distortion decisions.
+fn print_times(total: &BTreeMap<String, Row>) {
+    let mean = |p: &str| {
+        total
+            .get(&format!("all {p}"))
+            .map_or(f64::NAN, |r| r.time_s / f64::from(r.timed.max(1)))
+    };
+    let (ql, doql) = (mean("QL"), mean("DOQL"));
+    let d = total.get("all DOQL");
+    println!(
+        "time taken (successful runs): QL {ql:.3} s, DOQL {doql:.3} s, DOQL vs QL {:+.2} %; \
+         DOQL distortion decisions {}, of which off the table's greedy step {}",
+        100.0 * (ql - doql) / ql,
+        d.map_or(0, |r| r.distortion),
+        d.map_or(0, |r| r.overrides)
     );
 }
 

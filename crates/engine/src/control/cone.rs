@@ -69,7 +69,7 @@ impl Default for ConeParams {
     }
 }
 
-impl super::registry::ControllerParams for ConeParams {
+impl super::ControllerParams for ConeParams {
     fn build(&self, setup: &ControllerSetup) -> Box<dyn LocalController> {
         Box::new(ConeController::new(self.clone(), setup.clone()))
     }

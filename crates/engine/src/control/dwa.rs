@@ -95,7 +95,7 @@ impl Default for DwaParams {
     }
 }
 
-impl super::registry::ControllerParams for DwaParams {
+impl super::ControllerParams for DwaParams {
     fn build(&self, setup: &ControllerSetup) -> Box<dyn LocalController> {
         Box::new(DwaController::new(self.clone(), setup.clone()))
     }

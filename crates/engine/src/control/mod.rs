@@ -177,3 +177,24 @@ pub fn heading_free(
         grid.is_free(c)
     })
 }
+
+/// A controller kind's parameters, as its `[execution.controller]` table holds them
+/// (serde, unknown keys refused, every field defaulted), and how to build one.
+pub trait ControllerParams:
+    serde::de::DeserializeOwned
+    + serde::Serialize
+    + Clone
+    + std::fmt::Debug
+    + PartialEq
+    + Send
+    + Sync
+    + 'static
+{
+    /// A fresh controller for one execution.
+    fn build(&self, setup: &ControllerSetup) -> Box<dyn LocalController>;
+
+    /// The valid range of each numeric key (see [`crate::ranges`]); none by default.
+    fn ranges() -> &'static crate::ranges::RangeTable {
+        &crate::ranges::RangeTable::EMPTY
+    }
+}

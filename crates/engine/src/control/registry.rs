@@ -27,6 +27,7 @@
 //! assert_eq!(cfg.params()["patience_s"], 2.0);
 //! ```
 
+pub use super::ControllerParams;
 use super::cone::ConeParams;
 use super::dwa::DwaParams;
 use super::{ControllerSetup, LocalController};
@@ -34,20 +35,6 @@ use crate::ranges::RangeTable;
 use std::fmt::Debug;
 use std::marker::PhantomData;
 use std::sync::Arc;
-
-/// A controller kind's parameters, as its `[execution.controller]` table holds them
-/// (serde, unknown keys refused, every field defaulted), and how to build one.
-pub trait ControllerParams:
-    serde::de::DeserializeOwned + serde::Serialize + Clone + Debug + PartialEq + Send + Sync + 'static
-{
-    /// A fresh controller for one execution.
-    fn build(&self, setup: &ControllerSetup) -> Box<dyn LocalController>;
-
-    /// The valid range of each numeric key (see [`crate::ranges`]); none by default.
-    fn ranges() -> &'static RangeTable {
-        &RangeTable::EMPTY
-    }
-}
 
 /// One kind of controller: its name and how to read its parameters.
 pub trait ControllerKind: Send + Sync {

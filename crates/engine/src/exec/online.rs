@@ -122,13 +122,13 @@ impl Online {
     pub fn decide(
         &mut self,
         planner: &mut dyn Planner,
-        job: &super::run::Execution<'_>,
+        world: &GridWorld,
+        plan: &Plan,
         pose: Pose,
         prediction: &Prediction,
         t_s: f64,
         rng: &mut Rng,
     ) -> Change {
-        let (world, plan) = (job.grid_world, job.plan);
         let at = self.cell(pose);
         self.last = Some((at, t_s));
         if !world.grid.is_free(at) {

@@ -322,10 +322,15 @@ impl<'a> Loop<'a> {
         let here = Some((ahead.x_m, ahead.y_m));
         let backing_off = self.recovery.state() == super::recovery::RecoveryState::BackOff;
         if !backing_off && self.online.due(*observed, t) {
-            match self
-                .online
-                .decide(planner, job, *observed, prediction, t, rng)
-            {
+            match self.online.decide(
+                planner,
+                job.grid_world,
+                job.plan,
+                *observed,
+                prediction,
+                t,
+                rng,
+            ) {
                 Change::Keep => {}
                 Change::Hold => self.hold = true,
                 Change::Route(cells) | Change::Resume(cells) => {

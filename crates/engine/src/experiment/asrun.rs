@@ -5,7 +5,7 @@
 //! experiment as run from another whatever the file's layout, comments or place.
 
 use super::spec::Experiment;
-use super::sweep::Sweep;
+use super::sweep_table::Sweep;
 use std::io;
 use std::path::PathBuf;
 

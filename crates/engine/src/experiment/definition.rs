@@ -56,7 +56,7 @@ pub struct Experiment {
     /// The paper's reported values, when the file has a `[paper]` table.
     pub paper: Option<Paper>,
     /// The file's `[sweep]` table: seeds and a parameter grid (empty without one).
-    pub sweep: super::grid::SweepTable,
+    pub sweep: super::sweep_table::SweepTable,
 }
 
 impl Experiment {

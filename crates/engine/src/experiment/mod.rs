@@ -20,6 +20,7 @@ pub mod spec;
 pub mod store;
 pub mod suggest;
 pub mod sweep;
+pub mod sweep_table;
 
 use crate::robot::sim::SimBackend;
 

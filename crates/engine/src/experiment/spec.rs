@@ -453,10 +453,10 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
     let sweep = match raw.sweep {
         Some(t) => {
             let span = t.span();
-            super::grid::SweepTable::parse(t.into_inner())
+            super::sweep_table::SweepTable::parse(t.into_inner())
                 .map_err(|(field, why): (String, String)| ctx.at(span, &field, why))?
         }
-        None => super::grid::SweepTable::default(),
+        None => super::sweep_table::SweepTable::default(),
     };
 
     let spans = BudgetSpans {

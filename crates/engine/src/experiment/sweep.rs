@@ -18,137 +18,15 @@
 use super::report;
 use super::results::{Results, aggregate};
 use super::spec::Experiment;
-use super::store::runlog::{Contents, FORMAT, Header, Logged, Swept};
+use super::store::runlog::{Contents, FORMAT, Header, Logged};
+pub use super::sweep_table::{MAX_SEEDS, Sweep, parse_seeds};
 use std::collections::BTreeMap;
 use std::io;
 use std::path::{Path, PathBuf};
 
 pub use super::store::runlog::Shard;
 
-/// Seeds of one sweep.
-pub const MAX_SEEDS: usize = 1000;
-
-/// What one invocation runs: the experiment's variants over `seeds`, or one shard of that.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sweep {
-    pub seeds: Vec<u64>,
-    /// Results per seed (`seed-S/`) and pooled (`pooled/`); else the one seed's results.
-    pub per_seed: bool,
-    pub shard: Option<Shard>,
-    /// The parameter grid; empty: the experiment as written.
-    pub grid: Vec<Swept>,
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    /// `I/N` with 1 <= I <= N <= 100000.
-    fn from_str(s: &str) -> Result<Self, String> {
-        let form = || {
-            format!(
-                "expected I/N with 1 <= I <= N <= 100000 (like 2/8), found `{}`",
-                crate::ranges::excerpt(s, 40)
-            )
-        };
-        let (i, n) = s.split_once('/').ok_or_else(form)?;
-        let (index, count) = (
-            i.trim().parse::<u32>().map_err(|_| form())?,
-            n.trim().parse::<u32>().map_err(|_| form())?,
-        );
-        if index == 0 || index > count || count > 100_000 {
-            return Err(form());
-        }
-        Ok(Shard { index, count })
-    }
-}
-
-/// `A..B` (inclusive) or a comma list `A,B,C`: at most [`MAX_SEEDS`] distinct seeds.
-pub fn parse_seeds(s: &str) -> Result<Vec<u64>, String> {
-    let form = || {
-        format!(
-            "expected a range A..B (inclusive, like 1..8) or a list A,B,C of at most {MAX_SEEDS} distinct whole numbers, found `{}`",
-            crate::ranges::excerpt(s, 40)
-        )
-    };
-    let seeds: Vec<u64> = if let Some((a, b)) = s.split_once("..") {
-        let a: u64 = a.trim().parse().map_err(|_| form())?;
-        let b: u64 = b
-            .trim()
-            .trim_start_matches('=')
-            .parse()
-            .map_err(|_| form())?;
-        if b < a || b - a >= MAX_SEEDS as u64 {
-            return Err(form());
-        }
-        (a..=b).collect()
-    } else {
-        s.split(',')
-            .map(|v| v.trim().parse::<u64>().map_err(|_| form()))
-            .collect::<Result<_, _>>()?
-    };
-    let mut distinct = seeds.clone();
-    distinct.sort_unstable();
-    distinct.dedup();
-    if seeds.is_empty() || seeds.len() > MAX_SEEDS || distinct.len() != seeds.len() {
-        return Err(form());
-    }
-    Ok(seeds)
-}
-
 impl Sweep {
-    /// The experiment's own seed, unsharded.
-    pub fn one(seed: u64) -> Sweep {
-        Sweep {
-            seeds: vec![seed],
-            per_seed: false,
-            shard: None,
-            grid: Vec::new(),
-        }
-    }
-
-    /// The sweep a run log's header describes.
-    pub fn of_header(h: &Header) -> Sweep {
-        Sweep {
-            seeds: h.seeds.clone(),
-            per_seed: h.per_seed,
-            shard: h.shard,
-            grid: h.grid.clone(),
-        }
-    }
-
-    /// The variants of the parameter grid (1 without one).
-    pub fn variants(&self) -> u32 {
-        self.grid
-            .iter()
-            .map(|k| k.values.len() as u32)
-            .product::<u32>()
-            .max(1)
-    }
-
-    /// The (variant, seed, run) units this invocation runs, in (variant, seed, run) order,
-    /// variants and runs from 1.
-    pub fn units(&self, runs: u32) -> Vec<(u32, u64, u32)> {
-        let seeds = &self.seeds;
-        (1..=self.variants())
-            .flat_map(|v| {
-                seeds
-                    .iter()
-                    .flat_map(move |&s| (1..=runs).map(move |r| (v, s, r)))
-            })
-            .enumerate()
-            .filter(|(k, _)| {
-                self.shard
-                    .is_none_or(|sh| *k as u64 % u64::from(sh.count) == u64::from(sh.index - 1))
-            })
-            .map(|(_, u)| u)
-            .collect()
-    }
-
     /// The header of this sweep's run log.
     pub fn header(&self, exp: &Experiment) -> io::Result<Header> {
         Ok(Header {

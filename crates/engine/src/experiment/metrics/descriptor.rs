@@ -289,6 +289,21 @@ pub const METRICS: Metrics = &[
     &EXECUTION_WALL_TIME,
 ];
 
+impl Metric {
+    /// The file stem of its bar figure: `bars-<key>`, with the level in front when the
+    /// other level has a metric of the same key (`bars-execution_success_rate`).
+    pub fn figure_stem(&self) -> String {
+        let shared = METRICS
+            .iter()
+            .any(|m| m.level != self.level && m.key == self.key && m.level == Level::Planning);
+        if shared {
+            format!("bars-{}_{}", self.level.as_str(), self.key)
+        } else {
+            format!("bars-{}", self.key)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

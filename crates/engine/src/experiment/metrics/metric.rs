@@ -261,23 +261,10 @@ impl Metric {
     pub fn paper_table(&self, dynamic: bool) -> Option<u32> {
         self.paper_tables.map(|(s, d)| if dynamic { d } else { s })
     }
-
-    /// The file stem of its bar figure: `bars-<key>`, with the level in front when the
-    /// other level has a metric of the same key (`bars-execution_success_rate`).
-    pub fn figure_stem(&self) -> String {
-        let shared = super::descriptor::METRICS
-            .iter()
-            .any(|m| m.level != self.level && m.key == self.key && m.level == Level::Planning);
-        if shared {
-            format!("bars-{}_{}", self.level.as_str(), self.key)
-        } else {
-            format!("bars-{}", self.key)
-        }
-    }
 }
 
 /// A set of metrics every report of one [`Results`](crate::experiment::results::Results)
-/// reads: [`METRICS`](super::descriptor::METRICS), or a caller's own (the descriptor table with a metric of theirs added).
+/// reads: amrlab's own (`descriptor::METRICS`), or a caller's own (the descriptor table with a metric of theirs added).
 pub type Metrics = &'static [&'static Metric];
 
 /// The metric of `key` at `level` with a summary, in `metrics`.

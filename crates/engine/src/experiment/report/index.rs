@@ -4,7 +4,7 @@
 //! every variant, a column per swept key in front of `results.csv`'s.
 
 use crate::experiment::results::Results;
-use crate::experiment::sweep::Sweep;
+use crate::experiment::sweep_table::Sweep;
 use serde_json::json;
 use std::path::PathBuf;
 

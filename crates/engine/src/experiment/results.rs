@@ -197,6 +197,24 @@ pub fn aggregate(exp: &Experiment, records: Vec<RunRecord>, complete: bool) -> R
     aggregate_with(METRICS, exp, records, complete)
 }
 
+/// Every resolved parameter of the execution level, the robot and the tracking; the
+/// local controller's table with its kind's defaults filled in (the experiment file's
+/// `[execution.controller]` holds only what it sets).
+fn parameters(exp: &Experiment) -> serde_json::Value {
+    let mut v = serde_json::json!({
+        "execution": exp.execution,
+        "robot": exp.robot,
+        "tracking": exp.tracking,
+    });
+    if let (Some(serde_json::Value::Object(table)), serde_json::Value::Object(params)) = (
+        v.pointer_mut("/execution/controller"),
+        exp.controller.params(),
+    ) {
+        table.extend(params);
+    }
+    v
+}
+
 /// [`aggregate`] over the metrics of `metrics`.
 pub fn aggregate_with(
     metrics: Metrics,
@@ -276,11 +294,7 @@ pub fn aggregate_with(
         provenance: None,
         experiment: exp.name.clone(),
         variant: None,
-        parameters: serde_json::json!({
-            "execution": exp.execution,
-            "robot": exp.robot,
-            "tracking": exp.tracking,
-        }),
+        parameters: parameters(exp),
         map: MapInfo {
             file: exp
                 .map_path

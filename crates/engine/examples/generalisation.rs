@@ -8,9 +8,12 @@
 //! success over all runs per planner, and the execution failures by reason.
 //!
 //! ```text
-//! cargo run --release --example generalisation -- [--seeds 1,2,3 | --seeds 1..12] [--runs N]
-//!     [--variant NAME]... [--doql 'key = value, ...'] [--failures] [--list] [EXP.toml ...]
+//! cargo run --release -p amrlab-engine --example generalisation -- [--seeds 1,2,3 | --seeds 1..12] [--runs N]
+//!     [--variant NAME]... [--doql 'key = value, ...'] [--failures] [--list] [--smoke] [EXP.toml ...]
 //! ```
+//!
+//! `--smoke` (CI): seed 1, 2 runs a layout, the defaults only; exits 1 unless every run of
+//! every layout was executed (it judges no rate: the table is for reading).
 //!
 //! `--failures` also lists every failed execution (experiment, seed, planner, run, time,
 //! reason), to trace one with `amrlab run ... --trace`.
@@ -22,7 +25,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 const USAGE: &str = "usage: generalisation [--seeds 1,2,3 | --seeds A..B] [--runs N] [--variant NAME]... \
-[--doql 'key = value, ...'] [--exec 'key = value, ...'] [--overlay TOML] [--failures] [--list] [EXP.toml ...]
+[--doql 'key = value, ...'] [--exec 'key = value, ...'] [--overlay TOML] [--failures] [--list] [--smoke] [EXP.toml ...]
   (run from the repository root; without files: experiments/generalisation/dyn-*.toml and
   experiments/paper-dynamic.toml; without --variant: every variant, see --list)";
 
@@ -119,6 +122,9 @@ fn main() {
     let mut overlay_extra = String::new();
     let mut exec_keys = String::new();
     let mut failures = false;
+    let mut smoke = false;
+    // Runs that were not executed (a smoke run fails on any).
+    let mut not_executed = 0u32;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -152,6 +158,12 @@ fn main() {
                 overlay_extra.push('\n');
             }
             "--failures" => failures = true,
+            "--smoke" => {
+                seeds = vec![1];
+                runs = Some(2);
+                variants = vec!["cone".into()];
+                smoke = true;
+            }
             "--list" => {
                 for (n, what, _, _) in VARIANTS {
                     println!("{n:<12} {what}");
@@ -232,7 +244,8 @@ fn main() {
                 }
                 for p in &res.planners {
                     for key in [p.name.clone(), format!("all {}", p.name)] {
-                        let row = if key.starts_with("all ") {
+                        let pooled = key.starts_with("all ");
+                        let row = if pooled {
                             total.entry(key)
                         } else {
                             rows.entry(key)
@@ -241,7 +254,11 @@ fn main() {
                         for r in &p.runs {
                             row.runs += 1;
                             row.plan_ok += u32::from(r.planning.success);
-                            let e = r.execution.as_ref().expect("an [execution] table");
+                            let Some(e) = r.execution.as_ref() else {
+                                // Counted once per run, not again in the pooled row.
+                                not_executed += u32::from(!pooled);
+                                continue;
+                            };
                             row.exec_ok += u32::from(e.success);
                             if let (true, Some(t)) = (e.success, e.time_taken_s) {
                                 row.time_s += t;
@@ -262,6 +279,14 @@ fn main() {
         print_row("ALL", &total, "all ");
         print_times(&total);
         println!();
+    }
+    if smoke {
+        let total = files.len() as u32 * 2;
+        if not_executed > 0 {
+            eprintln!("smoke: {not_executed} runs were not executed");
+            std::process::exit(1);
+        }
+        eprintln!("smoke: every run of {} layouts executed ({total} per planner)", files.len());
     }
 }
 

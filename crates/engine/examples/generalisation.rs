@@ -286,7 +286,10 @@ fn main() {
             eprintln!("smoke: {not_executed} runs were not executed");
             std::process::exit(1);
         }
-        eprintln!("smoke: every run of {} layouts executed ({total} per planner)", files.len());
+        eprintln!(
+            "smoke: every run of {} layouts executed ({total} per planner)",
+            files.len()
+        );
     }
 }
 
@@ -331,7 +334,7 @@ fn print_times(total: &BTreeMap<String, Row>) {
     let d = total.get("all DOQL");
     println!(
         "time taken (successful runs): QL {ql:.3} s, DOQL {doql:.3} s, DOQL vs QL {:+.2} %; \
-         DOQL distortion decisions {}, of which off the table's greedy step {}",
+         DOQL decisions in distortion mode {}; off the table's own greedy step (distortion or optimization) {}",
         100.0 * (ql - doql) / ql,
         d.map_or(0, |r| r.distortion),
         d.map_or(0, |r| r.overrides)

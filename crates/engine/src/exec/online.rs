@@ -122,8 +122,7 @@ impl Online {
     pub fn decide(
         &mut self,
         planner: &mut dyn Planner,
-        world: &GridWorld,
-        plan: &Plan,
+        (world, plan): (&GridWorld, &Plan),
         pose: Pose,
         prediction: &Prediction,
         t_s: f64,

@@ -324,8 +324,7 @@ impl<'a> Loop<'a> {
         if !backing_off && self.online.due(*observed, t) {
             match self.online.decide(
                 planner,
-                job.grid_world,
-                job.plan,
+                (job.grid_world, job.plan),
                 *observed,
                 prediction,
                 t,

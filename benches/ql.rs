@@ -1,6 +1,6 @@
 //! Q-updates per second of our QL hot loop (`plan::ql::run_episode`) on the last problem
 //! of arena.map.scen (49x49): 300 episodes from a zero table, step budget 4 * W * H, the
-//! ALGORITHMS.md defaults (alpha 0.1, gamma 0.9, epsilon 0, random tie-breaks, a blocked
+//! docs/algorithms.md defaults (alpha 0.1, gamma 0.9, epsilon 0, random tie-breaks, a blocked
 //! move is -1 and ends the episode). One update per step.
 //!
 //! In the same run, `tight_loop_probe` runs the same workload written as tightly as we

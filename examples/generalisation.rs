@@ -1,5 +1,5 @@
 //! generalisation: the execution level judged on the whole generalisation set
-//! (docs/algorithms.md, "Execution: measured").
+//! (docs/algorithms.md, "Measured: the execution level").
 //!
 //! Runs every experiment of `experiments/generalisation/` with dynamic obstacles (and
 //! paper-dynamic) over several seeds, for each variant (a controller, a prediction, a

@@ -1,4 +1,4 @@
-//! Every reproducer of issue 12 (tests/fuzz/corpus holds them): exit code 2 with a
+//! Every input that once crashed, hung or exhausted memory (tests/fuzz/corpus holds them): exit code 2 with a
 //! message naming the place, the key and what is allowed; never a panic; within 5 s and
 //! 500 MB of address space (`ulimit -v` in the shell that starts the binary); and never
 //! more than a short excerpt of the input on stderr.

@@ -332,7 +332,7 @@ fn executions_that_did_not_drive_are_not_zeros() {
         e["time_taken_s"].is_null() && e["distance_m"].is_null(),
         "{e}"
     );
-    // Every run is counted as executed (issue 9); none of them drove.
+    // Every run is counted as executed; none of them drove.
     assert_eq!(v["planners"][0]["execution"]["executed"], 1);
     assert_eq!(v["planners"][0]["execution"]["drove"], 0);
     assert!(v["planners"][0]["execution"]["time_taken_s"]["mean"].is_null());

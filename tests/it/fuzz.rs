@@ -1,6 +1,6 @@
-//! Fuzzing that keeps running (issue 12): mutational and schema-aware inputs for the six
+//! Fuzzing that keeps running: mutational and schema-aware inputs for the six
 //! parsers a user or a serial line can feed, seeded from the kept corpus in
-//! `tests/fuzz/corpus/` (the issue's reproducers among it), with proptest's runner (its
+//! `tests/fuzz/corpus/` (every reproducer of a past crash among it), with proptest's runner (its
 //! shrinking finds the smallest failing input; cargo-fuzz needs a nightly toolchain).
 //!
 //! Each target checks more than "no panic": faults carry a short message and a line in the

@@ -6,7 +6,7 @@
 //! the pixel under it carries the bits it looks for ([`PATH`], or [`MARKER`] for the end
 //! lines of a dynamic obstacle's path).
 //!
-//! AMR ring (CHOICE, ALGORITHMS.md): 24 sensors on a circle of radius `ring_radius_px`
+//! AMR ring (CHOICE, docs/algorithms.md): 24 sensors on a circle of radius `ring_radius_px`
 //! around the robot's centre, 15 degrees apart, sensor 12 straight ahead and the numbers
 //! growing clockwise (to the robot's right), so sensor n sits at (n - 12) x 15 degrees from
 //! the heading: sensor 1 behind on the left (-165), sensor 24 straight behind (+180).

@@ -1,6 +1,6 @@
 //! Which robots execute: the `[robot]` table, one variant per backend, each opened for a
 //! run through one trait ([`RobotBackend`]). The same planners and controllers drive every
-//! backend (DESIGN.md).
+//! backend.
 //!
 //! ```toml
 //! [robot]

@@ -1,4 +1,4 @@
-//! Where every random stream of an experiment comes from (DESIGN.md, Randomness): run k's
+//! Where every random stream of an experiment comes from: run k's
 //! world (patrol start phases, the simulator's noise) from (experiment seed, k) alone, and
 //! a planner's streams from (experiment seed, planner *name*, k). So every planner of run
 //! k meets the same world, a planner's results do not depend on its row in the file or on

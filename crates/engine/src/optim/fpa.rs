@@ -17,7 +17,7 @@ use crate::Rng;
 use rand::RngExt;
 use std::f64::consts::PI;
 
-/// FPA parameters; the defaults are the seed's Table 2 and ALGORITHMS.md.
+/// FPA parameters; the defaults are the seed's Table 2 and docs/algorithms.md (FPA).
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FpaParams {

@@ -1,6 +1,6 @@
 //! Particle swarm optimisation (Kennedy & Eberhart 1995) with the constriction
 //! coefficients of Clerc & Kennedy (2002): w = 0.7298, c1 = c2 = 1.49618. DOQL's
-//! optimization mode runs it over the heading (ALGORITHMS.md, DOQL; CHOICE: 20 particles,
+//! optimization mode runs it over the heading (docs/algorithms.md, DOQL; CHOICE: 20 particles,
 //! 30 iterations).
 //!
 //! ```
@@ -15,7 +15,7 @@ use super::{clamp_into, random_point};
 use crate::Rng;
 use rand::RngExt;
 
-/// PSO parameters; the defaults are ALGORITHMS.md's (DOQL optimization mode).
+/// PSO parameters; the defaults are docs/algorithms.md's (PSO; DOQL's optimization mode).
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PsoParams {

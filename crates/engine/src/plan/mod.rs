@@ -48,7 +48,7 @@ impl GridWorld {
 }
 
 /// The step budget of one learning episode: `max_steps`, or 4 * width * height when it
-/// is 0 (ALGORITHMS.md, QL).
+/// is 0 (docs/algorithms.md, QL).
 pub(crate) fn step_budget(max_steps: u32, world: &GridWorld) -> u32 {
     if max_steps > 0 {
         max_steps
@@ -248,7 +248,7 @@ pub trait Planner: Send {
     /// is given, fill in its mode and whatever else the planner can tell.
     ///
     /// The default follows [`Planner::route_from`] and refuses only a move into a cell
-    /// that an obstacle occupies now, waiting instead (ALGORITHMS.md: the QL baseline in
+    /// that an obstacle occupies now, waiting instead (docs/algorithms.md: the QL baseline in
     /// dynamic maps).
     fn react(
         &mut self,

@@ -22,7 +22,7 @@ use crate::ranges::{KeyRange, RangeTable};
 use rand::RngExt;
 use std::ops::ControlFlow;
 
-/// QL parameters; the defaults are ALGORITHMS.md's.
+/// QL parameters; the defaults are docs/algorithms.md's (QL).
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QlParams {

@@ -1,4 +1,4 @@
-//! Per-step traces of the planners, for the console to draw (issue 3, item 5): which mode
+//! Per-step traces of the planners, for the console to draw: which mode
 //! each step ran in, what DOQL distorted, where DMMTQL's virtual target was, what the
 //! optimization mode chose. Built only when a caller asks for one, so the hot loops carry
 //! no cost otherwise.

@@ -2,7 +2,7 @@
 //!
 //! SEED: wheel diameter 0.04 m, 10.3167 rev/s at full speed, "so at most 1.2966 m/s".
 //! (0.04 pi x 10.3167 is 1.29643; the seed prints 1.2966, and that printed top speed is
-//! the parameter here, `max_speed_mps`.) CHOICE (ALGORITHMS.md): wheel base 0.08 m; a motor
+//! the parameter here, `max_speed_mps`.) CHOICE (docs/algorithms.md): wheel base 0.08 m; a motor
 //! command maps linearly to wheel speed above a dead band of 20 on |command|:
 //! `v = sign(c) (|c| - 20) / (255 - 20) v_max`, 0 inside the dead band.
 //!
@@ -19,7 +19,7 @@ use std::f64::consts::PI;
 /// Largest motor command magnitude the Tiny:bit accepts.
 pub const FULL_COMMAND: i16 = 255;
 
-/// Drive-train parameters. Defaults are the Tiny:bit's (seed sec. 4.1) and ALGORITHMS.md's.
+/// Drive-train parameters. Defaults are the Tiny:bit's (seed sec. 4.1) and docs/algorithms.md's.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DriveParams {

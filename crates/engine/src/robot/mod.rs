@@ -99,7 +99,7 @@ pub struct Collision {
 }
 
 /// Where robots live: the simulated world or the micro:bit link. The same planners and
-/// controllers drive both (../DESIGN.md).
+/// controllers drive both.
 pub trait Backend: Send {
     /// Current clock and poses.
     fn observe(&mut self) -> Result<Observation, BackendError>;

@@ -1,5 +1,5 @@
 //! Dynamic obstacles on the grid and the robot's run among them (seed sec. 4.4, 4.7;
-//! ALGORITHMS.md, Dynamic obstacles and DOQL).
+//! docs/algorithms.md, Dynamic obstacles and DOQL).
 //!
 //! SEED: an obstacle moves back and forth along a straight path and turns at its ends.
 //! CHOICE: a polyline of cells walked with king moves, `speed` cells per step, ping-pong at

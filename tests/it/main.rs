@@ -14,6 +14,7 @@ mod cli_resume;
 mod cli_run;
 mod cli_sweep;
 mod cli_vision;
+mod docs;
 mod common;
 mod execution;
 mod fuzz;

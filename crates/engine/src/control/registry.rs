@@ -25,6 +25,16 @@
 //! assert!(reg.get("stand").is_some() && reg.get("cone").is_some());
 //! let cfg = reg.get("stand").unwrap().configure(toml::toml! { patience_s = 2.0 }).unwrap();
 //! assert_eq!(cfg.params()["patience_s"], 2.0);
+//!
+//! // An experiment file names it once the loader knows it.
+//! use amrlab_engine::experiment::{kinds::Kinds, spec};
+//! let kinds = Kinds::builtin().with_controller(kind::<StandParams>("stand", "never moves"));
+//! let file = std::path::Path::new("../../experiments/fig1.toml");
+//! let text = std::fs::read_to_string(file).unwrap()
+//!     + "[execution.controller]\nkind = \"stand\"\npatience_s = 1.5\n";
+//! let exp = spec::parse_with(&kinds, file, &text).unwrap();
+//! assert_eq!(exp.controller.kind(), "stand");
+//! assert!(spec::parse(file, &text).is_err(), "the builtin loader knows no `stand`");
 //! ```
 
 use super::cone::ConeParams;

@@ -49,7 +49,7 @@ impl QTable {
         best
     }
 
-    /// The highest-valued action, ties broken uniformly at random (ALGORITHMS.md: else a
+    /// The highest-valued action, ties broken uniformly at random (docs/algorithms.md, QL: else a
     /// zero table never moves). The RNG is touched only when there is a tie: then it
     /// draws k in 0..ties and the k-th tied action (in the move order) is taken.
     #[inline]
@@ -73,11 +73,6 @@ impl QTable {
             }
         }
         mask.trailing_zeros() as usize
-    }
-
-    /// The largest absolute value in the table (DOQL's distortion scale).
-    pub fn max_abs(&self) -> f64 {
-        self.q.iter().flatten().fold(0.0, |m, v| m.max(v.abs()))
     }
 }
 

@@ -170,12 +170,6 @@ impl SimBackend {
         self.cell_size_m
     }
 
-    /// Turn real-time pacing on (`speed` > 0: x real time) or off (0). For the console.
-    pub fn set_pacing(&mut self, speed: f64) {
-        self.params.pacing = speed.max(0.0);
-        self.last_wall = None;
-    }
-
     /// The static contact of a disc, if any.
     fn static_contact_of(&self, p: Pose, r: f64) -> Option<Contact> {
         let cs = self.cell_size_m;

@@ -65,8 +65,8 @@ fn every_path_and_name_in_the_architecture_exists() {
         if span.contains(' ') || span.contains("NAME") {
             continue;
         }
-        let is_path = span.contains('/')
-            || [".rs", ".md", ".toml"].iter().any(|e| span.ends_with(e));
+        let is_path =
+            span.contains('/') || [".rs", ".md", ".toml"].iter().any(|e| span.ends_with(e));
         if is_path {
             paths += 1;
             let found = root().join(span).exists() || root().join(ENGINE_SRC).join(span).exists();
@@ -89,8 +89,14 @@ fn every_path_and_name_in_the_architecture_exists() {
             }
         }
     }
-    assert!(paths > 30 && names > 15, "too few references read: {paths} paths, {names} names");
-    assert!(missing.is_empty(), "docs/architecture.md names what does not exist: {missing:?}");
+    assert!(
+        paths > 30 && names > 15,
+        "too few references read: {paths} paths, {names} names"
+    );
+    assert!(
+        missing.is_empty(),
+        "docs/architecture.md names what does not exist: {missing:?}"
+    );
 }
 
 /// The layer table of docs/architecture.md: engine module -> layer.
@@ -164,7 +170,9 @@ fn the_engine_imports_only_lower_layers() {
                 let theirs = layers.get(&dep).copied();
                 if let Some(theirs) = theirs.filter(|&l| dep != *m && l >= own) {
                     let f = f.strip_prefix(root()).unwrap().display();
-                    wrong.push(format!("{f}: `{m}` (layer {own}) imports `{dep}` (layer {theirs})"));
+                    wrong.push(format!(
+                        "{f}: `{m}` (layer {own}) imports `{dep}` (layer {theirs})"
+                    ));
                 }
             }
         }
@@ -194,10 +202,13 @@ fn the_console_and_the_figures_stay_apart_and_the_engine_draws_nothing() {
 fn issue_number(text: &str) -> Option<usize> {
     let lower = text.to_ascii_lowercase();
     lower.match_indices("issue").map(|(at, _)| at).find(|&at| {
-        let rest = lower[at + "issue".len()..].strip_prefix('s').unwrap_or(&lower[at + 5..]);
-        let rest = rest.strip_prefix(' ').unwrap_or("");
-        let rest = rest.strip_prefix('#').unwrap_or(rest);
-        rest.starts_with(|c: char| c.is_ascii_digit())
+        let after = &lower[at + "issue".len()..];
+        let after = after.strip_prefix('s').unwrap_or(after);
+        let Some(after) = after.strip_prefix(' ') else {
+            return false;
+        };
+        let after = after.strip_prefix('#').unwrap_or(after);
+        after.starts_with(|c: char| c.is_ascii_digit())
     })
 }
 
@@ -225,21 +236,32 @@ fn no_file_cites_a_document_or_tracker_outside_the_repository() {
         };
         read += 1;
         for (n, line) in text.lines().enumerate() {
-            let hit = outside.iter().find(|o| line.contains(*o)).map(|o| o.to_string());
-            let hit = hit.or_else(|| issue_number(line).map(|at| line[at..].chars().take(12).collect()));
+            let hit = outside
+                .iter()
+                .find(|o| line.contains(*o))
+                .map(|o| o.to_string());
+            let hit =
+                hit.or_else(|| issue_number(line).map(|at| line[at..].chars().take(12).collect()));
             if let Some(hit) = hit {
                 found.push(format!("{}:{}: {hit}", rel.display(), n + 1));
             }
         }
     }
     assert!(read > 300, "only {read} text files read");
-    assert!(found.is_empty(), "citations outside the repository:\n{}", found.join("\n"));
+    assert!(
+        found.is_empty(),
+        "citations outside the repository:\n{}",
+        found.join("\n")
+    );
 }
 
 #[test]
 fn the_issue_matcher_finds_numbers_only() {
     // Built at run time, so that this file does not match itself.
-    let (one, many) = (format!("fixed in Issue {} of it", 12), format!("issues #{} and 10", 9));
+    let (one, many) = (
+        format!("fixed in Issue {} of it", 12),
+        format!("issues #{} and 10", 9),
+    );
     assert!(issue_number(&one).is_some());
     assert!(issue_number(&many).is_some());
     assert!(issue_number("an issue with dead ends").is_none());

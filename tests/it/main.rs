@@ -15,6 +15,7 @@ mod cli_run;
 mod cli_sweep;
 mod cli_vision;
 mod common;
+mod docs;
 mod execution;
 mod fuzz;
 mod generalisation;

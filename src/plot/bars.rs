@@ -3,7 +3,7 @@
 //! stays inside 0..1 and is not zero-width at 0 or 1).
 
 use super::PlotError;
-use super::data::{PaperValue, PlannerIn, PlotData, StatIn, SummaryIn};
+use super::data::{CompareIn, PaperValue, PlannerIn, PlotData, StatIn, SummaryIn};
 use super::figure::{Figure, centred, draw_err, font, house_axes, pt, short, titled};
 use super::keys::{self, Symbol};
 use amrlab_engine::experiment::metrics::metric::Fold;
@@ -14,6 +14,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// A paper's value more than this many times our largest bar is drawn off the axis.
 const OFF_SCALE: f64 = 3.0;
+
+/// The size of the tests' text under the planners' names, points.
+const TEST_PT: f64 = 8.5;
 
 /// A bar: the value and its interval (lo, hi); NaN bounds when there is none.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,6 +132,47 @@ pub(crate) fn tick(v: f64, span: f64) -> String {
     }
 }
 
+/// A p-value for a figure: three decimals, `< 0.001` below them.
+fn p_text(p: f64) -> String {
+    if p < 1e-3 {
+        "p < 0.001".into()
+    } else {
+        format!("p = {p:.3}")
+    }
+}
+
+/// The test against the reference marked on a bar. A mean is tested with Welch's t and
+/// sized by Cohen's d (the bar shows the mean); a rate, whose runs are 0 or 1, by
+/// Mann-Whitney U and Cliff's delta (which on 0/1 samples is the difference of the rates).
+/// (Spelled out: the bundled font's subset has no Greek letters.)
+fn against(c: &CompareIn, rate: bool) -> Option<String> {
+    let (p, effect, name) = if rate {
+        (c.mann_whitney_p, c.cliffs_delta, "delta")
+    } else {
+        (c.welch_p, c.cohens_d, "d")
+    };
+    match (p, effect) {
+        (Some(p), Some(e)) => Some(format!("{}, {name} = {}", p_text(p), fixed2(e))),
+        (Some(p), None) => Some(p_text(p)),
+        (None, Some(e)) => Some(format!("{name} = {}", fixed2(e))),
+        // No spread on either side (identical runs): nothing to test, said so.
+        (None, None) => Some("p = n/a".into()),
+    }
+}
+
+/// Two decimals, no "-0.00".
+fn fixed2(v: f64) -> String {
+    let s = format!("{v:.2}");
+    if s.trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        "0.00".into()
+    } else {
+        s
+    }
+}
+
 /// The label over a bar: mean ± half-width, or a rate with its interval.
 fn label(b: &Bar) -> String {
     let interval = b.lo.is_finite() && b.hi.is_finite();
@@ -154,6 +198,20 @@ pub struct BarsFigure<'a> {
 }
 
 impl BarsFigure<'_> {
+    /// The key's line for the tests marked on the bars, when any is.
+    fn tests_entry(reference: Option<&str>, rate: bool) -> (Symbol, String) {
+        let tests = if rate {
+            "Mann-Whitney p, Cliff's delta"
+        } else {
+            "Welch's t-test p, Cohen's d"
+        };
+        let against = reference.map_or_else(|| "the reference".to_string(), str::to_string);
+        (
+            Symbol::Text,
+            format!("under the names: {tests} against {against} (two-sided)"),
+        )
+    }
+
     /// The key: the paper's marker and its tables, when the experiment has any.
     fn entries(papers: &[Option<PaperValue>], y1: f64, factor: f64) -> Vec<(Symbol, String)> {
         if papers.iter().all(Option::is_none) {
@@ -241,16 +299,37 @@ impl Figure for BarsFigure<'_> {
                 .fold(ours, f64::max);
             (0.0, if top > 0.0 { top * 1.15 } else { 1.0 })
         };
-        let entries = Self::entries(&papers, y1, factor);
+        let rate = m.fold == Fold::Rate;
+        let reference = d.results.reference.as_deref();
+        let mut tests: Vec<Option<String>> = planners
+            .iter()
+            .map(|p| {
+                let c = d.results.comparison(&p.name, m)?;
+                against(c, rate)
+            })
+            .collect();
+        let tested = tests.iter().any(Option::is_some);
+        if tested
+            && let Some(r) = planners
+                .iter()
+                .position(|p| Some(p.name.as_str()) == reference)
+        {
+            tests[r] = Some("reference".into());
+        }
+        let mut entries = Self::entries(&papers, y1, factor);
+        if tested {
+            entries.push(Self::tests_entry(reference, rate));
+        }
         let (w, h) = root.dim_in_pixel();
         let kh = keys::height(&entries, w).min(h / 3);
         let (plot, key) = root.split_vertically(h - kh);
         let n = bars.len().max(1);
         let plot = titled(&plot, &title(m))?;
+        let test_line = (pt(TEST_PT) * 1.4).ceil() as u32;
         let mut chart = ChartBuilder::on(&plot)
             .margin(12)
             .margin_top(6)
-            .x_label_area_size(44)
+            .x_label_area_size(44 + if tested { test_line } else { 0 })
             .y_label_area_size(64)
             .build_cartesian_2d((0..n - 1).into_segmented(), y0..y1)
             .map_err(draw_err)?;
@@ -271,6 +350,20 @@ impl Figure for BarsFigure<'_> {
             .y_label_formatter(&|v| tick(*v, y1 - y0))
             .draw()
             .map_err(draw_err)?;
+        // Each test under its planner's name, between the name and the axis title.
+        let (_, rows) = chart.plotting_area().get_pixel_range();
+        let base = plot.get_base_pixel();
+        for (i, text) in tests.iter().enumerate() {
+            let Some(text) = text else { continue };
+            let (x, _) = chart.backend_coord(&(SegmentValue::CenterOf(i), y0));
+            let y = rows.end + (pt(9.0) * 1.3).round() as i32 + 8;
+            plot.draw(&Text::new(
+                text.clone(),
+                (x - base.0, y - base.1),
+                font(TEST_PT).pos(Pos::new(HPos::Center, VPos::Top)),
+            ))
+            .map_err(draw_err)?;
+        }
         let plot_h = f64::from(chart.plotting_area().dim_in_pixel().1.max(1));
         // Data units per figure unit, to place labels a few units off what they label.
         let per = (y1 - y0) / plot_h;
@@ -395,6 +488,24 @@ mod tests {
         assert_eq!(display_unit("m", 1.9), (1.0, "m".into()));
         assert_eq!(display_unit("s", 5.3), (1.0, "s".into()));
         assert_eq!(tick(-0.0001, 1.0), "0.0");
+        let c = CompareIn {
+            planner: "QL".into(),
+            welch_p: Some(0.01234),
+            mann_whitney_p: Some(0.0004),
+            cohens_d: Some(-1.234),
+            cliffs_delta: Some(-0.004),
+        };
+        assert_eq!(against(&c, false).as_deref(), Some("p = 0.012, d = -1.23"));
+        assert_eq!(
+            against(&c, true).as_deref(),
+            Some("p < 0.001, delta = 0.00")
+        );
+        let none = CompareIn {
+            welch_p: None,
+            cohens_d: None,
+            ..c
+        };
+        assert_eq!(against(&none, false).as_deref(), Some("p = n/a"));
         assert_eq!(
             (tick(40.0, 80.0), tick(0.4, 1.2), tick(0.02, 0.05)),
             ("40".into(), "0.4".into(), "0.020".into())

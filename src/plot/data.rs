@@ -136,6 +136,34 @@ pub struct ResultsIn {
     /// The seeds of pooled results (`pooled/` of a `--seeds` folder).
     #[serde(default)]
     pub seeds: Option<Vec<u64>>,
+    /// The planner the others are compared with (absent in older files).
+    #[serde(default)]
+    pub reference: Option<String>,
+    /// Each planner against the reference, by level and metric key (absent in older
+    /// files): `comparisons.planning.path_length = [{planner, welch_p, ...}, ...]`.
+    #[serde(default)]
+    pub comparisons: BTreeMap<String, BTreeMap<String, Vec<CompareIn>>>,
+}
+
+/// One planner against the reference on one metric, as `results.json` lists it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct CompareIn {
+    pub planner: String,
+    pub welch_p: Option<f64>,
+    pub mann_whitney_p: Option<f64>,
+    pub cohens_d: Option<f64>,
+    pub cliffs_delta: Option<f64>,
+}
+
+impl ResultsIn {
+    /// Planner `name` against the reference on metric `m`, when the results carry it.
+    pub fn comparison(&self, name: &str, m: &Metric) -> Option<&CompareIn> {
+        self.comparisons
+            .get(m.level.as_str())?
+            .get(m.key)?
+            .iter()
+            .find(|c| c.planner == name)
+    }
 }
 
 /// One run's paths, in metres (x right, y down from the map's top-left corner; cell (x, y)

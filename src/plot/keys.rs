@@ -28,6 +28,8 @@ pub enum Symbol {
     Triangle(RGBColor),
     /// The paper's value: a white diamond outlined in black.
     Diamond,
+    /// No symbol: a line of text that explains what the figure marks in words.
+    Text,
 }
 
 impl Symbol {
@@ -89,6 +91,7 @@ impl Symbol {
                 area.draw(&TriangleMarker::new(at, 7, colour.filled()))
                     .map_err(draw_err)?;
             }
+            Symbol::Text => {}
         }
         Ok(())
     }

@@ -513,3 +513,47 @@ fn plot_reads_the_index_of_a_set_sweep_over_seeds() {
     assert_eq!(code, 2);
     assert!(stderr.contains("variant-1/seed-1"), "{stderr}");
 }
+
+/// The bar figures mark each planner's test against the reference with the values
+/// results.json carries; results without comparisons (older folders) mark none.
+#[test]
+fn bar_figures_mark_the_tests_of_results_json() {
+    let mut exp = spec::load(Path::new("experiments/paper-static.toml")).expect("loads");
+    exp.runs = 3;
+    let opts = RunOptions {
+        threads: 1,
+        ..RunOptions::default()
+    };
+    let results = runner::run(&exp, &opts, &Quiet);
+    let data = PlotData::from_results(&results).expect("the files read back");
+    let c = data
+        .results
+        .comparisons
+        .get("planning")
+        .and_then(|m| m.get("path_length"))
+        .and_then(|l| l.iter().find(|c| c.planner == "QL"))
+        .expect("QL against DMMTQL on path length")
+        .clone();
+    let (p, d) = (c.welch_p.expect("a p"), c.cohens_d.expect("a d"));
+    let want = if p < 1e-3 {
+        format!("p &lt; 0.001, d = {d:.2}")
+    } else {
+        format!("p = {p:.3}, d = {d:.2}")
+    };
+    let bars = |data: &PlotData| {
+        svgs(data, 1)
+            .expect("draws")
+            .into_iter()
+            .find(|(s, _)| s == "bars-path_length")
+            .expect("the path length bars")
+            .1
+    };
+    let svg = bars(&data);
+    assert!(svg.contains(&want), "{want} in the figure");
+    assert!(svg.contains(">reference<"), "the reference is named");
+
+    let mut old = data.clone();
+    old.results.comparisons.clear();
+    let svg = bars(&old);
+    assert!(!svg.contains("Welch") && !svg.contains(">reference<"));
+}

@@ -314,3 +314,31 @@ fn install_stop_flag(stop: std::sync::Arc<std::sync::atomic::AtomicBool>) {
         libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
     }
 }
+
+/// The emulator's lockstep made visible to the host: before any planning, a run that
+/// would drive a micro:bit link in real time asks the link whether it is an emulator in
+/// lockstep, and if so drives it in lockstep (as `--lockstep`), which is what such an
+/// emulator needs: it sends poses only when asked. A link that cannot be opened now is
+/// left to the run, which reports it as it would have.
+pub fn negotiate_lockstep(exp: &mut spec::Experiment) {
+    use amrlab_engine::exec::RobotSpec;
+    let RobotSpec::Microbit(m) = &exp.robot else {
+        return;
+    };
+    if m.lockstep || exp.execution.is_none() {
+        return;
+    }
+    let Ok(mut link) = amrlab_engine::link::MicrobitBackend::open(m.options()) else {
+        return;
+    };
+    if link.is_lockstep_emulator().unwrap_or(false) {
+        let at = m
+            .port
+            .as_ref()
+            .map_or_else(|| "the link".to_string(), |p| p.display().to_string());
+        eprintln!(
+            "note: {at} is an emulator in lockstep (`amrlab emulate --lockstep`): driving it in lockstep, as --lockstep does"
+        );
+        exp.robot = exp.robot.clone().with_lockstep(true);
+    }
+}

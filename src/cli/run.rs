@@ -101,6 +101,35 @@ fn check_port(port: &Path) -> Result<(), Failure> {
     }
 }
 
+/// A camera's calibration is read before any planning: a missing or unreadable one is
+/// bad input naming the key, not a failed run after the first plan.
+fn check_calibration(path: &Path, exp: &spec::Experiment) -> Result<(), Failure> {
+    if !exp.tracking.is_camera() || exp.execution.is_none() {
+        return Ok(());
+    }
+    let Some(file) = exp.tracking.calibration_path() else {
+        return Ok(());
+    };
+    let key = if exp.tracking.calibration.is_some() {
+        "tracking.calibration"
+    } else {
+        "tracking.calibration (absent: camera.toml of tracking.frames' folder)"
+    };
+    let shown = amrlab::tui::catalog::clean_path(&file);
+    amrlab_engine::vision::Calibration::load(&file)
+        .map(|_| ())
+        .map_err(|e| {
+            let why = e.to_string().replace(&file.display().to_string(), "");
+            bad_input(format!(
+                "{}: {key}: {}{why}; write it with `amrlab calibrate`, or start `amrlab emulate {} --camera-dir {}` first (it writes camera.toml there)",
+                path.display(),
+                shown.display(),
+                path.display(),
+                shown.parent().map_or_else(|| ".".into(), |d| d.display().to_string())
+            ))
+        })
+}
+
 /// The seeds of `--seeds`.
 #[derive(Debug, Clone)]
 pub struct SeedList(pub Vec<u64>);
@@ -211,6 +240,8 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         }
         exp.robot = exp.robot.with_lockstep(true);
     }
+    check_calibration(&args.path, &exp)?;
+    super::link::negotiate_lockstep(&mut exp);
     let sweep = sweep_of(args, &exp);
     exp.seed = sweep.seeds[0];
     let mut opts = RunOptions::default();

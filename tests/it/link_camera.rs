@@ -131,3 +131,34 @@ fn camera_tracking_refuses_a_sim_backend_and_names_the_key() {
     let e = spec::load(&file).unwrap_err().to_string();
     assert!(e.contains("tracking.max_lost_frames"), "{e}");
 }
+
+/// A camera's calibration is read before any planning: `run` with none exits 2 naming
+/// the key and how to get one, having planned nothing (it used to fail the first
+/// execution after its planning, and skip every later one as "link lost").
+#[test]
+fn a_missing_calibration_is_bad_input_before_any_planning() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = dir.path().join("port");
+    std::fs::write(&port, "").unwrap();
+    let file = experiment(dir.path(), &port);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
+        .arg("run")
+        .arg(&file)
+        .output()
+        .expect("amrlab runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("tracking.calibration") && err.contains("cam/camera.toml"),
+        "{err}"
+    );
+    assert!(err.contains("amrlab emulate"), "says how to get one: {err}");
+    assert!(out.stdout.is_empty(), "nothing planned or printed");
+    // `check` reads no calibration: a live folder may not exist before its emulator.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
+        .arg("check")
+        .arg(&file)
+        .output()
+        .expect("amrlab checks");
+    assert_eq!(out.status.code(), Some(0));
+}

@@ -189,6 +189,92 @@ fn paper_static_survives_corrupted_and_dropped_frames() {
     );
 }
 
+/// A run that would drive in real time asks the link first: against an emulator in
+/// lockstep it drives in lockstep (said on stderr), with the results of `--lockstep`;
+/// against one in real time it stays in real time (the probe is refused, nothing said).
+#[test]
+fn a_run_takes_up_the_emulators_lockstep() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let locked = lockstep_experiment_file(dir.path());
+    let free = dir.path().join("paper-static-free.toml");
+    let text = std::fs::read_to_string(&locked)
+        .expect("experiment")
+        .replace("lockstep = true", "lockstep = false");
+    std::fs::write(&free, text).expect("write experiment");
+    let exp = spec::load(&free).expect("experiment loads");
+    let run = |file: &Path, link: &Path, extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_amrlab"))
+            .arg("run")
+            .arg(file)
+            .args(["--runs", "1", "--format", "json", "--port"])
+            .arg(link)
+            .args(extra)
+            .output()
+            .expect("amrlab runs")
+    };
+    let emu = emulate("negotiate", &exp, Faults::default());
+    let taken = run(&free, &emu.link, &[]);
+    let asked = run(&free, &emu.link, &["--lockstep"]);
+    emu.finish();
+    let err = String::from_utf8_lossy(&taken.stderr);
+    assert_eq!(taken.status.code(), Some(0), "{err}");
+    assert!(err.contains("driving it in lockstep"), "{err}");
+    assert!(
+        !String::from_utf8_lossy(&asked.stderr).contains("driving it in lockstep"),
+        "--lockstep asks nothing"
+    );
+    let json = |o: &std::process::Output| {
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+        let mut records: Vec<serde_json::Value> = v["planners"]
+            .as_array()
+            .expect("planners")
+            .iter()
+            .flat_map(|p| p["runs"].as_array().expect("runs").clone())
+            .collect();
+        for r in &mut records {
+            assert_eq!(r["execution"]["success"], true, "{r}");
+            // CPU and wall timings differ between any two runs; the world's own time
+            // is compared to the millisecond (the emulator's clock runs on between runs).
+            let t = r["execution"]["time_taken_s"].as_f64().expect("time taken");
+            r["execution"]["time_taken_s"] = serde_json::json!((t * 1e3).round());
+            for level in ["planning", "execution"] {
+                let keys: Vec<String> = r[level]
+                    .as_object()
+                    .expect("a level")
+                    .keys()
+                    .filter(|k| k.contains("time") && *k != "time_taken_s")
+                    .cloned()
+                    .collect();
+                for k in keys {
+                    r[level][&k] = serde_json::Value::Null;
+                }
+            }
+        }
+        records
+    };
+    assert_eq!(json(&taken), json(&asked), "taken-up lockstep = --lockstep");
+
+    // An emulator in real time refuses the probe: the run drives it in real time.
+    let mut opts = EmulatorOptions::new(link_path("realtime"));
+    opts.lockstep = false;
+    let emu = Emulator::start(
+        opts,
+        Box::new(amrlab_engine::experiment::emulated_world(&exp)),
+    )
+    .expect("emulator");
+    let stop = emu.stop_handle();
+    let link = link_path("realtime");
+    let thread = std::thread::spawn(move || emu.run().expect("emulator run"));
+    let mut backend = amrlab_engine::link::MicrobitBackend::open(
+        amrlab_engine::link::MicrobitOptions::path(&link),
+    )
+    .expect("opens");
+    assert!(!backend.is_lockstep_emulator().expect("answers"));
+    drop(backend);
+    stop.store(true, Ordering::Relaxed);
+    thread.join().expect("emulator thread");
+}
+
 /// paper-static with `[robot] backend = "microbit"`, `lockstep = true`, in a temp folder.
 fn lockstep_experiment_file(dir: &Path) -> PathBuf {
     let map = std::fs::canonicalize("maps/static-37x29.map").expect("map");

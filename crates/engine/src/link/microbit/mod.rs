@@ -236,6 +236,24 @@ impl MicrobitBackend {
         Ok(b)
     }
 
+    /// Whether the other end advances its world only on `T` frames (`amrlab emulate
+    /// --lockstep`): asked with a `T` of 0 µs, which such an emulator answers without
+    /// advancing and anything else refuses (a real relay, an emulator in real time). So
+    /// a host can take up the emulator's mode instead of waiting for telemetry that a
+    /// lockstep emulator sends only when asked.
+    pub fn is_lockstep_emulator(&mut self) -> Result<bool, BackendError> {
+        // The ack is the answer: a camera-filming emulator sends no `D` with it.
+        let telemetry = std::mem::replace(&mut self.telemetry_poses, false);
+        let answer = self.exchange(Message::Tick { dt_us: 0 });
+        self.telemetry_poses = telemetry;
+        match answer {
+            Ok(()) => Ok(true),
+            Err(Err(BackendError::Other(_))) => Ok(false),
+            Err(Err(e)) => Err(e),
+            Err(Ok(transport::LinkFail(reason))) => Err(BackendError::LinkLost(reason)),
+        }
+    }
+
     /// Take poses from `source` instead of the relay's telemetry (a lockstep `T` then
     /// waits for its ack only).
     pub fn with_pose_source(mut self, source: Box<dyn PoseSource>) -> Self {

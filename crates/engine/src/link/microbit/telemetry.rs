@@ -114,7 +114,12 @@ impl PoseSource for TelemetryFeed {
     fn poses(&mut self) -> Result<Observation, BackendError> {
         let table = self.table.lock().unwrap_or_else(|p| p.into_inner());
         if table.robots == 0 {
-            return Err(BackendError::Other("no telemetry received yet".into()));
+            return Err(BackendError::Other(
+                "no telemetry received yet: only `amrlab emulate` sends poses, and with \
+                 --lockstep only when asked (run with --lockstep, or `[robot] lockstep = \
+                 true`); real cars need a camera (`[tracking] source = \"camera\"`)"
+                    .into(),
+            ));
         }
         let mut obs = Observation::default();
         for (k, slot) in table.latest.iter().enumerate() {

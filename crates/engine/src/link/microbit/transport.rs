@@ -179,8 +179,16 @@ impl MicrobitBackend {
                                 resend = true;
                             }
                             Message::Error { code } if f.seq == seq => {
+                                // A lockstep host on a link in real time: say which.
+                                let hint = if is_tick && code == ErrorCode::UNSUPPORTED {
+                                    "; it does not run in lockstep (a real relay, or \
+                                     `amrlab emulate` without --lockstep): run without \
+                                     --lockstep and with `[robot] lockstep = false`"
+                                } else {
+                                    ""
+                                };
                                 return Err(Err(BackendError::Other(format!(
-                                    "the relay refused '{}' (seq {seq}): {code}",
+                                    "the relay refused '{}' (seq {seq}): {code}{hint}",
                                     msg.letter() as char
                                 ))));
                             }

@@ -131,7 +131,11 @@ pub fn cmd_track(args: &TrackArgs) -> Result<(), Failure> {
                 return Err(bad_input(format!(
                     "frame {} is {}x{} but the calibration is for {}x{} images: calibrate on a \
                      frame of this camera",
-                    frame.index, got.0, got.1, c.image_width, c.image_height
+                    frame.index + 1,
+                    got.0,
+                    got.1,
+                    c.image_width,
+                    c.image_height
                 )));
             }
         }
@@ -146,7 +150,8 @@ pub fn cmd_track(args: &TrackArgs) -> Result<(), Failure> {
         }
         if let Some(w) = &mut csv {
             for c in &cars {
-                w.serialize(row(frame.index, c))
+                // Frames count from 1, as the emulator's frames.csv and truth.csv do.
+                w.serialize(row(frame.index + 1, c))
                     .map_err(|e| failed(format!("writing CSV: {e}")))?;
             }
         }

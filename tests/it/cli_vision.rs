@@ -50,10 +50,13 @@ fn track_writes_one_row_per_frame_and_car_in_pixels_and_metres() {
         .map(|l| l.split(',').map(str::to_string).collect())
         .collect();
     assert_eq!(rows.len(), 12 * 2);
+    // Frames count from 1, as the emulator's frames.csv and truth.csv number them.
+    let numbers: Vec<&str> = rows.iter().step_by(2).map(|r| r[0].as_str()).collect();
+    assert_eq!(numbers, (1..=12).map(|k| k.to_string()).collect::<Vec<_>>());
     for r in &rows {
         let (frame, robot): (usize, usize) = (r[0].parse().unwrap(), r[1].parse().unwrap());
         let v = |k: usize| r[k].parse::<f64>().unwrap();
-        let [f, b] = seq.truth[frame][robot];
+        let [f, b] = seq.truth[frame - 1][robot];
         let (tx, ty) = ((f.0 + b.0) / 2.0, (f.1 + b.1) / 2.0);
         assert!((v(2) - tx).hypot(v(3) - ty) < 1.0, "{r:?} vs ({tx}, {ty})");
         let m = seq.camera.calibration.marker_metres((tx, ty)).unwrap();

@@ -231,7 +231,9 @@ impl FrameSource for PipeSource {
             return Err(VisionError::Source(format!(
                 "frame {} ended after {got} of {size} bytes: is the command's output really \
                  {}x{} rgb24?",
-                self.next, self.width, self.height
+                self.next + 1,
+                self.width,
+                self.height
             )));
         }
         let t_s = self.start.elapsed().as_secs_f64();

@@ -49,14 +49,14 @@ fn identity(p: &Path) -> Option<PathBuf> {
 
 pub fn cmd_merge(args: &MergeArgs) -> Result<(), Failure> {
     let out: &Path = &args.out;
-    if let Some(me) = identity(out) {
-        if let Some(d) = args.dirs.iter().find(|d| identity(d).as_ref() == Some(&me)) {
-            return Err(bad_input(format!(
-                "--out {} is one of the folders being merged ({}); merge into another folder",
-                out.display(),
-                d.display()
-            )));
-        }
+    if let Some(me) = identity(out)
+        && let Some(d) = args.dirs.iter().find(|d| identity(d).as_ref() == Some(&me))
+    {
+        return Err(bad_input(format!(
+            "--out {} is one of the folders being merged ({}); merge into another folder",
+            out.display(),
+            d.display()
+        )));
     }
     let mut logs = Vec::new();
     let mut held = Vec::new();

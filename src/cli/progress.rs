@@ -87,10 +87,10 @@ impl Observer for HeadlessObserver {
         match event {
             RunEvent::Tick { planner, run, tick } => {
                 self.steps.ticks.fetch_add(1, Ordering::Relaxed);
-                if let Some(ticks) = &self.ticks {
-                    if let Ok(mut v) = ticks.lock() {
-                        v.push((planner, run, tick));
-                    }
+                if let Some(ticks) = &self.ticks
+                    && let Ok(mut v) = ticks.lock()
+                {
+                    v.push((planner, run, tick));
                 }
             }
             RunEvent::Episode { .. } => {

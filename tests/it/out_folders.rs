@@ -166,6 +166,42 @@ fn a_folder_runs_again_from_its_copy_and_refuses_another_experiment() {
     assert_eq!(json(&d)["runs"], 2);
 }
 
+/// With robots driving among patrols: the copy carries `[execution]` and `[robot]` as
+/// resolved, so the executions (simulated time, distance, deviations, failures) come out
+/// the same from it too, and results.json names every execution parameter.
+#[test]
+fn a_folder_with_executions_runs_again_from_its_copy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (d, e) = (tmp.path().join("d"), tmp.path().join("e"));
+    let (code, err) = run_umask(&[
+        "run",
+        "experiments/paper-dynamic.toml",
+        "--runs",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        s(&d),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = amrlab(&["run", s(&d.join("experiment.toml")), "--out", s(&e)]);
+    assert_eq!(code, 0, "{err}");
+    mask::assert_same(
+        &mask::results_under(&e),
+        &mask::results_under(&d),
+        "copy vs original",
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("results.json")).unwrap()).unwrap();
+    let exec = &json["parameters"]["execution"];
+    for key in ["control_rate_hz", "time_limit_s", "follow", "recovery", "max_wait_s"] {
+        assert!(exec.to_string().contains(&format!("\"{key}\"")), "{key}: {exec}");
+    }
+    assert_eq!(json["parameters"]["robot"]["backend"], "sim");
+    let driven = json["planners"][0]["runs"][0]["execution"]["time_taken_s"].as_f64();
+    assert!(driven.is_some_and(|t| t > 0.0), "the robot drove");
+}
+
 #[test]
 fn a_planted_journal_moves_nothing_outside_the_folder() {
     let tmp = tempfile::tempdir().unwrap();

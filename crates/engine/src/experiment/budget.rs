@@ -54,17 +54,17 @@ pub fn check(exp: &Experiment, threads: usize) -> Result<(), OverBudget> {
     let grid = &exp.world.grid;
     let cells = grid.len();
     for (i, p) in exp.planners.iter().enumerate() {
-        if let Some(steps) = learning_steps(&p.config.params(), cells) {
-            if steps > MAX_LEARNING_STEPS {
-                return Err(OverBudget {
-                    field: "planner",
-                    planner: Some(i),
-                    message: format!(
-                        "planner `{}` may take {steps:.3e} learning steps per run (max_episodes x steps per episode on {cells} cells); the limit is {MAX_LEARNING_STEPS:.0e}: lower max_episodes or max_steps",
-                        p.name
-                    ),
-                });
-            }
+        if let Some(steps) = learning_steps(&p.config.params(), cells)
+            && steps > MAX_LEARNING_STEPS
+        {
+            return Err(OverBudget {
+                field: "planner",
+                planner: Some(i),
+                message: format!(
+                    "planner `{}` may take {steps:.3e} learning steps per run (max_episodes x steps per episode on {cells} cells); the limit is {MAX_LEARNING_STEPS:.0e}: lower max_episodes or max_steps",
+                    p.name
+                ),
+            });
         }
     }
     let image_px = exp.execution.as_ref().map_or(0.0, |e| {

@@ -325,7 +325,7 @@ impl Backend for LinkEvents<'_> {
     fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
         let r = self.inner.advance(dt_s);
         self.advances += 1;
-        if self.advances % LINK_EVENT_TICKS == 0 {
+        if self.advances.is_multiple_of(LINK_EVENT_TICKS) {
             self.obs.on_event(RunEvent::Link(self.inner.status()));
         }
         r

@@ -56,10 +56,7 @@ impl ScenPlanner {
     pub fn of_registry(registry: &Registry, kind: &str) -> Result<ScenPlanner, String> {
         let k = registry.get(kind).ok_or_else(|| {
             let known: Vec<&str> = registry.kinds().map(|k| k.kind()).collect();
-            format!(
-                "unknown planner kind `{kind}`; expected one of {}",
-                known.join(", ")
-            )
+            super::suggest::unknown_kind("planner", kind, &known)
         })?;
         Ok(ScenPlanner {
             kind: k.kind(),

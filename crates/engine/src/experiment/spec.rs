@@ -200,16 +200,10 @@ fn planner_config(
     let kind_name = e.kind.get_ref().as_str();
     let Some(kind) = registry.get(kind_name) else {
         let known: Vec<&str> = registry.kinds().map(|k| k.kind()).collect();
-        let hint = super::suggest::closest(kind_name, known.iter().copied())
-            .map(|k| format!("did you mean `{k}`? The kinds are "))
-            .unwrap_or_else(|| "expected one of ".into());
         return Err(ctx.at(
             e.kind.span(),
             "planner.kind",
-            format!(
-                "unknown planner kind `{kind_name}`; {hint}{}",
-                known.join(", ")
-            ),
+            super::suggest::unknown_kind("planner", kind_name, &known),
         ));
     };
     kind.configure(e.params.clone())
@@ -518,11 +512,7 @@ fn controller_config(
         return Err(ctx.at(
             span(),
             "execution.controller.kind",
-            format!(
-                "unknown controller kind `{}`; expected one of {}",
-                table.kind,
-                known.join(", ")
-            ),
+            super::suggest::unknown_kind("controller", &table.kind, &known),
         ));
     };
     kind.configure(table.params.clone()).map_err(|msg| {

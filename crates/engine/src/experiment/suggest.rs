@@ -20,6 +20,18 @@ pub fn closest<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) ->
         .map(|(_, _, c)| c)
 }
 
+/// An unknown kind (`what`: "planner", "controller") named with the closest of `known`
+/// when one is close enough, and the list of the kinds.
+pub fn unknown_kind(what: &str, word: &str, known: &[&str]) -> String {
+    let list = known.join(", ");
+    match closest(word, known.iter().copied()) {
+        Some(k) => {
+            format!("unknown {what} kind `{word}`; did you mean `{k}`? The kinds are {list}")
+        }
+        None => format!("unknown {what} kind `{word}`; expected one of {list}"),
+    }
+}
+
 /// The words in backticks of `text`, in order.
 fn quoted(text: &str) -> Vec<&str> {
     text.split('`').skip(1).step_by(2).collect()
@@ -87,5 +99,13 @@ mod tests {
         );
         assert_eq!(closest("dmmtq", ["ql", "dmmtql", "doql"]), Some("dmmtql"));
         assert_eq!(closest("x", ["ql", "astar"]), None);
+        assert_eq!(
+            unknown_kind("controller", "dwb", &["cone", "dwa"]),
+            "unknown controller kind `dwb`; did you mean `dwa`? The kinds are cone, dwa"
+        );
+        assert_eq!(
+            unknown_kind("planner", "rrt", &["ql", "astar"]),
+            "unknown planner kind `rrt`; expected one of ql, astar"
+        );
     }
 }

@@ -194,8 +194,17 @@ fn a_folder_with_executions_runs_again_from_its_copy() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("results.json")).unwrap()).unwrap();
     let exec = &json["parameters"]["execution"];
-    for key in ["control_rate_hz", "time_limit_s", "follow", "recovery", "max_wait_s"] {
-        assert!(exec.to_string().contains(&format!("\"{key}\"")), "{key}: {exec}");
+    for key in [
+        "control_rate_hz",
+        "time_limit_s",
+        "follow",
+        "recovery",
+        "max_wait_s",
+    ] {
+        assert!(
+            exec.to_string().contains(&format!("\"{key}\"")),
+            "{key}: {exec}"
+        );
     }
     assert_eq!(json["parameters"]["robot"]["backend"], "sim");
     let driven = json["planners"][0]["runs"][0]["execution"]["time_taken_s"].as_f64();

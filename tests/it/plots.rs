@@ -44,16 +44,22 @@ fn structure(svg: &str) -> String {
     out
 }
 
-#[test]
-fn svg_structure_of_the_deterministic_figures() {
+/// The figures' data of paper-static run `runs` times in this process, as read back from
+/// the files `--out` writes.
+fn paper_static(runs: u32) -> PlotData {
     let mut exp = spec::load(Path::new("experiments/paper-static.toml")).expect("loads");
-    exp.runs = 2;
+    exp.runs = runs;
     let opts = RunOptions {
         threads: 1,
         ..RunOptions::default()
     };
     let results = runner::run(&exp, &opts, &Quiet);
-    let data = PlotData::from_results(&results).expect("the files read back");
+    PlotData::from_results(&results).expect("the files read back")
+}
+
+#[test]
+fn svg_structure_of_the_deterministic_figures() {
+    let data = paper_static(2);
     let figures = svgs(&data, 2).expect("draws");
     let stems: Vec<&str> = figures.iter().map(|(s, _)| s.as_str()).collect();
     assert_eq!(
@@ -518,14 +524,7 @@ fn plot_reads_the_index_of_a_set_sweep_over_seeds() {
 /// results.json carries; results without comparisons (older folders) mark none.
 #[test]
 fn bar_figures_mark_the_tests_of_results_json() {
-    let mut exp = spec::load(Path::new("experiments/paper-static.toml")).expect("loads");
-    exp.runs = 3;
-    let opts = RunOptions {
-        threads: 1,
-        ..RunOptions::default()
-    };
-    let results = runner::run(&exp, &opts, &Quiet);
-    let data = PlotData::from_results(&results).expect("the files read back");
+    let data = paper_static(3);
     let c = data
         .results
         .comparisons

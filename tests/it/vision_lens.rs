@@ -47,7 +47,8 @@ fn track_error(dir: &Path, cal: &Path, truth: &[Vec<(f64, f64)>], cars: usize) -
         let (frame, robot): (usize, usize) = (r[0].parse().unwrap(), r[1].parse().unwrap());
         assert_eq!(r[7], "false", "lost: {line}");
         let (x, y): (f64, f64) = (r[5].parse().unwrap(), r[6].parse().unwrap());
-        let t = truth[frame][robot];
+        // `track` counts frames from 1.
+        let t = truth[frame - 1][robot];
         let e = 1e3 * (x - t.0).hypot(y - t.1);
         sum += e;
         max = max.max(e);

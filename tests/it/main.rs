@@ -5,6 +5,7 @@
 
 mod accounting;
 mod cli_bad_input;
+mod cli_budget;
 mod cli_emulate;
 mod cli_firmware;
 mod cli_limits;

@@ -2,6 +2,7 @@
 //! Low) without any screen. The console and the command line (the `amrlab` crate) sit on
 //! top; nothing here draws or parses arguments.
 
+mod cancel;
 pub mod control;
 pub mod exec;
 pub mod experiment;

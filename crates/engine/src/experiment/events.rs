@@ -63,8 +63,9 @@ impl Observer for Quiet {
     fn on_event(&self, _: RunEvent) {}
 }
 
-/// A flag that stops a run: the runner checks it between episodes and control ticks, stops
-/// the robots, and returns the runs that finished.
+/// A flag that stops a run: the runner checks it between episodes and control ticks, the
+/// planners inside their long loops (episodes, swarms, searches), stops the robots, and
+/// returns the runs that finished.
 #[derive(Debug, Clone, Default)]
 pub struct Cancel(Arc<AtomicBool>);
 
@@ -82,6 +83,12 @@ impl Cancel {
 
     pub fn is_cancelled(&self) -> bool {
         self.0.load(Ordering::SeqCst)
+    }
+
+    /// Make this the cancel flag of the calling thread's long loops while the scope lives
+    /// (see `crate::cancel`).
+    pub(crate) fn scope(&self) -> crate::cancel::Scope {
+        crate::cancel::scope(Arc::clone(&self.0))
     }
 }
 

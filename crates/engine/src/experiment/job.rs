@@ -68,6 +68,7 @@ pub(crate) fn run_one(
     if cancel.is_cancelled() {
         return None;
     }
+    let _polled = cancel.scope();
     let spec = &exp.planners[planner];
     // The streams are keyed by the 0-based index, as they always were: numbering runs
     // from 1 in the outputs changed no result.
@@ -105,6 +106,9 @@ pub(crate) fn run_one(
     let phases = world_phases(&exp.obstacles, phase_seed(exp.seed, index));
     let mut trace = Vec::new();
     let level = grid_level(exp, p.as_mut(), &plan, &phases, &mut rng, opts, &mut trace);
+    if cancel.is_cancelled() {
+        return None;
+    }
     let planning = PlanningRecord::measure(&level, planning_time_s, plan.episodes);
     if opts.trace && exp.obstacles.is_empty() {
         trace = p

@@ -492,8 +492,10 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
     // checks again with its own thread count.
     super::budget::check(&exp, 1).map_err(|e| {
         let span = match (e.field, e.planner) {
-            ("planner", Some(i)) => spans.planners[i].clone(),
-            ("execution", _) => spans.execution.clone().unwrap_or_else(|| spans.map.clone()),
+            (f, Some(i)) if f.starts_with("planner") => spans.planners[i].clone(),
+            (f, _) if f.starts_with("execution") => {
+                spans.execution.clone().unwrap_or_else(|| spans.map.clone())
+            }
             _ => spans.map.clone(),
         };
         ctx.at(span, e.field, e.message)

@@ -71,7 +71,8 @@ impl Pso {
     }
 
     /// Minimise `f` over the box `bounds` (lo <= hi per coordinate). Returns the best point
-    /// seen and its value; evaluates `f` exactly particles * (iterations + 1) times.
+    /// seen and its value; evaluates `f` exactly particles * (iterations + 1) times, or
+    /// stops after the iteration in which its run was cancelled (`crate::cancel`).
     pub fn minimize(
         &self,
         bounds: &[(f64, f64)],
@@ -103,6 +104,10 @@ impl Pso {
         }
         let (mut gx, mut gf) = (best_x[g].clone(), best_f[g]);
         for _ in 0..p.iterations {
+            // A swarm of 10,000 particles takes milliseconds an iteration.
+            if crate::cancel::requested() {
+                break;
+            }
             for i in 0..n {
                 for d in 0..dim {
                     let r1 = rng.random::<f64>();
@@ -193,5 +198,26 @@ mod tests {
         );
         assert_eq!(a, b);
         assert!(a.0[1] >= 0.0, "stays in the box");
+    }
+
+    #[test]
+    fn a_cancelled_run_stops_after_the_initial_swarm() {
+        let pso = Pso::new(PsoParams {
+            particles: 50,
+            iterations: 100_000,
+            ..PsoParams::default()
+        });
+        let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+        let _run = crate::cancel::scope(flag);
+        let mut calls = 0;
+        pso.minimize(
+            &[(-1.0, 1.0)],
+            |x| {
+                calls += 1;
+                sphere(x)
+            },
+            &mut Rng::seed_from_u64(1),
+        );
+        assert_eq!(calls, 50);
     }
 }

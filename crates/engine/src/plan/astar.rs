@@ -259,7 +259,12 @@ impl AStar {
         self.pos[start] = 0;
         // f of the last entry taken from the heap: no open cell has a smaller f.
         let mut f_min = 0.0f64;
+        let mut expanded = 0u64;
         loop {
+            expanded += 1;
+            if crate::cancel::polled(expanded) {
+                return None;
+            }
             let (u, g) = if let Some(u) = self.stack.pop() {
                 (u as usize, self.nodes[u as usize].g)
             } else if let Some(e) = self.pop() {

@@ -140,6 +140,9 @@ pub fn run_episode(
 ) -> (u32, EpisodeEnd) {
     let mut s = start;
     for step in 1..=budget {
+        if crate::cancel::polled(u64::from(step)) {
+            return (step, EpisodeEnd::Budget);
+        }
         let a = if p.epsilon > 0.0 && rng.random::<f64>() < p.epsilon {
             rng.random_range(0..8)
         } else {

@@ -86,7 +86,13 @@ impl PlanField {
         let path = &plan.path;
         let g = &world.grid;
         let n = g.len();
-        let blocked = |c: Cell| c != keep && avoid.contains(&c);
+        // A mask, not `avoid.contains` per move: DOQL's optimization passes hundreds of
+        // distorted cells, and the search tests every move of every cell.
+        let mut avoided = vec![false; n];
+        for c in avoid.iter().filter(|c| **c != keep && g.in_bounds(**c)) {
+            avoided[g.index(*c)] = true;
+        }
+        let blocked = |c: Cell| g.in_bounds(c) && avoided[g.index(c)];
         let mut cost = vec![f64::INFINITY; n];
         let mut at_plan = vec![usize::MAX; n];
         let mut rest = 0.0;
@@ -119,7 +125,12 @@ impl PlanField {
             .map(|&c| g.index(c))
             .collect();
         let bounded = !unsettled.is_empty();
+        let mut pops = 0u64;
         while let Some(Entry { cost: c, cell }) = heap.pop() {
+            pops += 1;
+            if crate::cancel::polled(pops) {
+                return None;
+            }
             if c > cost[cell] {
                 continue;
             }

@@ -343,7 +343,8 @@ impl<'a> Learner<'a> {
             if s == goal {
                 break true;
             }
-            if steps >= budget {
+            // Each step may replay `planning_updates` more: polled every step.
+            if steps >= budget || crate::cancel::requested() {
                 break false;
             }
             let here = self.cell(s);

@@ -130,6 +130,47 @@ fn distortion_trap_switches_to_optimization() {
     assert!(!follow.success && follow.collisions == 0);
 }
 
+/// The trap above with a swarm of 10,000 particles for 100,000 iterations (minutes a
+/// decision): cancelled mid-swarm, the walk ends within half a second.
+#[test]
+fn a_cancelled_swarm_ends_the_walk_at_once() {
+    let rows = [
+        "################",
+        "................",
+        "................",
+        "................",
+        "################",
+    ];
+    let w = GridWorld::new(Grid::from_ascii(&rows), Cell::new(1, 2), Cell::new(14, 2));
+    let obs = [DynamicObstacle::new(vec![Cell::new(8, 2)], 0.0)];
+    let mut p = DoqlParams::default();
+    p.pso.particles = 10_000;
+    p.pso.iterations = 100_000;
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let _run = crate::cancel::scope(std::sync::Arc::clone(&flag));
+    let setter = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        flag.store(true, std::sync::atomic::Ordering::SeqCst);
+        std::time::Instant::now()
+    });
+    let (out, tr) = run(&mut Doql::new(p), &w, &obs, 4);
+    let ended = std::time::Instant::now();
+    let cancelled = setter.join().unwrap();
+    assert!(
+        tr.iter().any(|s| s.mode == Mode::Optimization),
+        "it optimized"
+    );
+    assert!(
+        out.failure
+            .as_deref()
+            .is_some_and(|f| f.ends_with("cancelled")),
+        "{:?}",
+        out.failure
+    );
+    let took = ended.duration_since(cancelled);
+    assert!(took < std::time::Duration::from_millis(500), "{took:?}");
+}
+
 #[test]
 fn ql_walks_into_an_obstacle_that_crosses_its_path() {
     let w = open(10, 21, (0, 10), (9, 10));

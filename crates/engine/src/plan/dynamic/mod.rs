@@ -397,6 +397,10 @@ pub fn execute(
         return out;
     }
     for t in 0..step_budget(world) {
+        if crate::cancel::requested() {
+            out.failure = Some(format!("step {t}: cancelled"));
+            return out;
+        }
         seen.clear();
         seen.extend(moving.iter().map(|o| o.seen(t)));
         let step = trace.is_some().then(|| TraceStep {

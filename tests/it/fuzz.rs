@@ -1,5 +1,6 @@
-//! Fuzzing that keeps running (issue 12): mutational and schema-aware inputs for the six
-//! parsers a user or a serial line can feed, seeded from the kept corpus in
+//! Fuzzing that keeps running: mutational and schema-aware inputs for the six
+//! parsers a user or a serial line can feed (and, in `fuzz_store`, the run log and the
+//! commit journal an out folder holds), seeded from the kept corpus in
 //! `tests/fuzz/corpus/` (the issue's reproducers among it), with proptest's runner (its
 //! shrinking finds the smallest failing input; cargo-fuzz needs a nightly toolchain).
 //!
@@ -182,7 +183,7 @@ fn apply(seed: &[u8], muts: &[Mutation], keys: &[String]) -> Vec<u8> {
 }
 
 /// The seed inputs of a target: every file of its corpus folder (and of `extra`).
-fn corpus(dir: &str, extra: &[&str]) -> Vec<(PathBuf, Vec<u8>)> {
+pub(crate) fn corpus(dir: &str, extra: &[&str]) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
     for d in std::iter::once(format!("{CORPUS}/{dir}")).chain(extra.iter().map(|s| s.to_string())) {
         let mut files: Vec<PathBuf> = std::fs::read_dir(&d)
@@ -217,12 +218,24 @@ fn budget() -> (u32, Duration) {
 /// accepted) in batches of seeded cases until the case or the time budget is spent; print
 /// the figures.
 fn fuzz(target: &str, seeds: &[(PathBuf, Vec<u8>)], check: impl Fn(&Path, &[u8]) -> bool) {
+    fuzz_bounded(target, seeds, (u32::MAX, Duration::MAX), check);
+}
+
+/// [`fuzz`] with at most `cap` cases and seconds (targets that touch the file system,
+/// whose cases cost a folder each).
+pub(crate) fn fuzz_bounded(
+    target: &str,
+    seeds: &[(PathBuf, Vec<u8>)],
+    cap: (u32, Duration),
+    check: impl Fn(&Path, &[u8]) -> bool,
+) {
     for (path, bytes) in seeds {
         check(path, bytes);
     }
     let accepted = std::cell::Cell::new(0u32);
     let keys = schema_keys();
     let (cases, limit) = budget();
+    let (cases, limit) = (cases.min(cap.0), limit.min(cap.1));
     let strategy = (0..seeds.len(), prop::collection::vec(mutation(), 1..4));
     let t0 = Instant::now();
     let mut done = 0u32;

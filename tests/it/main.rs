@@ -18,6 +18,7 @@ mod cli_vision;
 mod common;
 mod execution;
 mod fuzz;
+mod fuzz_store;
 mod generalisation;
 mod link_camera;
 mod link_emulator_input;

@@ -28,6 +28,8 @@ use std::sync::Mutex;
 pub const RUN_LOG: &str = "runs.jsonl";
 /// The version of the format, the header's `amrlab_run_log`.
 pub const FORMAT: u32 = 2;
+/// Characters of a fault's message at most.
+const MAX_MESSAGE_CHARS: usize = 400;
 
 /// A deterministic part `index` of `count` (1-based) of a sweep's (seed, run) units.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -286,10 +288,11 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
         path: path.clone(),
         source,
     };
+    // serde's messages quote the text they choke on: a short excerpt of it at most.
     let bad = |line: usize, message: String| LogError::Bad {
         path: path.clone(),
         line,
-        message,
+        message: crate::ranges::excerpt(&message, MAX_MESSAGE_CHARS),
     };
     let mut reader = io::BufReader::new(open_log(&path, false).map_err(io_err)?);
     let mut header: Option<Header> = None;

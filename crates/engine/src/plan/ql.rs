@@ -386,4 +386,19 @@ mod tests {
         });
         assert_eq!(plan.episodes, n);
     }
+
+    #[test]
+    fn a_cancelled_episode_stops_at_the_next_poll() {
+        // A random walk from the centre of an open 1024 x 1024 map meets no edge within
+        // a few thousand steps: only the poll ends it.
+        let w = GridWorld::new(Grid::new(1024, 1024), Cell::new(512, 512), Cell::new(0, 0));
+        let p = QlParams::default();
+        let mut q = QTable::new(w.grid.len());
+        let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+        let _run = crate::cancel::scope(flag);
+        let (s, g) = (w.start_index(), w.goal_index());
+        let mut rng = Rng::seed_from_u64(1);
+        let (steps, end) = run_episode(&mut q, &w.transitions, s, g, &p, 100_000_000, &mut rng);
+        assert_eq!((steps, end), (crate::cancel::EVERY as u32, EpisodeEnd::Budget));
+    }
 }

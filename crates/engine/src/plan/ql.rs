@@ -399,6 +399,9 @@ mod tests {
         let (s, g) = (w.start_index(), w.goal_index());
         let mut rng = Rng::seed_from_u64(1);
         let (steps, end) = run_episode(&mut q, &w.transitions, s, g, &p, 100_000_000, &mut rng);
-        assert_eq!((steps, end), (crate::cancel::EVERY as u32, EpisodeEnd::Budget));
+        assert_eq!(
+            (steps, end),
+            (crate::cancel::EVERY as u32, EpisodeEnd::Budget)
+        );
     }
 }

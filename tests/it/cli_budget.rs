@@ -191,9 +191,32 @@ fn pty() -> (OwnedFd, OwnedFd) {
     unsafe { (OwnedFd::from_raw_fd(m), OwnedFd::from_raw_fd(s)) }
 }
 
-/// A learning run of minutes (QL random-walking a free 1024 x 1024 map for 2,000
-/// episodes, 8.4e9 steps at most: under the limit), signalled with `sig` once its
-/// progress shows on stderr; the time from the signal to its exit.
+/// What the terminal `master` has within `timeout_ms`, appended to `seen`; false when
+/// nothing came.
+fn drain(master: &OwnedFd, seen: &mut String, timeout_ms: i32) -> bool {
+    let mut buf = [0u8; 4096];
+    let mut p = libc::pollfd {
+        fd: master.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    // SAFETY: one live pollfd; then a read into a live buffer from our own fd.
+    let n = unsafe {
+        if libc::poll(&mut p, 1, timeout_ms) <= 0 {
+            return false;
+        }
+        libc::read(master.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len())
+    };
+    if n <= 0 {
+        return false;
+    }
+    seen.push_str(&String::from_utf8_lossy(&buf[..n as usize]));
+    true
+}
+
+/// A long learning run (QL random-walking a free 1024 x 1024 map for 2,000 episodes, 8.4e9
+/// steps at most: under the limit), signalled with `sig` once its progress shows on
+/// stderr and it is still learning 0.3 s later; the time from the signal to its exit.
 fn interrupted_learning(sig: i32) -> (Option<i32>, String, Duration) {
     let dir = tempfile::tempdir().unwrap();
     let map = dir.path().join("free1024.map");
@@ -226,28 +249,12 @@ fn interrupted_learning(sig: i32) -> (Option<i32>, String, Duration) {
     // The bar ("0/1 runs, N episodes") is drawn once the jobs run: learning has begun.
     let mut seen = String::new();
     let t0 = Instant::now();
-    let mut buf = [0u8; 4096];
     while !seen.contains("episodes") {
         assert!(
             t0.elapsed() < Duration::from_secs(60),
             "no progress: {seen}"
         );
-        let mut p = libc::pollfd {
-            fd: master.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        // SAFETY: one live pollfd; then a read into a live buffer from our own fd.
-        let n = unsafe {
-            if libc::poll(&mut p, 1, 50) > 0 {
-                libc::read(master.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len())
-            } else {
-                0
-            }
-        };
-        if n > 0 {
-            seen.push_str(&String::from_utf8_lossy(&buf[..n as usize]));
-        }
+        drain(&master, &mut seen, 50);
     }
     std::thread::sleep(Duration::from_millis(300));
     assert!(child.try_wait().unwrap().is_none(), "finished too soon");
@@ -263,37 +270,11 @@ fn interrupted_learning(sig: i32) -> (Option<i32>, String, Duration) {
             signalled.elapsed() < Duration::from_secs(30),
             "still running 30 s after the signal"
         );
-        let mut p = libc::pollfd {
-            fd: master.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        // SAFETY: as above.
-        unsafe {
-            if libc::poll(&mut p, 1, 5) > 0 {
-                let n = libc::read(master.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len());
-                if n > 0 {
-                    seen.push_str(&String::from_utf8_lossy(&buf[..n as usize]));
-                }
-            }
-        }
+        drain(&master, &mut seen, 5);
     };
     let took = signalled.elapsed();
     // The last words may still be in the terminal.
-    let mut p = libc::pollfd {
-        fd: master.as_raw_fd(),
-        events: libc::POLLIN,
-        revents: 0,
-    };
-    // SAFETY: as above.
-    while unsafe { libc::poll(&mut p, 1, 50) } > 0 {
-        // SAFETY: as above.
-        let n = unsafe { libc::read(master.as_raw_fd(), buf.as_mut_ptr().cast(), buf.len()) };
-        if n <= 0 {
-            break;
-        }
-        seen.push_str(&String::from_utf8_lossy(&buf[..n as usize]));
-    }
+    while drain(&master, &mut seen, 50) {}
     let mut stdout = String::new();
     child
         .stdout

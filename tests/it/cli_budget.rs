@@ -1,5 +1,5 @@
 //! Work that is unbounded or absurd is refused before it starts, and what is allowed stops
-//! at once when asked: the issue's unbounded DOQL (a 10,000 x 100,000 swarm at every
+//! at once when asked: an unbounded DOQL that once ran past 10 minutes (a 10,000 x 100,000 swarm at every
 //! decision), heavy controllers, a prediction sampled every millisecond over a minute, wide
 //! route lines, each refused by `check` with exit 2 within a second, naming the key and the
 //! estimated cost; and a long learning run ends within a second of SIGINT or SIGTERM with
@@ -61,7 +61,7 @@ fn unbounded_work_is_refused_by_check_within_a_second() {
                       [execution.controller]\nkind = \"cone\"\nturn_check_m = 10\n";
     let cases: Vec<(&str, f64, bool, String, &[&str])> = vec![
         (
-            // The issue's reproducer, in today's keys.
+            // The reproducer of that DOQL, in today's keys.
             "doql-unbounded",
             0.05,
             true,
@@ -135,7 +135,7 @@ fn unbounded_work_is_refused_by_check_within_a_second() {
             ],
         ),
         (
-            // Out of its range before any budget: the issue's 1000 px line.
+            // Out of its range before any budget: a 1000 px line (it made a 0.2 s run take 10 s).
             "lines-1000",
             0.05,
             false,

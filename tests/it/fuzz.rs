@@ -1,7 +1,7 @@
 //! Fuzzing that keeps running: mutational and schema-aware inputs for the six
 //! parsers a user or a serial line can feed (and, in `fuzz_store`, the run log and the
 //! commit journal an out folder holds), seeded from the kept corpus in
-//! `tests/fuzz/corpus/` (the reproducers among it), with proptest's runner (its
+//! `tests/fuzz/corpus/` (every reproducer of a past crash among it), with proptest's runner (its
 //! shrinking finds the smallest failing input; cargo-fuzz needs a nightly toolchain).
 //!
 //! Each target checks more than "no panic": faults carry a short message and a line in the

@@ -5,6 +5,7 @@
 
 mod accounting;
 mod cli_bad_input;
+mod cli_budget;
 mod cli_emulate;
 mod cli_firmware;
 mod cli_limits;
@@ -18,6 +19,7 @@ mod common;
 mod docs;
 mod execution;
 mod fuzz;
+mod fuzz_store;
 mod generalisation;
 mod link_camera;
 mod link_emulator_input;

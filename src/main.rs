@@ -15,6 +15,7 @@ use cli::merge::{MergeArgs, cmd_merge};
 use cli::new::cmd_new;
 use cli::plot::{PlotArgs, cmd_plot};
 use cli::replay::{ReplayArgs, cmd_replay};
+use cli::rig::{RigCommand, cmd_rig};
 use cli::run::{RunArgs, cmd_check, cmd_run};
 use cli::scen::{ScenArgs, cmd_scen};
 use cli::track::{TrackArgs, cmd_track};
@@ -119,6 +120,12 @@ enum Command {
     Track(TrackArgs),
     /// Write a camera calibration (pixel -> metres) from the map's corners in an image.
     Calibrate(CalibrateArgs),
+    /// Measure the real rig: the camera's delay (`latency`) and each car's drive train
+    /// (`identify`), through the relay and the camera.
+    Rig {
+        #[command(subcommand)]
+        command: RigCommand,
+    },
     /// Draw a results folder as SVG, PNG and PDF figures: a run's paths over the map (the
     /// paper's Tables 5 and 12), learning curves, one bar chart per metric with 95 %
     /// confidence intervals and the paper's values; for a --seeds folder or a sweep, each
@@ -233,6 +240,7 @@ fn main() -> ExitCode {
         Some(Command::Replay(args)) => cmd_replay(&args),
         Some(Command::Track(args)) => cmd_track(&args),
         Some(Command::Calibrate(args)) => cmd_calibrate(&args),
+        Some(Command::Rig { command }) => cmd_rig(&command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

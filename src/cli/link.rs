@@ -60,6 +60,14 @@ pub struct EmulateArgs {
     /// written; default 150).
     #[arg(long, requires = "camera_dir", value_parser = parse_delay_ms)]
     pub camera_delay_ms: Option<Duration>,
+    /// Give car K a drive train of its own, for `amrlab rig identify` to find: its dead
+    /// band (motor units), its speed at full command (m/s) and optionally its wheel base
+    /// (m); repeat for more cars. Default: every car as the experiment's `[robot]` says.
+    #[arg(long, value_name = "K:DEADBAND,TOP_M_S[,BASE_M]", value_parser = parse_car_drive)]
+    pub car_drive: Vec<amrlab_engine::robot::kinematics::CarDrive>,
+    /// The camera's image size, WIDTHxHEIGHT pixels (default 640x480).
+    #[arg(long, requires = "camera_dir", value_parser = parse_camera_size)]
+    pub camera_size: Option<(u32, u32)>,
     /// Lying telemetry: from this world time on, robot 0's reported pose stays put.
     #[arg(long, value_parser = parse_seconds)]
     pub freeze_pose_after_s: Option<Duration>,
@@ -69,6 +77,57 @@ pub struct EmulateArgs {
     /// ... from this world time on.
     #[arg(long, default_value = "0", value_parser = parse_seconds)]
     pub drift_after_s: Duration,
+}
+
+fn parse_car_drive(s: &str) -> Result<amrlab_engine::robot::kinematics::CarDrive, String> {
+    use amrlab_engine::robot::kinematics::CarDrive;
+    let form = "expected K:DEADBAND,TOP_M_S[,BASE_M], like 1:30,1.1";
+    let (k, rest) = s
+        .split_once(':')
+        .ok_or_else(|| format!("{form}, found `{s}`"))?;
+    let car: u8 = k
+        .trim()
+        .parse()
+        .ok()
+        .filter(|k| *k < 255)
+        .ok_or_else(|| format!("the car K must be 0..=254, found `{k}`"))?;
+    let v: Vec<&str> = rest.split(',').map(str::trim).collect();
+    if !(2..=3).contains(&v.len()) {
+        return Err(format!("{form}, found `{s}`"));
+    }
+    let dead_band: i16 = v[0]
+        .parse()
+        .ok()
+        .filter(|d| (0..=254).contains(d))
+        .ok_or_else(|| {
+            format!(
+                "the dead band must be 0..=254 motor units, found `{}`",
+                v[0]
+            )
+        })?;
+    let positive = |x: &str, what: &str, max: f64| {
+        x.parse::<f64>()
+            .ok()
+            .filter(|x| *x > 0.0 && *x <= max)
+            .ok_or_else(|| format!("{what} must be in (0, {max}], found `{x}`"))
+    };
+    let top = positive(v[1], "the top speed (m/s)", 100.0)?;
+    let base = v
+        .get(2)
+        .map(|b| positive(b, "the wheel base (m)", 10.0))
+        .transpose()?;
+    Ok(CarDrive {
+        car,
+        max_speed_mps: Some(top),
+        wheel_base_m: base,
+        dead_band: Some(dead_band),
+    })
+}
+
+fn parse_camera_size(s: &str) -> Result<(u32, u32), String> {
+    amrlab_engine::vision::mapimg::parse_size(s, 8192, "--camera-size (pixels)")
+        .map(|(w, h)| (w as u32, h as u32))
+        .map_err(|e| e.to_string())
 }
 
 fn parse_drift(s: &str) -> Result<f64, String> {
@@ -208,7 +267,19 @@ pub fn cmd_cars(args: &CarsArgs) -> Result<(), Failure> {
 pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
     let opts = args.options();
     opts.validate().map_err(bad_input)?;
-    let exp = spec::load(&args.experiment).map_err(bad_input)?;
+    let mut exp = spec::load(&args.experiment).map_err(bad_input)?;
+    let robots = 1 + exp.obstacles.len();
+    if let Some(c) = args.car_drive.iter().find(|c| usize::from(c.car) >= robots) {
+        return Err(bad_input(format!(
+            "--car-drive {}: {} has only robots 0..={}",
+            c.car,
+            args.experiment.display(),
+            robots - 1
+        )));
+    }
+    exp.robot
+        .car_drive_mut()
+        .extend(args.car_drive.iter().cloned());
     let world = amrlab_engine::experiment::emulated_world(&exp);
     let mut opts = opts;
     if let Some(dir) = &args.camera_dir {
@@ -230,6 +301,9 @@ pub fn cmd_emulate(args: &EmulateArgs) -> Result<(), Failure> {
             exp.cell_size_m,
             markers.iter().map(|m| [m.front.rgb, m.rear.rgb]).collect(),
         );
+        if let Some(size) = args.camera_size {
+            camera.size = size;
+        }
         if args.camera_exact {
             camera.realism = amrlab_engine::link::CameraRealism::exact();
         }

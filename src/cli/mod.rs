@@ -12,6 +12,7 @@ pub mod outdir;
 pub mod plot;
 pub mod progress;
 pub mod replay;
+pub mod rig;
 pub mod run;
 pub mod scen;
 pub mod signals;

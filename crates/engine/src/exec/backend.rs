@@ -14,7 +14,7 @@ use super::world::{ExecWorld, sim_backend_at};
 use crate::link::camera::TrackingSpec;
 use crate::link::{CameraPoses, MicrobitBackend, MicrobitOptions, PortChoice, Rgb};
 use crate::ranges::RangeTable;
-use crate::robot::kinematics::DriveParams;
+use crate::robot::kinematics::{CarDrive, DriveParams};
 use crate::robot::sim::SimParams;
 use crate::robot::{Backend, BackendError, Pose};
 use std::path::PathBuf;
@@ -93,6 +93,8 @@ pub struct MicrobitSpec {
     pub radio_band: u8,
     /// The cars' drive train (`[robot.drive]`).
     pub drive: DriveParams,
+    /// Cars whose drive train differs (`[[robot.car_drive]]`, `amrlab rig identify`).
+    pub car_drive: Vec<CarDrive>,
     /// Car k's micro:bit serial number, 8 hex digits (`amrlab cars` lists them); the
     /// ready check refuses a car of another serial under id k. Empty: any.
     pub cars: Vec<String>,
@@ -113,6 +115,7 @@ impl Default for MicrobitSpec {
             lockstep: false,
             radio_band: crate::link::DEFAULT_RADIO_BAND,
             drive: DriveParams::default(),
+            car_drive: Vec::new(),
             cars: Vec::new(),
             firmware_version: crate::link::emulator::ROBOT_FIRMWARE_VERSION,
             ready_timeout_s: 3.0,
@@ -132,7 +135,10 @@ impl MicrobitSpec {
             crate::ranges::KeyRange::above("ready_timeout_s", 0.0, 600.0, "s"),
             crate::ranges::KeyRange::above("silence_limit_s", 0.0, 60.0, "s"),
         ],
-        tables: &[("drive", &DriveParams::RANGES)],
+        tables: &[
+            ("drive", &DriveParams::RANGES),
+            ("car_drive", &CarDrive::RANGES),
+        ],
     };
 
     pub fn options(&self) -> MicrobitOptions {
@@ -329,6 +335,27 @@ impl RobotSpec {
         }
     }
 
+    /// The cars whose drive train differs from [`RobotSpec::drive`].
+    pub fn car_drive(&self) -> &[CarDrive] {
+        match self {
+            RobotSpec::Sim(s) => &s.car_drive,
+            RobotSpec::Microbit(m) => &m.car_drive,
+        }
+    }
+
+    /// The per-car drive trains, to change (the emulator's `--car-drive`).
+    pub fn car_drive_mut(&mut self) -> &mut Vec<CarDrive> {
+        match self {
+            RobotSpec::Sim(s) => &mut s.car_drive,
+            RobotSpec::Microbit(m) => &mut m.car_drive,
+        }
+    }
+
+    /// Car `k`'s drive train (0 is the AMR).
+    pub fn drive_of(&self, k: usize) -> DriveParams {
+        crate::robot::kinematics::drive_of(self.drive(), self.car_drive(), k)
+    }
+
     /// The micro:bit link on `port`, keeping the other link settings when the table
     /// already names the micro:bit.
     pub fn microbit_at(&self, port: Option<PathBuf>) -> RobotSpec {
@@ -336,6 +363,7 @@ impl RobotSpec {
             RobotSpec::Microbit(m) => m.clone(),
             RobotSpec::Sim(s) => MicrobitSpec {
                 drive: s.drive.clone(),
+                car_drive: s.car_drive.clone(),
                 ..MicrobitSpec::default()
             },
         };

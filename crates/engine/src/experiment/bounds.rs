@@ -133,6 +133,17 @@ fn walk(text: &str, table: &DeTable, ranges: &RangeTable, prefix: &str) -> Resul
                 }
                 continue;
             }
+            DeValue::Array(items) => {
+                // An array of tables (`[[robot.car_drive]]`): each against the table's ranges.
+                if let Some(sub) = ranges.table(key) {
+                    for (i, item) in items.iter().enumerate() {
+                        if let DeValue::Table(t) = item.get_ref() {
+                            walk(text, t, sub, &format!("{field}[{i}]"))?;
+                        }
+                    }
+                }
+                continue;
+            }
             _ => continue,
         };
         let (Some(v), Some(range)) = (number, ranges.key(key)) else {
@@ -231,6 +242,10 @@ mod tests {
         assert_eq!(e.field, "robot.radio_band");
         let e = err("[robot.drive]\ndead_band = 300\n");
         assert_eq!(e.field, "robot.drive.dead_band");
+        let e = err(
+            "[robot]\n[[robot.car_drive]]\ncar = 1\n[[robot.car_drive]]\ncar = 2\nmax_speed_mps = -1\n",
+        );
+        assert_eq!(e.field, "robot.car_drive[1].max_speed_mps");
         let e = err("[[planner]]\nkind = \"doql\"\n[planner.ql]\nalpha = 1.5\n");
         assert_eq!(e.field, "planner.ql.alpha");
         let e = err("[[planner]]\nkind = \"ql\"\ngamma = -1\n");

@@ -225,12 +225,14 @@ impl ExecJob<'_> {
         }
         let patrols = exp.patrol_lines(self.params);
         let world = exp.exec_world(&patrols);
+        // The AMR's own drive train (`[[robot.car_drive]]` car 0, where identified).
+        let amr_drive = exp.robot.drive_of(0);
         let job = Execution {
             world,
             grid_world: &exp.world,
             plan: self.plan,
             params: self.params,
-            drive: exp.robot.drive(),
+            drive: &amr_drive,
             controller: exp.controller.as_ref(),
         };
         if let Some(why) = job.without_plan() {

@@ -43,6 +43,7 @@ pub fn emulated_world(exp: &spec::Experiment) -> SimBackend {
         crate::exec::RobotSpec::Sim(s) => s.clone(),
         other => crate::robot::sim::SimParams {
             drive: other.drive().clone(),
+            car_drive: other.car_drive().to_vec(),
             ..Default::default()
         },
     };

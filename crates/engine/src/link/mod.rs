@@ -7,11 +7,13 @@
 //!   [`list_ports`] for `amrlab ports`.
 //! - [`emulator`]: an emulated relay and robots behind a pseudo-terminal, serving any
 //!   simulated world, with fault injection.
+//! - [`rig`]: measuring the camera's delay and each car's drive train (`amrlab rig`).
 
 pub mod camera;
 pub mod emulator;
 pub mod microbit;
 pub mod protocol;
+pub mod rig;
 
 /// The radio group of `firmware/microbit/relay/main.ts` and `robot/main.ts` as shipped.
 pub const DEFAULT_RADIO_GROUP: u8 = 42;

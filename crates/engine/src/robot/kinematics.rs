@@ -87,6 +87,46 @@ impl DriveParams {
     }
 }
 
+/// One car's own drive train where it differs from the others' (`[[robot.car_drive]]`,
+/// written by `amrlab rig identify`): each key given replaces `[robot.drive]`'s for car
+/// `car` (0 is the AMR, then each dynamic obstacle).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CarDrive {
+    pub car: u8,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed_mps: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_base_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dead_band: Option<i16>,
+}
+
+impl CarDrive {
+    /// The valid range of every key of a `[[robot.car_drive]]` table.
+    pub const RANGES: crate::ranges::RangeTable = crate::ranges::RangeTable {
+        keys: &[
+            crate::ranges::KeyRange::whole("car", 0, 254, "robot index, 0 = the AMR"),
+            crate::ranges::KeyRange::above("max_speed_mps", 0.0, 100.0, "m/s"),
+            crate::ranges::KeyRange::above("wheel_base_m", 0.0, 10.0, "m"),
+            crate::ranges::KeyRange::whole("dead_band", 0, 254, "motor units"),
+        ],
+        tables: &[],
+    };
+}
+
+/// Car `k`'s drive train: `base` with the keys of `k`'s [`CarDrive`] (the last one for
+/// `k`, when several name it).
+pub fn drive_of(base: &DriveParams, cars: &[CarDrive], k: usize) -> DriveParams {
+    let mut d = base.clone();
+    for c in cars.iter().filter(|c| usize::from(c.car) == k) {
+        d.max_speed_mps = c.max_speed_mps.unwrap_or(d.max_speed_mps);
+        d.wheel_base_m = c.wheel_base_m.unwrap_or(d.wheel_base_m);
+        d.dead_band = c.dead_band.unwrap_or(d.dead_band);
+    }
+    d
+}
+
 /// Wrap an angle to (-pi, pi].
 pub fn wrap_angle(a: f64) -> f64 {
     let mut r = a.rem_euclid(2.0 * PI);
@@ -144,6 +184,23 @@ mod tests {
         assert!((half / d.max_wheel_speed_mps() - 117.0 / 235.0).abs() < 1e-12);
         assert_eq!(d.wheel_speed_mps(-100), -d.wheel_speed_mps(100));
         assert!((d.command_for_speed(d.wheel_speed_mps(100)) - 100.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_car_drive_replaces_only_its_own_keys_of_its_own_car() {
+        let base = DriveParams::default();
+        let cars = [CarDrive {
+            car: 1,
+            max_speed_mps: Some(1.0),
+            wheel_base_m: None,
+            dead_band: Some(31),
+        }];
+        assert_eq!(drive_of(&base, &cars, 0), base);
+        let d = drive_of(&base, &cars, 1);
+        assert_eq!(
+            (d.max_speed_mps, d.wheel_base_m, d.dead_band),
+            (1.0, 0.08, 31)
+        );
     }
 
     #[test]

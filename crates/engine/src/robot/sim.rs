@@ -14,7 +14,7 @@
 //!   centre point), and the robots' own discs against each other. Each contact is reported
 //!   once, when it begins; robots are not stopped by it (the executor decides).
 
-use super::kinematics::{DriveParams, integrate};
+use super::kinematics::{CarDrive, DriveParams, drive_of, integrate};
 use super::{
     Backend, BackendError, Collision, Contact, LinkStatus, MotorCommand, Observation, Pose,
 };
@@ -30,6 +30,8 @@ use std::time::{Duration, Instant};
 pub struct SimParams {
     /// The simulated cars' drive train (`[robot.drive]`).
     pub drive: DriveParams,
+    /// Cars whose drive train differs (`[[robot.car_drive]]`).
+    pub car_drive: Vec<CarDrive>,
     /// Longest integration sub-step, s (default 0.005: 10 sub-steps of a 20 Hz tick).
     pub substep_s: f64,
     /// Standard deviation of the relative wheel-speed error, drawn per wheel per advance
@@ -60,15 +62,24 @@ impl SimParams {
                 K::real("static_radius_m", 0.0, 10.0, "m"),
                 K::real("pacing", 0.01, 1000.0, "x real time; 0 = off").or_zero(),
             ],
-            tables: &[("drive", &DriveParams::RANGES)],
+            tables: &[
+                ("drive", &DriveParams::RANGES),
+                ("car_drive", &CarDrive::RANGES),
+            ],
         }
     };
+
+    /// Car `k`'s drive train.
+    pub fn drive_of(&self, k: usize) -> DriveParams {
+        drive_of(&self.drive, &self.car_drive, k)
+    }
 }
 
 impl Default for SimParams {
     fn default() -> Self {
         SimParams {
             drive: DriveParams::default(),
+            car_drive: Vec::new(),
             substep_s: 0.005,
             wheel_noise_rel: 0.0,
             pose_noise_m: 0.0,
@@ -111,6 +122,8 @@ pub struct SimBackend {
     cell_size_m: f64,
     params: SimParams,
     robots: Vec<SimRobot>,
+    /// Each robot's drive train ([`SimParams::drive_of`]).
+    drives: Vec<DriveParams>,
     time_s: f64,
     rng: Rng,
     collisions: Vec<Collision>,
@@ -138,11 +151,13 @@ impl SimBackend {
         seed: u64,
     ) -> Self {
         let n = robots.len();
+        let drives = (0..n).map(|k| params.drive_of(k)).collect();
         let mut sim = SimBackend {
             grid,
             cell_size_m,
             params,
             robots,
+            drives,
             time_s: 0.0,
             rng: Rng::seed_from_u64(seed),
             collisions: Vec::new(),
@@ -308,13 +323,14 @@ impl Backend for SimBackend {
         let mut vel = Vec::with_capacity(self.robots.len());
         for i in 0..self.robots.len() {
             let (l, r) = (self.robots[i].left, self.robots[i].right);
-            let mut vl = self.params.drive.wheel_speed_mps(l);
-            let mut vr = self.params.drive.wheel_speed_mps(r);
+            let drive = &self.drives[i];
+            let mut vl = drive.wheel_speed_mps(l);
+            let mut vr = drive.wheel_speed_mps(r);
             if wn > 0.0 {
                 vl *= 1.0 + wn * gaussian(&mut self.rng);
                 vr *= 1.0 + wn * gaussian(&mut self.rng);
             }
-            vel.push(self.params.drive.body_velocity(vl, vr));
+            vel.push(drive.body_velocity(vl, vr));
         }
         for k in 0..steps {
             for (robot, &(v, omega)) in self.robots.iter_mut().zip(&vel) {

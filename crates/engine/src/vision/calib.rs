@@ -202,6 +202,10 @@ pub struct Calibration {
     /// The points the lens was fitted to, with their residuals.
     #[serde(default)]
     pub points: Vec<CalibrationPoint>,
+    /// The camera's own delay, ms: what a frame shows is this much older than its
+    /// arrival (`amrlab rig latency` measures it; `[tracking] latency_ms` overrides it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latency_ms: Option<f64>,
 }
 
 /// The marker spacing a calibration assumes unless told, metres (the renderer's cars).
@@ -305,6 +309,7 @@ impl Calibration {
             ],
             lens,
             points: Vec::new(),
+            latency_ms: None,
         })
     }
 

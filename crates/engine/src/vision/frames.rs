@@ -5,6 +5,8 @@
 //! - `pipe:COMMAND`: a shell command writing raw RGB24 frames of width x height to its
 //!   stdout (ffmpeg from a V4L2 webcam or DroidCam: docs/hardware.md); each frame is
 //!   stamped when its last byte is read, seconds since the source was opened.
+//! - `http://HOST:PORT/PATH`: an MJPEG stream (DroidCam, IP cameras), decoded in-process
+//!   ([`super::mjpeg`]); each frame is stamped when its last byte is read.
 //!
 //! There is no direct V4L2 reader: the `v4l` crate generates its bindings with bindgen,
 //! which needs libclang (a system package this project does not require); ffmpeg through
@@ -253,8 +255,8 @@ impl Drop for PipeSource {
     }
 }
 
-/// Open `dir:PATH` or `pipe:COMMAND` (a bare path is a directory). `size` is needed by
-/// `pipe:`; `fps` stamps `dir:` frames.
+/// Open `dir:PATH`, `pipe:COMMAND` or `http://...` (a bare path is a directory). `size`
+/// is needed by `pipe:`; `fps` stamps `dir:` frames.
 pub fn open_source(
     spec: &str,
     size: Option<(u32, u32)>,
@@ -265,6 +267,9 @@ pub fn open_source(
             VisionError::Invalid("`pipe:` frames need the frame size (width x height)".into())
         })?;
         return Ok(Box::new(PipeSource::spawn(cmd, w, h)?));
+    }
+    if spec.starts_with("http://") || spec.starts_with("https://") {
+        return Ok(Box::new(super::HttpSource::open(spec)?));
     }
     let dir = spec.strip_prefix("dir:").unwrap_or(spec);
     Ok(Box::new(DirSource::new(Path::new(dir), fps)?))

@@ -10,7 +10,7 @@
 //! - [`Calibration`]: a [`Lens`] (distortion, pose over the floor) fitted to known floor
 //!   points, and the marker LEDs' height: pixels to metres in the LEDs' plane.
 //! - [`map_from_image`]: a Moving AI grid from a photo of the arena (seed sec. 4.2).
-//! - [`FrameSource`]: `dir:PATH` and `pipe:COMMAND` frame streams.
+//! - [`FrameSource`]: `dir:PATH`, `pipe:COMMAND` and `http://` MJPEG frame streams.
 //! - [`render_frame`]: what a ceiling camera would see of a scene, deterministic by seed.
 //!
 //! Every choice the seed leaves open is listed under "Camera tracking" in
@@ -27,6 +27,7 @@ pub mod image;
 pub mod lens;
 pub mod lens_fit;
 pub mod mapimg;
+pub mod mjpeg;
 mod pairing;
 pub mod rawsize;
 pub mod render;
@@ -41,6 +42,7 @@ pub use frames::{CapturedFrame, DirSource, FrameSource, PipeSource, open_source}
 pub use image::Image;
 pub use lens::Lens;
 pub use mapimg::{MapFromImage, map_from_image};
+pub use mjpeg::HttpSource;
 pub use render::{
     CameraScene, Distractor, FrameRenderer, RenderParams, RobotMarkers, render_frame,
 };

@@ -1,9 +1,9 @@
 //! The camera as a [`PoseSource`] (`[tracking] source = "camera"`): frames from a
-//! `dir:` or `pipe:` source, the marker [`Tracker`] on each, pixels to metres through the
+//! `dir:`, `pipe:` or `http://` source, the marker [`Tracker`] on each, pixels to metres through the
 //! [`Calibration`], and each pose predicted forward over the frame's latency.
 //!
 //! - Time: a live directory ([`live`]) stamps each frame with the world time it shows; a
-//!   pipe stamps it when its last byte is read; a recorded directory at `fps`.
+//!   pipe or an MJPEG stream stamps it when its last byte is read; a recorded directory at `fps`.
 //! - Every frame since the last call is tracked, oldest first (at most the newest
 //!   [`live::BACKLOG`]), so the tracker follows fast turns when the control loop runs
 //!   slower than the camera; the newest gives the pose.
@@ -12,7 +12,8 @@
 //!   builds up; a live directory's in real time: since its `wall_us`, which needs host and
 //!   emulator on one machine; 0 in lockstep, whose frames arrive in the world's present,
 //!   and for recorded frames) plus `[tracking] latency_ms`, the camera's own delay (what a
-//!   frame shows is that much older than its arrival; `amrlab rig latency` measures it).
+//!   frame shows is that much older than its arrival; `amrlab rig latency` measures it
+//!   and writes it into the calibration file, read when `[tracking]` names none).
 //!   Each call carries each car's last tracked pose forward over both along the arc its
 //!   last commanded wheel speeds give ([`integrate`]); the observation's clock is the
 //!   frame's arrival stamp plus its age.
@@ -22,7 +23,7 @@
 //!   before prediction) are compared with it for [`TrackingStats`], never used to drive.
 
 pub mod live;
-mod newest;
+pub(crate) mod newest;
 mod spec;
 
 pub use spec::{
@@ -37,7 +38,8 @@ use crate::link::PoseSource;
 use crate::robot::kinematics::{DriveParams, integrate};
 use crate::robot::{BackendError, MotorCommand, Observation, Pose, TrackingStats};
 use crate::vision::{
-    Calibration, DirSource, FrameSource, Image, MarkerPair, PipeSource, Tracker, TrackerParams,
+    Calibration, DirSource, FrameSource, HttpSource, Image, MarkerPair, PipeSource, Tracker,
+    TrackerParams,
 };
 use live::{FrameIndex, TruthReader};
 use newest::NewestFrame;
@@ -46,8 +48,8 @@ use newest::NewestFrame;
 enum Feed {
     /// `amrlab emulate --camera-dir` (or anything writing its format).
     Live(FrameIndex),
-    /// A live pipe: its newest frames.
-    Pipe(NewestFrame),
+    /// A live pipe or MJPEG stream: its newest frames.
+    Stream(NewestFrame),
     /// A recorded directory, played once in name order.
     Recorded(Box<dyn FrameSource + Send>),
 }
@@ -130,12 +132,22 @@ impl CameraPoses {
                 width,
                 height,
             } => (
-                Feed::Pipe(NewestFrame::spawn(Box::new(
+                Feed::Stream(NewestFrame::spawn(Box::new(
                     PipeSource::spawn(command, *width, *height).map_err(|e| err(e.to_string()))?,
                 ))),
                 None,
             ),
+            FramesSpec::Http(url) => (
+                Feed::Stream(NewestFrame::spawn(Box::new(
+                    HttpSource::open(url).map_err(|e| err(e.to_string()))?,
+                ))),
+                None,
+            ),
         };
+        let latency_ms = spec
+            .latency_ms
+            .or(calibration.latency_ms)
+            .unwrap_or_default();
         let tracker = new_tracker(&spec.markers, &calibration)?;
         let mut c = CameraPoses {
             feed,
@@ -145,7 +157,7 @@ impl CameraPoses {
             calibration,
             tracker,
             drive: drive.clone(),
-            latency_s: spec.latency_ms * 1e-3,
+            latency_s: latency_ms * 1e-3,
             lockstep,
             max_lost: spec.max_lost_frames.max(1),
             lost_in_row: 0,
@@ -200,7 +212,7 @@ impl CameraPoses {
                     Ok((e.index, e.time_us as f64 * 1e-6, captured, image))
                 })
                 .collect(),
-            Feed::Pipe(p) => {
+            Feed::Stream(p) => {
                 let wait = if self.last.is_some() {
                     Duration::ZERO
                 } else {

@@ -4,7 +4,8 @@
 //! ```toml
 //! [tracking]
 //! source = "camera"            # or "telemetry" (the default: the relay's `D` frames)
-//! frames = "dir:camera"        # or "pipe:ffmpeg ... -f rawvideo -pix_fmt rgb24 -"
+//! frames = "dir:camera"        # or "pipe:ffmpeg ... -f rawvideo -pix_fmt rgb24 -",
+//!                              # or "http://PHONE:4747/video" (an MJPEG stream)
 //! width = 640                  # frame size, for pipe: only
 //! height = 480
 //! markers = [["red", "green"]] # front, rear LED of each car, the AMR first
@@ -40,8 +41,8 @@ pub const REPEATS_FROZEN: u32 = 3;
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingSpec {
     pub source: PoseSourceKind,
-    /// `dir:PATH` or `pipe:COMMAND`; after loading, a `dir:` path is absolute or relative
-    /// to the working directory.
+    /// `dir:PATH`, `pipe:COMMAND` or `http://HOST:PORT/PATH` (MJPEG); after loading, a
+    /// `dir:` path is absolute or relative to the working directory.
     pub frames: Option<String>,
     /// Frame size of a `pipe:` source, pixels.
     pub width: Option<u32>,
@@ -52,9 +53,10 @@ pub struct TrackingSpec {
     pub calibration: Option<PathBuf>,
     /// Consecutive frames with a car lost after which the run stops (default 15).
     pub max_lost_frames: u32,
-    /// Fixed delay of the camera itself (exposure to pipe), added to the measured age of
-    /// each frame before the pose is predicted forward, ms (default 0).
-    pub latency_ms: f64,
+    /// Fixed delay of the camera itself (exposure to arrival), added to the measured age
+    /// of each frame before the pose is predicted forward, ms. Absent: the calibration
+    /// file's `latency_ms` (`amrlab rig latency` measures it), else 0.
+    pub latency_ms: Option<f64>,
     /// Real time: a camera that delivers no new frame for this long has stalled, and the
     /// run stops, ms (default 500). The same frame [`REPEATS_FROZEN`] times in a row is a
     /// frozen camera.
@@ -76,7 +78,7 @@ impl Default for TrackingSpec {
             markers: Vec::new(),
             calibration: None,
             max_lost_frames: 15,
-            latency_ms: 0.0,
+            latency_ms: None,
             stall_ms: 500.0,
             blind_distance_m: 0.025,
             fps: 30.0,
@@ -97,6 +99,8 @@ pub enum FramesSpec {
         width: u32,
         height: u32,
     },
+    /// An MJPEG stream's address.
+    Http(String),
 }
 
 impl TrackingSpec {
@@ -175,9 +179,17 @@ impl TrackingSpec {
                             write one with `amrlab calibrate IMAGE --corners ...`"
                     .into());
             }
+        } else if frames.starts_with("http://") || frames.starts_with("https://") {
+            crate::vision::mjpeg::check_address(&frames)
+                .map_err(|e| format!("tracking.frames: {e}"))?;
+            if self.calibration.is_none() {
+                return Err("tracking.calibration is needed for an `http://` source: \
+                            write one with `amrlab calibrate`"
+                    .into());
+            }
         } else {
             return Err(format!(
-                "tracking.frames must start with `dir:` or `pipe:`, found \"{frames}\""
+                "tracking.frames must start with `dir:`, `pipe:` or `http://`, found \"{frames}\""
             ));
         }
         self.calibration = self.calibration.map(|c| dir.join(c));
@@ -189,6 +201,9 @@ impl TrackingSpec {
         let f = self.frames.as_deref()?;
         if let Some(p) = f.strip_prefix("dir:") {
             return Some(FramesSpec::Dir(PathBuf::from(p)));
+        }
+        if f.starts_with("http://") {
+            return Some(FramesSpec::Http(f.to_string()));
         }
         Some(FramesSpec::Pipe {
             command: f.strip_prefix("pipe:")?.to_string(),
@@ -203,7 +218,7 @@ impl TrackingSpec {
         match (&self.calibration, self.frames_spec()?) {
             (Some(c), _) => Some(c.clone()),
             (None, FramesSpec::Dir(d)) => Some(d.join("camera.toml")),
-            (None, FramesSpec::Pipe { .. }) => None,
+            (None, FramesSpec::Pipe { .. } | FramesSpec::Http(_)) => None,
         }
     }
 }
@@ -244,6 +259,16 @@ mod tests {
         .unwrap();
         assert_eq!(t.calibration_path(), Some(PathBuf::from("/exp/c.toml")));
         assert_eq!(t.markers[0].rear.name, "white");
+        let t = read(
+            "source = \"camera\"\nframes = \"http://10.0.0.5:4747/video\"\n\
+             calibration = \"c.toml\"",
+        )
+        .resolve(Path::new("/exp"), 1)
+        .unwrap();
+        assert_eq!(
+            t.frames_spec(),
+            Some(FramesSpec::Http("http://10.0.0.5:4747/video".into()))
+        );
         assert!(!read("").is_camera() && read("").resolve(Path::new("."), 3).is_ok());
     }
 
@@ -257,7 +282,17 @@ mod tests {
         bad(
             "source = \"camera\"\nframes = \"cam\"",
             1,
-            "`dir:` or `pipe:`",
+            "`dir:`, `pipe:` or `http://`",
+        );
+        bad(
+            "source = \"camera\"\nframes = \"https://cam/video\"\ncalibration = \"c.toml\"",
+            1,
+            "https is not supported",
+        );
+        bad(
+            "source = \"camera\"\nframes = \"http://cam:4747/video\"",
+            1,
+            "calibration is needed for an `http://` source",
         );
         bad("source = \"camera\"\nframes = \"pipe:x\"", 1, "width");
         bad(

@@ -121,7 +121,7 @@ fn tracks_new_frames_predicts_over_the_latency_and_stops_when_lost() {
 
     // 100 ms of camera latency at wheels (100, 100): carried 4.4 cm forward.
     let mut spec = film.spec();
-    spec.latency_ms = 100.0;
+    spec.latency_ms = Some(100.0);
     let mut cam = CameraPoses::open(&spec, &drive, true).unwrap();
     cam.commanded(&[MotorCommand {
         robot: 0,

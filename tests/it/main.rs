@@ -4,6 +4,7 @@
 //! `vision_support` (rendered camera sequences).
 
 mod accounting;
+mod camera_http;
 mod cli_bad_input;
 mod cli_emulate;
 mod cli_firmware;
@@ -11,6 +12,7 @@ mod cli_limits;
 mod cli_make;
 mod cli_out_safety;
 mod cli_resume;
+mod cli_rig;
 mod cli_run;
 mod cli_sweep;
 mod cli_vision;

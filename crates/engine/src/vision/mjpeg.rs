@@ -171,13 +171,13 @@ impl HttpSource {
         let io = |e: std::io::Error| src(e.to_string());
         sock.set_read_timeout(Some(READ_TIMEOUT)).map_err(io)?;
         let _ = sock.set_nodelay(true);
-        write!(
-            sock,
+        // One write: a server that answers the first bytes must not find the rest late.
+        let request = format!(
             "GET {} HTTP/1.0\r\nHost: {}:{}\r\nUser-Agent: amrlab\r\n\
              Accept: multipart/x-mixed-replace\r\n\r\n",
             a.path, a.host, a.port
-        )
-        .map_err(io)?;
+        );
+        sock.write_all(request.as_bytes()).map_err(io)?;
         let mut s = HttpSource {
             url: url.to_string(),
             stream: Buffered {

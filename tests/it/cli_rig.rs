@@ -151,3 +151,38 @@ fn rig_identify_recovers_each_cars_dead_band_and_top_speed() {
     let (code, _, err) = amrlab(&["check", exp.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn bad_car_drives_and_rig_inputs_exit_2_naming_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let exp = experiment(dir.path());
+    let link = dir.path().join("link");
+    for (flag, want) in [
+        ("1:35", "K:DEADBAND,TOP_M_S"),
+        ("1:300,1.0", "dead band must be 0..=254"),
+        ("1:35,-1", "top speed (m/s) must be in (0, 100]"),
+        ("x:35,1", "car K must be 0..=254"),
+        ("2:35,1", "--car-drive 2"),
+    ] {
+        let (code, _, err) = amrlab(&[
+            "emulate",
+            exp.to_str().unwrap(),
+            "--link",
+            link.to_str().unwrap(),
+            "--car-drive",
+            flag,
+        ]);
+        assert_eq!(code, 2, "{flag}: {err}");
+        assert!(err.contains(want), "{flag}: {err}");
+    }
+    let (code, _, err) = amrlab(&[
+        "rig",
+        "latency",
+        "--port",
+        link.to_str().unwrap(),
+        "--camera",
+        "http://127.0.0.1:1/video",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--calibration is needed"), "{err}");
+}

@@ -220,11 +220,18 @@ impl RobotBackend for MicrobitSpec {
             run.world.grid.height() as f64 * cs,
         ));
         // Every pose is checked against the motion its commands predict.
-        o.plausibility = Some(crate::link::microbit::Plausibility::new(self.drive.clone()));
+        let drives: Vec<DriveParams> = (0..run.start.len())
+            .map(|k| crate::robot::kinematics::drive_of(&self.drive, &self.car_drive, k))
+            .collect();
+        o.plausibility = Some(crate::link::microbit::Plausibility {
+            car_drives: drives.clone(),
+            ..crate::link::microbit::Plausibility::new(self.drive.clone())
+        });
         let mut b = MicrobitBackend::open(o)?;
         let mut warnings = Vec::new();
         if run.tracking.is_camera() {
-            let camera = CameraPoses::open(run.tracking, &self.drive, self.lockstep)?;
+            let camera =
+                CameraPoses::open(run.tracking, &self.drive, self.lockstep)?.with_drives(drives);
             b = b.with_pose_source(Box::new(camera));
             // Each car shows its own two colours, so the tracker tells them and their
             // heading apart.

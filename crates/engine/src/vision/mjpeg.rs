@@ -293,7 +293,7 @@ impl HttpSource {
     }
 
     /// Skip to the next delimiter line; `false` at the stream's end.
-    fn to_delimiter(&mut self) -> Result<bool, VisionError> {
+    fn skip_to_delimiter(&mut self) -> Result<bool, VisionError> {
         let mut skipped = 0;
         while let Some(l) = self.line()? {
             if l == self.delimiter {
@@ -336,7 +336,7 @@ impl HttpSource {
 
     /// A part's body without a length: the bytes up to the next delimiter line, which is
     /// taken too.
-    fn body_to_delimiter(&mut self) -> Result<Vec<u8>, VisionError> {
+    fn body_skip_to_delimiter(&mut self) -> Result<Vec<u8>, VisionError> {
         let end = format!("\r\n{}", self.delimiter).into_bytes();
         let mut body = Vec::new();
         loop {
@@ -383,7 +383,7 @@ impl FrameSource for HttpSource {
         if self.closed {
             return Ok(None);
         }
-        if !std::mem::take(&mut self.at_headers) && !self.to_delimiter()? {
+        if !std::mem::take(&mut self.at_headers) && !self.skip_to_delimiter()? {
             self.closed = true;
             return Ok(None);
         }
@@ -398,7 +398,7 @@ impl FrameSource for HttpSource {
                 }
                 self.body_of_length(n)?
             }
-            None => self.body_to_delimiter()?,
+            None => self.body_skip_to_delimiter()?,
         };
         let t_s = self.start.elapsed().as_secs_f64();
         let image = Image::decode(&body)

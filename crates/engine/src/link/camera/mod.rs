@@ -66,7 +66,9 @@ pub struct CameraPoses {
     markers: Vec<MarkerPair>,
     calibration: Calibration,
     tracker: Tracker,
+    /// Each robot's drive train ([`CameraPoses::with_drives`]), else `drive`.
     drive: DriveParams,
+    drives: Vec<DriveParams>,
     /// Per robot, the (left, right) commands of the last [`HISTORY_S`] with the clock
     /// ([`CameraPoses::clock`]) they were given at, oldest first.
     wheels: Vec<VecDeque<(f64, (i16, i16))>>,
@@ -157,6 +159,7 @@ impl CameraPoses {
             calibration,
             tracker,
             drive: drive.clone(),
+            drives: Vec::new(),
             latency_s: latency_ms * 1e-3,
             lockstep,
             max_lost: spec.max_lost_frames.max(1),
@@ -177,6 +180,17 @@ impl CameraPoses {
         };
         c.forget()?;
         Ok(c)
+    }
+
+    /// Carry car k's poses with `drives[k]` (its `[[robot.car_drive]]`) instead of the
+    /// drive given to [`CameraPoses::open`].
+    pub fn with_drives(mut self, drives: Vec<DriveParams>) -> Self {
+        self.drives = drives;
+        self
+    }
+
+    fn drive_of(&self, k: usize) -> &DriveParams {
+        self.drives.get(k).unwrap_or(&self.drive)
     }
 
     /// Drop the last pose and every frame written so far: the next pose comes from a
@@ -256,7 +270,7 @@ impl CameraPoses {
         let shown = now - age - self.latency_s;
         let mut out = obs.clone();
         out.time_s += age;
-        for (p, history) in out.poses.iter_mut().zip(&self.wheels) {
+        for (k, (p, history)) in out.poses.iter_mut().zip(&self.wheels).enumerate() {
             let mut t = shown;
             while t < now - 1e-12 {
                 let (l, r) = history
@@ -270,9 +284,8 @@ impl CameraPoses {
                     .find(|at| *at > t + 1e-9)
                     .unwrap_or(now)
                     .min(now);
-                let (v, w) = self
-                    .drive
-                    .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+                let d = self.drive_of(k);
+                let (v, w) = d.body_velocity(d.wheel_speed_mps(l), d.wheel_speed_mps(r));
                 *p = integrate(*p, v, w, next - t);
                 t = next;
             }
@@ -340,9 +353,8 @@ impl CameraPoses {
             if let (true, Some(p)) = (c.lost, prev.as_ref().and_then(|o| o.poses.get(k))) {
                 let dt = (t_s - prev.as_ref().map_or(t_s, |o| o.time_s)).max(0.0);
                 let (l, r) = self.wheels[k].back().map_or((0, 0), |e| e.1);
-                let (v, w) = self
-                    .drive
-                    .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+                let d = self.drive_of(k);
+                let (v, w) = d.body_velocity(d.wheel_speed_mps(l), d.wheel_speed_mps(r));
                 let carried = integrate(*p, v, w, dt);
                 self.blind_m[k] += (carried.x_m - p.x_m).hypot(carried.y_m - p.y_m);
                 poses.push(carried);
@@ -430,9 +442,8 @@ impl PoseSource for CameraPoses {
             return 1.0;
         }
         let (l, r) = self.wheels[robot].back().map_or((0, 0), |e| e.1);
-        let (v, _) = self
-            .drive
-            .body_velocity(self.drive.wheel_speed_mps(l), self.drive.wheel_speed_mps(r));
+        let d = self.drive_of(robot);
+        let (v, _) = d.body_velocity(d.wheel_speed_mps(l), d.wheel_speed_mps(r));
         let ahead = blind + v.abs() * self.latency_s;
         (1.0 - ahead / self.blind_limit_m.max(1e-6)).clamp(0.0, 1.0)
     }

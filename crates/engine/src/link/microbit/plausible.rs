@@ -22,6 +22,8 @@ use crate::robot::{BackendError, MotorCommand, Observation, Pose};
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plausibility {
     pub drive: DriveParams,
+    /// Car k's own drive train where it differs (`[[robot.car_drive]]`); `drive` beyond.
+    pub car_drives: Vec<DriveParams>,
     pub window_s: f64,
     pub min_span_s: f64,
     pub error_m: f64,
@@ -34,6 +36,7 @@ impl Plausibility {
     pub fn new(drive: DriveParams) -> Plausibility {
         Plausibility {
             drive,
+            car_drives: Vec::new(),
             window_s: 1.0,
             min_span_s: 0.3,
             error_m: 0.05,
@@ -105,7 +108,7 @@ impl PoseCheck {
                     continue;
                 }
                 last.motion = held(k).map_or((0.0, 0.0), |c| {
-                    let d = &l.drive;
+                    let d = l.car_drives.get(k).unwrap_or(&l.drive);
                     d.body_velocity(d.wheel_speed_mps(c.left), d.wheel_speed_mps(c.right))
                 });
                 let n = samples.len();

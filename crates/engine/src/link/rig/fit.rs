@@ -35,6 +35,13 @@ const DEAD_BAND_STEP: f64 = 0.01;
 /// finds its minimum where a gradient method would stop at a kink). `None` with fewer
 /// than two commands that moved the car.
 pub fn dead_band(samples: &[SpeedSample]) -> Option<DeadBandFit> {
+    // In one order, so the sums (and the fit, to the last bit) do not depend on the
+    // order the drives were made in.
+    let mut samples = samples.to_vec();
+    samples.sort_by(|a, b| {
+        (a.command.total_cmp(&b.command)).then(a.speed_mps.total_cmp(&b.speed_mps))
+    });
+    let samples = &samples[..];
     let moving = samples.iter().filter(|s| s.speed_mps > 0.0).count();
     let top = samples.iter().map(|s| s.command).fold(0.0, f64::max);
     if moving < 2 || top <= 0.0 {

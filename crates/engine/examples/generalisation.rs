@@ -286,7 +286,10 @@ fn main() {
             eprintln!("smoke: {not_executed} runs were not executed");
             std::process::exit(1);
         }
-        eprintln!("smoke: every run of {} layouts executed ({total} per planner)", files.len());
+        eprintln!(
+            "smoke: every run of {} layouts executed ({total} per planner)",
+            files.len()
+        );
     }
 }
 

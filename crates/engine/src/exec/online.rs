@@ -119,6 +119,7 @@ impl Online {
     }
 
     /// Ask the planner from the AMR's cell, with the tick's prediction.
+    #[allow(clippy::too_many_arguments)] // the tick's context: each a borrow of its own
     pub fn decide(
         &mut self,
         planner: &mut dyn Planner,

@@ -8,8 +8,9 @@
 //! CHOICE: plain `std::net` rather than an HTTP client crate. The stream needs one GET
 //! and a header parser; the request is HTTP/1.0, so no server may answer it chunked, and
 //! cameras on a lab's network speak no TLS (an `https://` address is refused, saying so).
-//! A client crate (ureq without its TLS features) would add about 20 crates to the build
-//! for what is some 150 lines here.
+//! A client crate would add 10 crates to the build (ureq 3.6 with its default features
+//! off: ureq, ureq-proto, http, httparse, bytes, base64, log, itoa, percent-encoding,
+//! utf8-zero, by `cargo tree`) for what is some 150 lines here.
 
 use super::{CapturedFrame, FrameSource, Image, VisionError};
 use std::io::{Read, Write};

@@ -12,6 +12,14 @@ pub fn distance_to_polyline(p: (f64, f64), pts: &[(f64, f64)]) -> f64 {
     let mut best = f64::INFINITY;
     for w in pts.windows(2) {
         let (a, b) = (w[0], w[1]);
+        // A segment whose bounding box is farther than the nearest so far cannot be nearer
+        // (the margin is far above rounding): no projection, no hypot.
+        let gx = (a.0.min(b.0) - p.0).max(p.0 - a.0.max(b.0)).max(0.0);
+        let gy = (a.1.min(b.1) - p.1).max(p.1 - a.1.max(b.1)).max(0.0);
+        let bound = best + 1e-9;
+        if gx * gx + gy * gy > bound * bound {
+            continue;
+        }
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let len2 = dx * dx + dy * dy;
         let t = if len2 > 0.0 {
@@ -40,8 +48,7 @@ pub struct Route {
     drawn: Vec<(f64, f64)>,
     line_width_px: f64,
     end_extension_px: f64,
-    grid: Grid,
-    smooth_m: f64,
+    clearance: Clearance,
 }
 
 impl Route {
@@ -65,15 +72,14 @@ impl Route {
             drawn: Vec::new(),
             line_width_px,
             end_extension_px,
-            grid: grid.clone(),
-            smooth_m,
+            clearance: Clearance::new(grid, cell_size_m, smooth_m),
         }
     }
 
     /// Drive through `cells` from now on, starting at `from_m` (the AMR's position, so a
     /// new route does not send it back to its cell's centre) or at the first cell's centre.
     pub fn set(&mut self, from_m: Option<(f64, f64)>, cells: &[Cell], cell_size_m: f64) {
-        let drawn = smooth(&self.grid, cells, cell_size_m, self.smooth_m);
+        let drawn = smooth(&self.clearance, cells, cell_size_m);
         let mut pts: Vec<(f64, f64)> = Vec::with_capacity(drawn.len() + 1);
         let skip = usize::from(from_m.is_some());
         pts.extend(from_m);
@@ -200,8 +206,8 @@ impl Route {
 /// planner walked as a staircase of straight and diagonal steps is driven as the straight
 /// lines it stands for, and no further from its cells. Start and end are kept;
 /// `clearance_m` 0 keeps every cell.
-pub fn smooth(grid: &Grid, cells: &[Cell], cell_size_m: f64, clearance_m: f64) -> Vec<Cell> {
-    if clearance_m <= 0.0 || cells.len() < 3 {
+pub fn smooth(clearance: &Clearance, cells: &[Cell], cell_size_m: f64) -> Vec<Cell> {
+    if clearance.clearance_m <= 0.0 || cells.len() < 3 {
         return cells.to_vec();
     }
     let clear = |i: usize, k: usize| {
@@ -212,7 +218,7 @@ pub fn smooth(grid: &Grid, cells: &[Cell], cell_size_m: f64, clearance_m: f64) -
         cells[i + 1..k]
             .iter()
             .all(|c| distance_to_polyline(c.centre_m(cell_size_m), &[a, b]) <= cell_size_m)
-            && segment_clear(grid, a, b, cell_size_m, clearance_m)
+            && segment_clear(clearance, a, b, cell_size_m)
     };
     let mut out = vec![cells[0]];
     let mut i = 0;
@@ -233,32 +239,88 @@ pub fn smooth(grid: &Grid, cells: &[Cell], cell_size_m: f64, clearance_m: f64) -
     out
 }
 
-/// Whether every point of segment a-b (m) is at least `clearance_m` from every blocked
-/// cell and from the map's edge.
-fn segment_clear(
-    grid: &Grid,
-    a: (f64, f64),
-    b: (f64, f64),
-    cell_size_m: f64,
-    clearance_m: f64,
-) -> bool {
+/// Whether every point of segment a-b (m) is clear by `clearance` ([`Clearance::clear`]).
+fn segment_clear(clearance: &Clearance, a: (f64, f64), b: (f64, f64), cell_size_m: f64) -> bool {
     let len = (b.0 - a.0).hypot(b.1 - a.1);
     let n = (len / (0.25 * cell_size_m)).ceil().max(1.0) as u32;
     (0..=n).all(|i| {
         let f = f64::from(i) / f64::from(n);
-        point_clear(
-            grid,
-            (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1)),
+        clearance.clear((a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1)), cell_size_m)
+    })
+}
+
+/// [`point_clear`] on one grid for one clearance, with the cells known beforehand whose
+/// every neighbour that [`point_clear`] looks at is free and on the map: a point on such a
+/// cell is clear without a look (the string pulling asks for thousands of points a route,
+/// most of them in the open).
+#[derive(Debug, Clone)]
+pub struct Clearance {
+    grid: Grid,
+    cell_size_m: f64,
+    clearance_m: f64,
+    /// Per cell (row-major), whether the square of `reach(clearance_m)` cells about it is
+    /// free and on the map.
+    open: Vec<bool>,
+}
+
+/// How many cells about a point's cell [`point_clear`] looks at.
+fn reach(clearance_m: f64, cell_size_m: f64) -> i32 {
+    (clearance_m / cell_size_m).ceil() as i32 + 1
+}
+
+impl Clearance {
+    pub fn new(grid: &Grid, cell_size_m: f64, clearance_m: f64) -> Self {
+        let (w, h) = (grid.width() as i32, grid.height() as i32);
+        // Blocked cells summed over the rectangles from the top-left corner, so that a
+        // square's count is four look-ups.
+        let at = |x: i32, y: i32| (y * (w + 1) + x) as usize;
+        let mut sum = vec![0u32; at(w, h) + 1];
+        for y in 0..h {
+            for x in 0..w {
+                let blocked = u32::from(!grid.is_free(Cell::new(x, y)));
+                sum[at(x + 1, y + 1)] =
+                    blocked + sum[at(x, y + 1)] + sum[at(x + 1, y)] - sum[at(x, y)];
+            }
+        }
+        let r = reach(clearance_m, cell_size_m);
+        let open = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let (x0, y0, x1, y1) = (x - r, y - r, x + r + 1, y + r + 1);
+                x0 >= 0
+                    && y0 >= 0
+                    && x1 <= w
+                    && y1 <= h
+                    && sum[at(x1, y1)] + sum[at(x0, y0)] == sum[at(x0, y1)] + sum[at(x1, y0)]
+            })
+            .collect();
+        Clearance {
+            grid: grid.clone(),
             cell_size_m,
             clearance_m,
-        )
-    })
+            open,
+        }
+    }
+
+    /// [`point_clear`] of `p` (m) on cells of `cell_size_m`.
+    pub fn clear(&self, p: (f64, f64), cell_size_m: f64) -> bool {
+        if cell_size_m == self.cell_size_m {
+            let c = Cell::new(
+                (p.0 / cell_size_m).floor() as i32,
+                (p.1 / cell_size_m).floor() as i32,
+            );
+            if self.grid.in_bounds(c) && self.open[self.grid.index(c)] {
+                return true;
+            }
+        }
+        point_clear(&self.grid, p, cell_size_m, self.clearance_m)
+    }
 }
 
 /// Whether point `p` (m) lies on a free cell at least `clearance_m` from every blocked cell
 /// and from the map's edge.
 pub fn point_clear(grid: &Grid, p: (f64, f64), cell_size_m: f64, clearance_m: f64) -> bool {
-    let reach = (clearance_m / cell_size_m).ceil() as i32 + 1;
+    let reach = reach(clearance_m, cell_size_m);
     let c = Cell::new(
         (p.0 / cell_size_m).floor() as i32,
         (p.1 / cell_size_m).floor() as i32,
@@ -279,4 +341,73 @@ pub fn point_clear(grid: &Grid, p: (f64, f64), cell_size_m: f64, clearance_m: f6
             gx.hypot(gy) >= clearance_m
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn grid() -> Grid {
+        Grid::from_ascii(&[
+            "..........#.............",
+            "..##......#.............",
+            "..##....................",
+            "........#...............",
+            "........................",
+            "#.......####............",
+            "........................",
+            "........................",
+            "...............##.......",
+            "........................",
+            "........................",
+            "........................",
+            "....#...................",
+            "........................",
+        ])
+    }
+
+    /// The known open cells answer as the full look does, at every clearance, on every
+    /// point of the map and beyond its edge.
+    #[test]
+    fn clearance_agrees_with_point_clear() {
+        let (g, cs) = (grid(), 0.05);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for clearance in [0.0, 0.01, 0.02, 0.05, 0.07, 0.12] {
+            let known = Clearance::new(&g, cs, clearance);
+            let mut open = 0;
+            for _ in 0..4000 {
+                let p = (rng.random_range(-0.1..1.3), rng.random_range(-0.1..0.8));
+                let c = Cell::new((p.0 / cs).floor() as i32, (p.1 / cs).floor() as i32);
+                open += usize::from(g.in_bounds(c) && known.open[g.index(c)]);
+                assert_eq!(
+                    known.clear(p, cs),
+                    point_clear(&g, p, cs, clearance),
+                    "{p:?} at {clearance}"
+                );
+            }
+            // The quick answer is taken (the test would prove nothing without it).
+            if clearance <= 0.07 {
+                assert!(open > 0, "no point on an open cell at {clearance}");
+            }
+        }
+    }
+
+    /// Skipping the segments whose bounding box is farther than the nearest so far changes
+    /// no distance: the minimum over the segments one by one, to the bit.
+    #[test]
+    fn polyline_distance_is_the_nearest_segment() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..500 {
+            let pts: Vec<(f64, f64)> = (0..rng.random_range(2..30))
+                .map(|_| (rng.random_range(0.0..2.0), rng.random_range(0.0..1.5)))
+                .collect();
+            let p = (rng.random_range(-0.5..2.5), rng.random_range(-0.5..2.0));
+            let one_by_one = pts
+                .windows(2)
+                .map(|w| distance_to_polyline(p, w))
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(distance_to_polyline(p, &pts), one_by_one);
+        }
+    }
 }

@@ -108,15 +108,26 @@ impl Raster {
         let (dx, dy) = (b.0 - a.0, b.1 - a.1);
         let len2 = dx * dx + dy * dy;
         for j in y0..y1 {
-            for i in x0..x1 {
-                let (px, py) = (i as f64 + 0.5, j as f64 + 0.5);
-                let t = if len2 > 0.0 {
-                    (((px - a.0) * dx + (py - a.1) * dy) / len2).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                let (qx, qy) = (a.0 + t * dx - px, a.1 + t * dy - py);
-                if qx * qx + qy * qy <= half * half {
+            // Only the pixels of this row near the segment: the part of it within a pixel
+            // more than half the width of the row's centre line, widened by as much. A
+            // superset of the pixels the exact test below accepts, so a long diagonal costs
+            // its length, not its bounding box.
+            let py = j as f64 + 0.5;
+            let reach = half + 1.0;
+            let (t0, t1) = if dy.abs() > 1e-9 {
+                let (ta, tb) = ((py - reach - a.1) / dy, (py + reach - a.1) / dy);
+                (ta.min(tb).max(0.0), ta.max(tb).min(1.0))
+            } else {
+                (0.0, 1.0)
+            };
+            if t0 > t1 {
+                continue;
+            }
+            let (xa, xb) = (a.0 + t0 * dx, a.0 + t1 * dx);
+            let lo = (xa.min(xb) - reach).floor().max(x0 as f64) as usize;
+            let hi = ((xa.max(xb) + reach).ceil().max(0.0) as usize).min(x1);
+            for i in lo..hi {
+                if covers(a, (dx, dy), len2, half, (i as f64 + 0.5, py)) {
                     let px = &mut self.data[j * self.width + i];
                     *px = if set { *px | bits } else { *px & !bits };
                 }
@@ -213,6 +224,18 @@ impl Raster {
         }
         r
     }
+}
+
+/// Whether pixel centre `p` lies within `half` of the segment from `a` along `d` (`len2` =
+/// its squared length): the one test of which pixels a stroke covers.
+fn covers(a: (f64, f64), d: (f64, f64), len2: f64, half: f64, p: (f64, f64)) -> bool {
+    let t = if len2 > 0.0 {
+        (((p.0 - a.0) * d.0 + (p.1 - a.1) * d.1) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (qx, qy) = (a.0 + t * d.0 - p.0, a.1 + t * d.1 - p.1);
+    qx * qx + qy * qy <= half * half
 }
 
 /// Unit direction of the last non-degenerate segment of a polyline.
@@ -318,6 +341,42 @@ mod tests {
             d[n as usize - 1] = true;
         }
         d
+    }
+
+    /// A stroke sets exactly the pixels of its bounding box that the exact test accepts
+    /// (the row ranges skip only pixels it would refuse), for segments of every direction,
+    /// length and width, partly off the image, and points.
+    #[test]
+    fn strokes_cover_what_the_exact_test_accepts() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..400 {
+            let mut r = Raster::new(12, 9, 10.0, 0.05);
+            let mut p = || {
+                (
+                    rng.random_range(-20.0..140.0),
+                    rng.random_range(-20.0..110.0),
+                )
+            };
+            let (a, mut b) = (p(), p());
+            match case % 4 {
+                0 => b = a,
+                1 => b.1 = a.1,
+                2 => b.0 = a.0 + 1e-10,
+                _ => {}
+            }
+            let width = [0.5, 1.0, 1.5, 4.0, 9.0][case % 5];
+            r.draw_segment(a, b, width, PATH);
+            let (d, half) = ((b.0 - a.0, b.1 - a.1), 0.5 * width);
+            let len2 = d.0 * d.0 + d.1 * d.1;
+            for j in 0..r.height() {
+                for i in 0..r.width() {
+                    let c = (i as f64 + 0.5, j as f64 + 0.5);
+                    let want = covers(a, d, len2, half, c);
+                    assert_eq!(r.at_px(c.0, c.1) == PATH, want, "case {case} pixel {i},{j}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -22,6 +22,8 @@ pub use velocity::VelocityEstimator;
 
 use crate::grid::Cell;
 use nalgebra::Vector2;
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 
 /// `[execution.prediction]`: how obstacles are predicted.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -340,6 +342,9 @@ impl Prediction {
         within_s: f64,
     ) -> Vec<(Cell, f64)> {
         let mut out: Vec<(Cell, f64)> = Vec::new();
+        // Where each cell sits in `out`: a disc swept over the horizon meets the same cells
+        // again and again.
+        let mut seen: HashMap<Cell, usize> = HashMap::new();
         let n = (within_s.max(0.0) / self.step).ceil() as u32;
         for k in which.into_iter().filter(|&k| k < self.obstacles.len()) {
             let r = self.obstacles[k].radius + reach;
@@ -347,10 +352,17 @@ impl Prediction {
                 let t = (f64::from(i) * self.step).min(within_s.max(0.0));
                 for q in self.positions(k, t) {
                     for c in cells_within(q, r, cell) {
-                        match out.iter_mut().find(|(d, _)| *d == c) {
-                            Some((_, t0)) if *t0 <= t => {}
-                            Some(e) => e.1 = t,
-                            None => out.push((c, t)),
+                        match seen.entry(c) {
+                            Entry::Occupied(e) => {
+                                let t0 = &mut out[*e.get()].1;
+                                if *t0 > t {
+                                    *t0 = t;
+                                }
+                            }
+                            Entry::Vacant(e) => {
+                                e.insert(out.len());
+                                out.push((c, t));
+                            }
                         }
                     }
                 }

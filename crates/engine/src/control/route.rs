@@ -20,16 +20,37 @@ pub fn distance_to_polyline(p: (f64, f64), pts: &[(f64, f64)]) -> f64 {
         if gx * gx + gy * gy > bound * bound {
             continue;
         }
-        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-        let len2 = dx * dx + dy * dy;
-        let t = if len2 > 0.0 {
-            (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        best = best.min((a.0 + t * dx - p.0).hypot(a.1 + t * dy - p.1));
+        let (ex, ey) = offset(p, a, b);
+        best = best.min(ex.hypot(ey));
     }
     best
+}
+
+/// From `p` to the nearest point of segment a-b.
+fn offset(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a.0 + t * dx - p.0, a.1 + t * dy - p.1)
+}
+
+/// Whether `p` lies within `r` of segment a-b: `distance_to_polyline(p, &[a, b]) <= r`
+/// to the bit, with the hypot taken only where the squared distance is too near r^2 to
+/// tell (the margin is far above rounding).
+fn within(p: (f64, f64), a: (f64, f64), b: (f64, f64), r: f64) -> bool {
+    let (ex, ey) = offset(p, a, b);
+    let (d2, r2) = (ex * ex + ey * ey, r * r);
+    if d2 < r2 * (1.0 - 1e-9) {
+        true
+    } else if d2 > r2 * (1.0 + 1e-9) {
+        false
+    } else {
+        ex.hypot(ey) <= r
+    }
 }
 
 /// The route the AMR drives: the polyline through its cells (m), drawn into the "final
@@ -217,7 +238,7 @@ pub fn smooth(clearance: &Clearance, cells: &[Cell], cell_size_m: f64) -> Vec<Ce
         );
         cells[i + 1..k]
             .iter()
-            .all(|c| distance_to_polyline(c.centre_m(cell_size_m), &[a, b]) <= cell_size_m)
+            .all(|c| within(c.centre_m(cell_size_m), a, b, cell_size_m))
             && segment_clear(clearance, a, b, cell_size_m)
     };
     let mut out = vec![cells[0]];
@@ -391,6 +412,24 @@ mod tests {
                 assert!(open > 0, "no point on an open cell at {clearance}");
             }
         }
+    }
+
+    /// The quick answer of `within` is the hypot's, also on the cells exactly one cell
+    /// from a segment (the string pulling's own case: centres on a grid).
+    #[test]
+    fn within_is_the_distance_test() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let cs = 0.05;
+        let centre = |x: i32, y: i32| Cell::new(x, y).centre_m(cs);
+        let mut ties = 0;
+        for _ in 0..20_000 {
+            let mut g = || rng.random_range(0..12);
+            let (a, b, p) = (centre(g(), g()), centre(g(), g()), centre(g(), g()));
+            let d = distance_to_polyline(p, &[a, b]);
+            ties += usize::from((d - cs).abs() < 1e-12);
+            assert_eq!(within(p, a, b, cs), d <= cs, "{p:?} to {a:?}-{b:?}");
+        }
+        assert!(ties > 100, "{ties} points one cell from their segment");
     }
 
     /// Skipping the segments whose bounding box is farther than the nearest so far changes

@@ -95,3 +95,39 @@ fn velocity_is_the_slope_of_the_tracked_positions() {
     assert_eq!(e.velocity(0), before);
     assert_eq!(VelocityEstimator::new(1, 0.2).velocity(0), Vector2::zeros());
 }
+
+/// Each cell once, at the earliest instant any disc covers it, in the order the obstacles
+/// and instants first reach it: as a plain search of the list built so far finds it.
+#[test]
+fn cells_reached_are_each_cell_once_at_its_earliest_instant_in_order() {
+    let line = Line::new(vec![v(0.2, 0.1), v(0.2, 0.9), v(0.6, 0.9)]);
+    let now = [
+        (v(0.3, 0.3), v(0.25, 0.1)),
+        (v(0.2, 0.5), v(0.0, 0.01)),
+        (v(0.9, 0.2), v(-0.3, 0.0)),
+    ];
+    let lines = [line.clone(), line.clone(), line];
+    for p in [
+        Prediction::observed(&params(), now, 0.05),
+        Prediction::along_lines(&params(), &now, &lines, &[0.3, 0.3, 0.3], 0.05),
+    ] {
+        let (cell, reach, within) = (0.05, 0.07, 1.5);
+        let mut plain: Vec<(Cell, f64)> = Vec::new();
+        let n = (within / p.step_s()).ceil() as u32;
+        for k in 0..p.obstacles().len() {
+            for i in 0..=n {
+                let t = (f64::from(i) * p.step_s()).min(within);
+                for q in p.positions(k, t) {
+                    for c in cells_within(q, 0.05 + reach, cell) {
+                        match plain.iter_mut().find(|(d, _)| *d == c) {
+                            Some(e) => e.1 = e.1.min(t),
+                            None => plain.push((c, t)),
+                        }
+                    }
+                }
+            }
+        }
+        assert!(plain.len() > 50, "{} cells", plain.len());
+        assert_eq!(p.cells_reached(cell, reach, within), plain);
+    }
+}

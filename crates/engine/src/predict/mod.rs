@@ -339,36 +339,24 @@ impl Prediction {
         reach: f64,
         within_s: f64,
     ) -> Vec<(Cell, f64)> {
-        // Every (cell, instant) met, in the order met; then each cell once, at its earliest
-        // instant, in the order first met. Sorting a few hundred pairs is cheaper than
-        // looking each one up (a swept disc meets the same cells again and again).
-        let mut met: Vec<(Cell, f64)> = Vec::new();
+        let mut out: Vec<(Cell, f64)> = Vec::new();
         let n = (within_s.max(0.0) / self.step).ceil() as u32;
         for k in which.into_iter().filter(|&k| k < self.obstacles.len()) {
             let r = self.obstacles[k].radius + reach;
             for i in 0..=n {
                 let t = (f64::from(i) * self.step).min(within_s.max(0.0));
                 for q in self.positions(k, t) {
-                    met.extend(cells_within(q, r, cell).into_iter().map(|c| (c, t)));
-                }
-            }
-        }
-        let mut by_cell: Vec<usize> = (0..met.len()).collect();
-        by_cell.sort_unstable_by_key(|&i| (met[i].0, i));
-        let mut first: Vec<(usize, Cell, f64)> = Vec::new();
-        for &i in &by_cell {
-            let (c, t) = met[i];
-            match first.last_mut() {
-                Some((_, d, t0)) if *d == c => {
-                    if *t0 > t {
-                        *t0 = t;
+                    for c in cells_within(q, r, cell) {
+                        match out.iter_mut().find(|(d, _)| *d == c) {
+                            Some((_, t0)) if *t0 <= t => {}
+                            Some(e) => e.1 = t,
+                            None => out.push((c, t)),
+                        }
                     }
                 }
-                _ => first.push((i, c, t)),
             }
         }
-        first.sort_unstable_by_key(|&(i, _, _)| i);
-        first.into_iter().map(|(_, c, t)| (c, t)).collect()
+        out
     }
 }
 

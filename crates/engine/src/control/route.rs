@@ -222,11 +222,11 @@ impl Route {
 
 /// The route as the follower draws it (the smoother of `[execution.follow] smooth_m`):
 /// from each kept cell, the farthest later cell whose straight segment keeps its whole
-/// length at least `clearance_m` from every blocked cell and the map's edge, and passes
-/// within a cell of every cell it skips, is kept next (string pulling), so a route the
-/// planner walked as a staircase of straight and diagonal steps is driven as the straight
-/// lines it stands for, and no further from its cells. Start and end are kept;
-/// `clearance_m` 0 keeps every cell.
+/// length `clearance` ([`Clearance::clear`]) from every blocked cell and the map's edge,
+/// and passes within a cell of every cell it skips, is kept next (string pulling), so a
+/// route the planner walked as a staircase of straight and diagonal steps is driven as the
+/// straight lines it stands for, and no further from its cells. Start and end are kept; a
+/// clearance of 0 keeps every cell.
 pub fn smooth(clearance: &Clearance, cells: &[Cell], cell_size_m: f64) -> Vec<Cell> {
     if clearance.clearance_m <= 0.0 || cells.len() < 3 {
         return cells.to_vec();

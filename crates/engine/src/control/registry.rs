@@ -25,8 +25,19 @@
 //! assert!(reg.get("stand").is_some() && reg.get("cone").is_some());
 //! let cfg = reg.get("stand").unwrap().configure(toml::toml! { patience_s = 2.0 }).unwrap();
 //! assert_eq!(cfg.params()["patience_s"], 2.0);
+//!
+//! // An experiment file names it once the loader knows it.
+//! use amrlab_engine::experiment::{kinds::Kinds, spec};
+//! let kinds = Kinds::builtin().with_controller(kind::<StandParams>("stand", "never moves"));
+//! let file = std::path::Path::new("../../experiments/fig1.toml");
+//! let text = std::fs::read_to_string(file).unwrap()
+//!     + "[execution.controller]\nkind = \"stand\"\npatience_s = 1.5\n";
+//! let exp = spec::parse_with(&kinds, file, &text).unwrap();
+//! assert_eq!(exp.controller.kind(), "stand");
+//! assert!(spec::parse(file, &text).is_err(), "the builtin loader knows no `stand`");
 //! ```
 
+pub use super::ControllerParams;
 use super::cone::ConeParams;
 use super::dwa::DwaParams;
 use super::{ControllerSetup, LocalController};
@@ -34,20 +45,6 @@ use crate::ranges::RangeTable;
 use std::fmt::Debug;
 use std::marker::PhantomData;
 use std::sync::Arc;
-
-/// A controller kind's parameters, as its `[execution.controller]` table holds them
-/// (serde, unknown keys refused, every field defaulted), and how to build one.
-pub trait ControllerParams:
-    serde::de::DeserializeOwned + serde::Serialize + Clone + Debug + PartialEq + Send + Sync + 'static
-{
-    /// A fresh controller for one execution.
-    fn build(&self, setup: &ControllerSetup) -> Box<dyn LocalController>;
-
-    /// The valid range of each numeric key (see [`crate::ranges`]); none by default.
-    fn ranges() -> &'static RangeTable {
-        &RangeTable::EMPTY
-    }
-}
 
 /// One kind of controller: its name and how to read its parameters.
 pub trait ControllerKind: Send + Sync {

@@ -135,8 +135,9 @@ impl crate::plan::PlannerParams for DoqlParams {
 #[derive(Debug, Clone, Default)]
 pub struct Doql {
     pub params: DoqlParams,
-    /// The normal-mode table, learned by `learn`. The distortion never writes into it.
-    pub table: Option<QTable>,
+    /// The normal-mode table, learned by `learn`. The distortion never writes into it;
+    /// shared, so a decision borrows it without a copy of the whole table.
+    pub table: Option<Arc<QTable>>,
     /// The cost to go along the learned route, for the completion and the stall count.
     field: Option<Arc<PlanField>>,
     /// The same around the cells the robot is to keep out of, for the last such set.
@@ -264,7 +265,7 @@ impl Planner for Doql {
     ) -> Plan {
         let mut ql = Ql::new(self.params.ql.clone());
         let plan = ql.learn(world, rng, on_episode);
-        self.table = ql.table.take();
+        self.table = ql.table.take().map(Arc::new);
         self.field = PlanField::new(world, &plan, &[], &[], world.start).map(Arc::new);
         self.avoid_field = None;
         self.reset_online();
@@ -279,7 +280,7 @@ impl Planner for Doql {
         avoid: &[Cell],
     ) -> Option<Vec<Cell>> {
         table_route(
-            self.table.as_ref(),
+            self.table.as_deref(),
             &self.params.ql,
             world,
             plan,

@@ -326,7 +326,7 @@ fn the_learned_table_drives_the_online_choice() {
     };
     let s = w.grid.index(at);
     for (prefer, cell) in [(Move::NE, Cell::new(4, 1)), (Move::SE, Cell::new(4, 3))] {
-        let t = d.table.as_mut().unwrap();
+        let t = std::sync::Arc::make_mut(d.table.as_mut().unwrap());
         let top = t.max(s).max(0.01);
         t.set(s, prefer.index(), 2.0 * top);
         assert_eq!(decide(&mut d), Step::To(cell), "preferring {prefer:?}");

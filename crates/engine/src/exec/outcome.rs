@@ -230,11 +230,6 @@ impl ExecutionOutcome {
         self.ticks > 0
     }
 
-    /// Simulated seconds per wall second; `None` when it did not drive.
-    pub fn speed_ratio(&self) -> Option<f64> {
-        Some(self.time_taken_s? / self.wall_time_s?.max(1e-12))
-    }
-
     /// Whether the robot link, not the planner or controller, ended this execution.
     pub fn link_failed(&self) -> bool {
         self.failure

@@ -12,105 +12,10 @@
 //! seed's "rotated to align with the orientation of the maps", sec. 4.2).
 
 use super::VisionError;
+pub use super::homography::Homography;
 use super::lens::Lens;
 use super::lens_fit::{FitOptions, fit_lens};
-use nalgebra::{DMatrix, Matrix3, SymmetricEigen, Vector3};
 use std::path::Path;
-
-/// A plane-to-plane projective map.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Homography(pub Matrix3<f64>);
-
-impl Homography {
-    /// The DLT estimate mapping each `from[i]` to `to[i]` (at least 4 pairs, no three of
-    /// the first four collinear).
-    pub fn dlt(from: &[(f64, f64)], to: &[(f64, f64)]) -> Result<Homography, VisionError> {
-        if from.len() != to.len() || from.len() < 4 {
-            return Err(VisionError::Invalid(format!(
-                "a homography needs 4 or more point pairs, found {} and {}",
-                from.len(),
-                to.len()
-            )));
-        }
-        let (nf, tf) = normaliser(from);
-        let (nt, tt) = normaliser(to);
-        let mut a = DMatrix::<f64>::zeros(2 * from.len(), 9);
-        for (i, (p, q)) in nf.iter().zip(&nt).enumerate() {
-            let (x, y, u, v) = (p.0, p.1, q.0, q.1);
-            let r1 = [-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u];
-            let r2 = [0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v];
-            for j in 0..9 {
-                a[(2 * i, j)] = r1[j];
-                a[(2 * i + 1, j)] = r2[j];
-            }
-        }
-        // The null vector of A is the eigenvector of A^T A with the smallest eigenvalue
-        // (a thin SVD of the 8 x 9 matrix of four points would not return it).
-        let eig = SymmetricEigen::new(a.transpose() * &a);
-        let (k, _) = eig
-            .eigenvalues
-            .iter()
-            .enumerate()
-            .fold(
-                (0, f64::INFINITY),
-                |b, (i, &l)| if l < b.1 { (i, l) } else { b },
-            );
-        let h = eig.eigenvectors.column(k);
-        let hn = Matrix3::from_row_slice(h.as_slice());
-        let tt_inv = tt.try_inverse().ok_or_else(degenerate)?;
-        let m = tt_inv * hn * tf;
-        if m[(2, 2)].abs() < 1e-12 || !m.iter().all(|v| v.is_finite()) {
-            return Err(degenerate());
-        }
-        let hom = Homography(m / m[(2, 2)]);
-        // Three collinear corners give a rank-deficient map that still "fits"; reject it.
-        if hom.0.determinant().abs() < 1e-12 {
-            return Err(degenerate());
-        }
-        Ok(hom)
-    }
-
-    /// The image of (x, y), or `None` on the line the map sends to infinity.
-    pub fn apply(&self, p: (f64, f64)) -> Option<(f64, f64)> {
-        let r = self.0 * Vector3::new(p.0, p.1, 1.0);
-        (r.z.abs() > 1e-12).then(|| (r.x / r.z, r.y / r.z))
-    }
-
-    pub fn inverse(&self) -> Option<Homography> {
-        self.0.try_inverse().map(Homography)
-    }
-}
-
-fn degenerate() -> VisionError {
-    VisionError::Invalid(
-        "the corners are degenerate (three on a line, or repeated): give the map's four \
-         corners clockwise from the top-left"
-            .into(),
-    )
-}
-
-/// Hartley's normalisation: centroid to the origin, mean distance sqrt 2.
-fn normaliser(p: &[(f64, f64)]) -> (Vec<(f64, f64)>, Matrix3<f64>) {
-    let n = p.len() as f64;
-    let (cx, cy) = p
-        .iter()
-        .fold((0.0, 0.0), |a, q| (a.0 + q.0 / n, a.1 + q.1 / n));
-    let mean = p
-        .iter()
-        .map(|q| ((q.0 - cx).powi(2) + (q.1 - cy).powi(2)).sqrt())
-        .sum::<f64>()
-        / n;
-    let s = if mean > 0.0 {
-        std::f64::consts::SQRT_2 / mean
-    } else {
-        1.0
-    };
-    let t = Matrix3::new(s, 0.0, -s * cx, 0.0, s, -s * cy, 0.0, 0.0, 1.0);
-    (
-        p.iter().map(|q| (s * (q.0 - cx), s * (q.1 - cy))).collect(),
-        t,
-    )
-}
 
 /// `x,y;x,y;...` pixels (finite numbers); `what` names the flag in errors.
 pub fn parse_points(s: &str, what: &str) -> Result<Vec<(f64, f64)>, VisionError> {
@@ -361,11 +266,6 @@ impl Calibration {
         self.lens.on_plane(px, self.marker_height_m)
     }
 
-    /// The pixel of a marker LED above floor point `m`.
-    pub fn marker_pixels(&self, m: (f64, f64)) -> Option<(f64, f64)> {
-        self.lens.project_at(m, self.marker_height_m)
-    }
-
     pub fn to_toml(&self) -> String {
         let body = toml::to_string(self).expect("a calibration is plain numbers");
         format!(
@@ -373,8 +273,15 @@ impl Calibration {
         )
     }
 
+    /// Replaced whole (a reader such as `amrlab rig`, or a host started beside a
+    /// restarting emulator, never sees it half written).
     pub fn save(&self, path: &Path) -> Result<(), VisionError> {
-        std::fs::write(path, self.to_toml()).map_err(|e| VisionError::io(path, e))
+        crate::files::replace_file(
+            path,
+            self.to_toml().as_bytes(),
+            crate::files::Durability::Synced,
+        )
+        .map_err(|e| VisionError::io(path, e))
     }
 
     /// Read a calibration; faults name the file and, for syntax and fields, the line and
@@ -453,7 +360,7 @@ mod tests {
 
     #[test]
     fn dlt_recovers_a_known_projective_map() {
-        let truth = Homography(Matrix3::new(
+        let truth = Homography(nalgebra::Matrix3::new(
             1.2, 0.1, 5.0, -0.05, 0.9, 3.0, 1e-4, 2e-4, 1.0,
         ));
         let from = [

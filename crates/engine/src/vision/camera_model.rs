@@ -6,7 +6,7 @@
 use super::VisionError;
 use super::calib::Calibration;
 use super::lens::Lens;
-use super::render::{RenderParams, RobotMarkers, led_positions};
+use super::scene::{RenderParams, RobotMarkers, led_positions};
 use std::path::Path;
 
 /// How a camera hangs over the floor and what its lens does.

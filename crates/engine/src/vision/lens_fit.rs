@@ -9,7 +9,7 @@
 //! few pixels of the centre; the tilt absorbs the rest.
 
 use super::VisionError;
-use super::calib::Homography;
+use super::homography::Homography;
 use super::lens::Lens;
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 

@@ -22,6 +22,7 @@ pub mod camera_model;
 pub mod colour;
 pub mod frames;
 mod gate;
+pub mod homography;
 pub mod hsv;
 pub mod image;
 pub mod lens;
@@ -32,6 +33,7 @@ mod pairing;
 pub mod rawsize;
 pub mod render;
 mod render_fx;
+pub mod scene;
 pub mod seed_tracker;
 pub mod tracker;
 

@@ -262,14 +262,6 @@ impl MicrobitBackend {
         self
     }
 
-    /// A handle on the relay's telemetry (the default pose source).
-    pub fn telemetry_feed(&self) -> TelemetryFeed {
-        TelemetryFeed {
-            table: self.table.clone(),
-            max_age: self.opts.max_pose_age,
-        }
-    }
-
     pub fn stats(&self) -> &LinkStats {
         &self.stats
     }

@@ -264,23 +264,6 @@ pub struct Contents {
     pub valid_len: u64,
 }
 
-/// Open `path` without following a link at its name, without blocking on a FIFO, and only
-/// if it is a regular file.
-fn open_log(path: &Path, write: bool) -> io::Result<std::fs::File> {
-    let mut opts = std::fs::OpenOptions::new();
-    opts.read(true).write(write);
-    #[cfg(unix)]
-    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut opts, libc::O_NOFOLLOW | libc::O_NONBLOCK);
-    let f = opts.open(path)?;
-    if !f.metadata()?.is_file() {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            "not a regular file",
-        ));
-    }
-    Ok(f)
-}
-
 /// Read the run log of `dir`.
 pub fn read(dir: &Path) -> Result<Contents, LogError> {
     let path = dir.join(RUN_LOG);
@@ -294,7 +277,7 @@ pub fn read(dir: &Path) -> Result<Contents, LogError> {
         line,
         message: crate::ranges::excerpt(&message, MAX_MESSAGE_CHARS),
     };
-    let mut reader = io::BufReader::new(open_log(&path, false).map_err(io_err)?);
+    let mut reader = io::BufReader::new(crate::files::open_regular(&path, false).map_err(io_err)?);
     let mut header: Option<Header> = None;
     let mut records = Vec::new();
     let mut seen = HashSet::new();
@@ -461,7 +444,7 @@ impl RunLog {
     /// Append to the run log of `dir` whose whole lines end at `valid_len` (a line a crash
     /// cut short is dropped first).
     pub fn append_to(dir: &Path, header: &Header, valid_len: u64) -> io::Result<RunLog> {
-        let mut file = open_log(&dir.join(RUN_LOG), true)?;
+        let mut file = crate::files::open_regular(&dir.join(RUN_LOG), true)?;
         file.set_len(valid_len)?;
         file.seek(io::SeekFrom::End(0))?;
         file.sync_all()?;

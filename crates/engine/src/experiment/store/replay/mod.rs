@@ -35,7 +35,7 @@ use crate::grid::{Cell, Grid};
 use crate::robot::Pose;
 use serde::{Deserialize, Serialize};
 use std::io;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The recording's name in an out folder.
 pub const REPLAY_FILE: &str = "replay.jsonl";
@@ -257,23 +257,6 @@ fn cells(v: &[[i32; 2]]) -> Vec<Cell> {
 /// Metres (or radians, or seconds) as whole thousandths.
 fn milli(v: f64) -> i64 {
     (v * 1000.0).round() as i64
-}
-
-/// Open `path` without following a link at its name, without blocking on a FIFO, and only
-/// if it is a regular file.
-fn open_regular(path: &Path, write: bool) -> io::Result<std::fs::File> {
-    let mut opts = std::fs::OpenOptions::new();
-    opts.read(true).write(write);
-    #[cfg(unix)]
-    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut opts, libc::O_NOFOLLOW | libc::O_NONBLOCK);
-    let f = opts.open(path)?;
-    if !f.metadata()?.is_file() {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidInput,
-            "not a regular file",
-        ));
-    }
-    Ok(f)
 }
 
 fn header_line(h: &ReplayHeader) -> io::Result<String> {

@@ -3,7 +3,7 @@
 
 use super::{
     FORMAT, MAX_REPLAY_BYTES, REPLAY_FILE, Replay, ReplayError, ReplayHeader, ReplayRun,
-    ReplayTick, RunLine, cells, header_line, open_regular,
+    ReplayTick, RunLine, cells, header_line,
 };
 use crate::robot::Pose;
 use serde::Deserialize;
@@ -34,7 +34,7 @@ pub(super) fn read_lines(path: &Path) -> Result<(ReplayHeader, Lines, u64), Repl
         line,
         message,
     };
-    let file = open_regular(path, false).map_err(io_err)?;
+    let file = crate::files::open_regular(path, false).map_err(io_err)?;
     if file.metadata().map_err(io_err)?.len() > MAX_REPLAY_BYTES {
         return Err(bad(
             0,

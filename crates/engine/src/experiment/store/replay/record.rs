@@ -4,7 +4,7 @@
 use super::read::{encode, read_lines};
 use super::{
     DistortedChange, ModeChange, REPLAY_FILE, ReplayError, ReplayHeader, ReplayOutcome, RunLine,
-    header_line, milli, open_regular, xy,
+    header_line, milli, xy,
 };
 use crate::exec::TickRecord;
 use crate::experiment::events::{Observer, RunEvent};
@@ -105,7 +105,7 @@ impl Recorder {
                 text.len() as u64
             }
         };
-        let mut file = open_regular(&path, true)?;
+        let mut file = crate::files::open_regular(&path, true)?;
         file.set_len(valid_len)?;
         file.seek(io::SeekFrom::End(0))?;
         Ok(Recorder {

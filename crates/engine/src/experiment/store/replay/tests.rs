@@ -2,6 +2,7 @@ use super::*;
 use crate::experiment::runner::{self, Job, Quiet, RunOptions};
 use crate::experiment::spec;
 use crate::experiment::sweep::with_seed;
+use std::path::Path;
 
 fn paper_dynamic(runs: u32) -> Experiment {
     let mut e = spec::load(&crate::repo_file("experiments/paper-dynamic.toml")).expect("loads");

@@ -398,6 +398,11 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
     };
 
     let robot = raw.robot.map(Spanned::into_inner).unwrap_or_default();
+    // A patrol without a `speed` drives at Table 4's motor initial (`[execution.patrol]`).
+    let patrol_speed = execution
+        .as_ref()
+        .unwrap_or(&ExecutionParams::default())
+        .default_patrol_cells_per_step(robot.drive());
     let mut obstacles = Vec::new();
     for (i, o) in raw.dynamic_obstacles.iter().enumerate() {
         o.get_ref().validate(&world.grid).map_err(|why| {
@@ -418,10 +423,7 @@ pub fn parse_with(kinds: &Kinds, file: &Path, text: &str) -> Result<Experiment, 
             ));
         }
         let mut o = o.get_ref().clone();
-        // A patrol without a `speed` drives at Table 4's motor initial (`[execution.patrol]`).
-        let params = execution.clone().unwrap_or_default();
-        o.speed
-            .get_or_insert(params.default_patrol_cells_per_step(robot.drive()));
+        o.speed.get_or_insert(patrol_speed);
         obstacles.push(o);
     }
     let tracking = match raw.tracking {

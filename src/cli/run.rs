@@ -221,6 +221,12 @@ fn sweep_of(args: &RunArgs, exp: &spec::Experiment) -> Sweep {
 }
 
 pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
+    // Before anything else: a signal while the experiment loads (its A* optimum, the
+    // budget, the out folder) cancels the run like one during it, instead of killing the
+    // process without a word.
+    let flag = Arc::new(AtomicBool::new(false));
+    let stop =
+        StopSignals::install(&flag).map_err(|e| failed(format!("cannot handle signals: {e}")))?;
     let mut exp = spec::load(&args.path).map_err(super::bad_input)?;
     if let Some(r) = args.runs {
         exp.runs = r;
@@ -318,10 +324,7 @@ pub fn cmd_run(args: &RunArgs) -> Result<(), Failure> {
         .filter(|j| !finished.contains(&(variant_of(j.exp), j.exp.seed, j.planner, j.run)))
         .collect();
 
-    let flag = Arc::new(AtomicBool::new(false));
     opts.cancel = Cancel::from(Arc::clone(&flag));
-    let stop =
-        StopSignals::install(&flag).map_err(|e| failed(format!("cannot handle signals: {e}")))?;
     let progress = HeadlessObserver::new(jobs.len() as u64, exp.name.clone(), args.trace.is_some());
     opts.episode_events = progress.wants_steps();
     opts.tick_events = progress.wants_steps() || args.trace.is_some() || replay.is_some();

@@ -20,7 +20,7 @@
 //! refuse every motion this close to the obstacle.
 //!
 //! Progress is the shortest grid length from the AMR's cell to the goal (the static map's,
-//! one search per execution): not a planner's value, just a yardstick of "nearer".
+//! searched once per world): not a planner's value, just a yardstick of "nearer".
 
 use crate::control::wheel_commands;
 use crate::grid::{Cell, Move, Transitions};
@@ -31,6 +31,7 @@ use crate::robot::Pose;
 use crate::robot::kinematics::{DriveParams, wrap_angle};
 use nalgebra::Vector2;
 use std::collections::VecDeque;
+use std::sync::Arc;
 
 /// `[execution.recovery]`.
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -151,7 +152,7 @@ pub(crate) struct Recovery {
     /// The obstacle waited for.
     blocker: Option<usize>,
     /// Grid length to the goal per cell (infinite where unreachable).
-    togo: Vec<f64>,
+    togo: Arc<[f64]>,
     /// The nearest the AMR has been to the goal, and since when.
     best: (f64, f64),
     /// The back-off's way, the next cell first.
@@ -167,7 +168,7 @@ impl Recovery {
             state: RecoveryState::Follow,
             since: 0.0,
             blocker: None,
-            togo: grid_lengths_to(world),
+            togo: world.lengths_to_goal(),
             best: (f64::INFINITY, 0.0),
             backoff: VecDeque::new(),
             counts: RecoveryCounts::default(),
@@ -433,35 +434,6 @@ fn drive_to(pose: Pose, target: (f64, f64), speed_mps: f64, drive: &DriveParams)
     };
     let v = sign * speed_mps * error.cos().max(0.0).powi(2);
     wheel_commands(drive, v, 4.0 * error)
-}
-
-/// The shortest grid length (Eq. 5) from every cell to the goal.
-fn grid_lengths_to(world: &GridWorld) -> Vec<f64> {
-    let n = world.grid.len();
-    let mut d = vec![f64::INFINITY; n];
-    let goal = world.goal_index();
-    d[goal] = 0.0;
-    let mut heap = std::collections::BinaryHeap::new();
-    heap.push(std::cmp::Reverse((0u64, goal)));
-    while let Some(std::cmp::Reverse((k, s))) = heap.pop() {
-        let ds = k as f64 * 1e-9;
-        if ds > d[s] + 1e-12 {
-            continue;
-        }
-        for m in Move::ALL {
-            // Moves are symmetric under every corner rule: walk them backwards.
-            let nb = world.transitions.get(s, m.index());
-            if nb == Transitions::BLOCKED {
-                continue;
-            }
-            let nd = ds + m.cost();
-            if nd < d[nb as usize] - 1e-12 {
-                d[nb as usize] = nd;
-                heap.push(std::cmp::Reverse(((nd * 1e9) as u64, nb as usize)));
-            }
-        }
-    }
-    d
 }
 
 #[cfg(test)]

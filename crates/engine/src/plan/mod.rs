@@ -17,6 +17,7 @@ use crate::Rng;
 use crate::grid::{Cell, Grid, Transitions, path_length, path_turns};
 use crate::predict::{self, Prediction};
 use std::ops::ControlFlow;
+use std::sync::{Arc, OnceLock};
 
 /// What a planner sees: the static grid with its transition table, start and goal.
 #[derive(Debug, Clone)]
@@ -25,6 +26,19 @@ pub struct GridWorld {
     pub transitions: Transitions,
     pub start: Cell,
     pub goal: Cell,
+    /// [`GridWorld::lengths_to_goal`], searched on its first call: every execution of an
+    /// experiment asks for it on the same world.
+    to_goal: ToGoal,
+}
+
+/// The goal a search ran for and its lengths.
+#[derive(Clone, Default)]
+struct ToGoal(OnceLock<(Cell, Arc<[f64]>)>);
+
+impl std::fmt::Debug for ToGoal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.get().is_some() { "searched" } else { "not searched" })
+    }
 }
 
 impl GridWorld {
@@ -35,6 +49,22 @@ impl GridWorld {
             transitions,
             start,
             goal,
+            to_goal: ToGoal::default(),
+        }
+    }
+
+    /// The shortest grid length (Eq. 5) from every cell (by index) to the goal, infinite
+    /// where the goal cannot be reached. Searched once for the goal of the first call and
+    /// shared by every later one (a world whose `goal` was moved since is searched again).
+    pub fn lengths_to_goal(&self) -> Arc<[f64]> {
+        let (goal, lengths) = self
+            .to_goal
+            .0
+            .get_or_init(|| (self.goal, grid_lengths_to(self).into()));
+        if *goal == self.goal {
+            lengths.clone()
+        } else {
+            grid_lengths_to(self).into()
         }
     }
 
@@ -45,6 +75,35 @@ impl GridWorld {
     pub fn goal_index(&self) -> usize {
         self.grid.index(self.goal)
     }
+}
+
+/// The shortest grid length (Eq. 5) from every cell to the goal of `world`.
+fn grid_lengths_to(world: &GridWorld) -> Vec<f64> {
+    let n = world.grid.len();
+    let mut d = vec![f64::INFINITY; n];
+    let goal = world.goal_index();
+    d[goal] = 0.0;
+    let mut heap = std::collections::BinaryHeap::new();
+    heap.push(std::cmp::Reverse((0u64, goal)));
+    while let Some(std::cmp::Reverse((k, s))) = heap.pop() {
+        let ds = k as f64 * 1e-9;
+        if ds > d[s] + 1e-12 {
+            continue;
+        }
+        for m in crate::grid::Move::ALL {
+            // Moves are symmetric under every corner rule: walk them backwards.
+            let nb = world.transitions.get(s, m.index());
+            if nb == Transitions::BLOCKED {
+                continue;
+            }
+            let nd = ds + m.cost();
+            if nd < d[nb as usize] - 1e-12 {
+                d[nb as usize] = nd;
+                heap.push(std::cmp::Reverse(((nd * 1e9) as u64, nb as usize)));
+            }
+        }
+    }
+    d
 }
 
 /// The step budget of one learning episode: `max_steps`, or 4 * width * height when it

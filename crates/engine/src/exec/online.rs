@@ -54,6 +54,9 @@ pub(crate) struct Online {
     /// Cells recovery routes around (an obstacle waited for too long), until the AMR gets
     /// nearer the goal than it ever was.
     avoid: Vec<Cell>,
+    /// The last answer of [`Online::cell`]: the position's bits (x, y) and its cell, until
+    /// the route changes. A tick asks for the same pose up to four times.
+    last_cell: std::cell::Cell<Option<((u64, u64), Cell)>>,
 }
 
 /// The cell of a position, m.
@@ -81,6 +84,7 @@ impl Online {
             counts: ModeCounts::default(),
             cpu_s: 0.0,
             avoid: Vec::new(),
+            last_cell: std::cell::Cell::new(None),
         }
     }
 
@@ -96,17 +100,36 @@ impl Online {
 
     /// The cell the AMR at `pose` decides from (see the module docs).
     pub fn cell(&self, pose: Pose) -> Cell {
+        let key = (pose.x_m.to_bits(), pose.y_m.to_bits());
+        if let Some((k, c)) = self.last_cell.get()
+            && k == key
+        {
+            return c;
+        }
         let cs = self.cell_size_m;
         let (px, py) = (pose.x_m / cs, pose.y_m / cs);
         let mut best: Option<(f64, Cell)> = None;
         for &c in &self.route {
-            let d = (f64::from(c.x) + 0.5 - px).hypot(f64::from(c.y) + 0.5 - py);
+            let (dx, dy) = (f64::from(c.x) + 0.5 - px, f64::from(c.y) + 0.5 - py);
+            // Farther than a cell along either axis: the hypot would exceed 1 as well.
+            if dx.abs() > 1.0 || dy.abs() > 1.0 {
+                continue;
+            }
+            let d = dx.hypot(dy);
             // Later cells win ties: the route is driven forward.
             if d <= 1.0 && best.is_none_or(|(b, _)| d <= b) {
                 best = Some((d, c));
             }
         }
-        best.map_or_else(|| cell_of(pose.x_m, pose.y_m, cs), |(_, c)| c)
+        let cell = best.map_or_else(|| cell_of(pose.x_m, pose.y_m, cs), |(_, c)| c);
+        self.last_cell.set(Some((key, cell)));
+        cell
+    }
+
+    /// Drive `route` from now on.
+    fn set_route(&mut self, route: Vec<Cell>) {
+        self.route = route;
+        self.last_cell.set(None);
     }
 
     /// Whether a decision is due for the AMR at `pose` at time `t_s`.
@@ -186,7 +209,7 @@ impl Online {
                     Some(r) => {
                         let mut cells = vec![at];
                         cells.extend(r.unwrap_or_else(|| vec![n]));
-                        self.route = cells.clone();
+                        self.set_route(cells.clone());
                         Change::Route(cells)
                     }
                     None if was_holding => Change::Resume(self.rest_from(at)),
@@ -214,7 +237,7 @@ impl Online {
         avoid.dedup();
         let route = planner.route_from(world, plan, at, &avoid)?;
         self.avoid = avoid;
-        self.route = route.clone();
+        self.set_route(route.clone());
         self.holding = false;
         self.next = route.get(1).copied().unwrap_or(at);
         Some(route)

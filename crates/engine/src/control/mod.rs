@@ -18,6 +18,7 @@
 //! stops and says which obstacle blocks it ([`ControlOutput::blocked`]); the executor's
 //! recovery decides what then.
 
+pub mod clearance;
 pub mod collision_cone;
 pub mod cone;
 pub mod dwa;

@@ -1,27 +1,49 @@
 //! The AMR's route in metres: the polyline through the cells it drives, the distance of a
 //! point to it, and the AMR's progress along it.
 
+pub use super::clearance::{Clearance, point_clear};
 use super::sensors::{PATH, Raster};
 use crate::grid::{Cell, Grid};
+use std::sync::Arc;
 
 /// Distance from point p to the polyline `pts` (m).
 pub fn distance_to_polyline(p: (f64, f64), pts: &[(f64, f64)]) -> f64 {
+    distance_to_polyline_near(p, pts, 0).0
+}
+
+/// [`distance_to_polyline`], the same to the bit, starting from segment `guess` (the
+/// nearest for the last point, when points come one tick apart: its distance then rules
+/// out almost every other segment without a hypot); also the nearest segment, the next
+/// guess. An out-of-range guess counts as 0.
+pub fn distance_to_polyline_near(p: (f64, f64), pts: &[(f64, f64)], guess: usize) -> (f64, usize) {
     if pts.len() == 1 {
-        return (p.0 - pts[0].0).hypot(p.1 - pts[0].1);
+        return ((p.0 - pts[0].0).hypot(p.1 - pts[0].1), 0);
     }
-    let mut best = f64::INFINITY;
-    for w in pts.windows(2) {
+    let segment = |k: usize| {
+        let (ex, ey) = offset(p, pts[k], pts[k + 1]);
+        ex.hypot(ey)
+    };
+    let segments = pts.len().saturating_sub(1);
+    if segments == 0 {
+        return (f64::INFINITY, 0);
+    }
+    let guess = if guess < segments { guess } else { 0 };
+    let mut best = (segment(guess), guess);
+    for (k, w) in pts.windows(2).enumerate() {
         let (a, b) = (w[0], w[1]);
         // A segment whose bounding box is farther than the nearest so far cannot be nearer
-        // (the margin is far above rounding): no projection, no hypot.
+        // (the margin is far above rounding): no projection, no hypot. The minimum does
+        // not depend on the order the segments are looked at.
         let gx = (a.0.min(b.0) - p.0).max(p.0 - a.0.max(b.0)).max(0.0);
         let gy = (a.1.min(b.1) - p.1).max(p.1 - a.1.max(b.1)).max(0.0);
-        let bound = best + 1e-9;
-        if gx * gx + gy * gy > bound * bound {
+        let bound = best.0 + 1e-9;
+        if k == guess || gx * gx + gy * gy > bound * bound {
             continue;
         }
-        let (ex, ey) = offset(p, a, b);
-        best = best.min(ex.hypot(ey));
+        let d = segment(k);
+        if d < best.0 {
+            best = (d, k);
+        }
     }
     best
 }
@@ -64,12 +86,13 @@ pub struct Route {
     arc: Vec<f64>,
     s: f64,
     cells: Vec<Cell>,
-    raster: Raster,
+    /// Shared with the routes cloned from this one until one of them is set again.
+    raster: Arc<Raster>,
     /// The line as drawn (image px), to erase it when the route changes.
     drawn: Vec<(f64, f64)>,
     line_width_px: f64,
     end_extension_px: f64,
-    clearance: Clearance,
+    clearance: Arc<Clearance>,
 }
 
 impl Route {
@@ -89,11 +112,16 @@ impl Route {
             arc: vec![0.0],
             s: 0.0,
             cells: Vec::new(),
-            raster: Raster::new(grid.width(), grid.height(), px_per_cell, cell_size_m),
+            raster: Arc::new(Raster::new(
+                grid.width(),
+                grid.height(),
+                px_per_cell,
+                cell_size_m,
+            )),
             drawn: Vec::new(),
             line_width_px,
             end_extension_px,
-            clearance: Clearance::new(grid, cell_size_m, smooth_m),
+            clearance: Arc::new(Clearance::new(grid, cell_size_m, smooth_m)),
         }
     }
 
@@ -113,11 +141,14 @@ impl Route {
             .iter()
             .map(|&(x, y)| (x * px_per_m, y * px_per_m))
             .collect();
-        self.raster
-            .erase_polyline(&self.drawn, self.line_width_px, PATH);
-        self.drawn = Raster::extended(&px, self.end_extension_px);
-        self.raster
-            .draw_polyline(&self.drawn, self.line_width_px, PATH);
+        let drawn = Raster::extended(&px, self.end_extension_px);
+        redraw(
+            Arc::make_mut(&mut self.raster),
+            &self.drawn,
+            &drawn,
+            self.line_width_px,
+        );
+        self.drawn = drawn;
         self.arc = vec![0.0; pts.len()];
         for k in 1..pts.len() {
             self.arc[k] =
@@ -220,6 +251,44 @@ impl Route {
     }
 }
 
+/// Turn the image of polyline `old` (image px) into that of `new`, as erasing the one and
+/// drawing the other would, stroking only what changes: a new route mostly ends as the
+/// old one did. The segments both share stay; the old ones that go are erased, the new
+/// ones drawn, and a shared segment near an erased one drawn again (its pixels that the
+/// erased one also covered).
+fn redraw(raster: &mut Raster, old: &[(f64, f64)], new: &[(f64, f64)], width_px: f64) {
+    if old.len() < 2 || new.len() < 2 {
+        raster.erase_polyline(old, width_px, PATH);
+        raster.draw_polyline(new, width_px, PATH);
+        return;
+    }
+    let segments = |pts: &[(f64, f64)]| -> Vec<[(f64, f64); 2]> {
+        pts.windows(2).map(|w| [w[0], w[1]]).collect()
+    };
+    let (old, new) = (segments(old), segments(new));
+    let kept: Vec<bool> = new.iter().map(|s| old.contains(s)).collect();
+    let gone: Vec<[(f64, f64); 2]> = old.into_iter().filter(|s| !new.contains(s)).collect();
+    for s in &gone {
+        raster.erase_segment(s[0], s[1], width_px, PATH);
+    }
+    // Two strokes share a pixel only where their boxes, widened by the half width and a
+    // pixel, overlap.
+    let reach = 0.5 * width_px + 1.0;
+    let near = |a: &[(f64, f64); 2], b: &[(f64, f64); 2]| {
+        let apart = |i: fn(&(f64, f64)) -> f64| {
+            let (a0, a1) = (i(&a[0]).min(i(&a[1])), i(&a[0]).max(i(&a[1])));
+            let (b0, b1) = (i(&b[0]).min(i(&b[1])), i(&b[0]).max(i(&b[1])));
+            a0 > b1 + 2.0 * reach || b0 > a1 + 2.0 * reach
+        };
+        !(apart(|p| p.0) || apart(|p| p.1))
+    };
+    for (s, kept) in new.iter().zip(kept) {
+        if !kept || gone.iter().any(|g| near(s, g)) {
+            raster.draw_segment(s[0], s[1], width_px, PATH);
+        }
+    }
+}
+
 /// The route as the follower draws it (the smoother of `[execution.follow] smooth_m`):
 /// from each kept cell, the farthest later cell whose straight segment keeps its whole
 /// length `clearance` ([`Clearance::clear`]) from every blocked cell and the map's edge,
@@ -270,149 +339,10 @@ fn segment_clear(clearance: &Clearance, a: (f64, f64), b: (f64, f64), cell_size_
     })
 }
 
-/// [`point_clear`] on one grid for one clearance, with the cells known beforehand whose
-/// every neighbour that [`point_clear`] looks at is free and on the map: a point on such a
-/// cell is clear without a look (the string pulling asks for thousands of points a route,
-/// most of them in the open).
-#[derive(Debug, Clone)]
-pub struct Clearance {
-    grid: Grid,
-    cell_size_m: f64,
-    clearance_m: f64,
-    /// Per cell (row-major), whether the square of `reach(clearance_m)` cells about it is
-    /// free and on the map.
-    open: Vec<bool>,
-}
-
-/// How many cells about a point's cell [`point_clear`] looks at.
-fn reach(clearance_m: f64, cell_size_m: f64) -> i32 {
-    (clearance_m / cell_size_m).ceil() as i32 + 1
-}
-
-impl Clearance {
-    pub fn new(grid: &Grid, cell_size_m: f64, clearance_m: f64) -> Self {
-        let (w, h) = (grid.width() as i32, grid.height() as i32);
-        // Blocked cells summed over the rectangles from the top-left corner, so that a
-        // square's count is four look-ups.
-        let at = |x: i32, y: i32| (y * (w + 1) + x) as usize;
-        let mut sum = vec![0u32; at(w, h) + 1];
-        for y in 0..h {
-            for x in 0..w {
-                let blocked = u32::from(!grid.is_free(Cell::new(x, y)));
-                sum[at(x + 1, y + 1)] =
-                    blocked + sum[at(x, y + 1)] + sum[at(x + 1, y)] - sum[at(x, y)];
-            }
-        }
-        let r = reach(clearance_m, cell_size_m);
-        let open = (0..h)
-            .flat_map(|y| (0..w).map(move |x| (x, y)))
-            .map(|(x, y)| {
-                let (x0, y0, x1, y1) = (x - r, y - r, x + r + 1, y + r + 1);
-                x0 >= 0
-                    && y0 >= 0
-                    && x1 <= w
-                    && y1 <= h
-                    && sum[at(x1, y1)] + sum[at(x0, y0)] == sum[at(x0, y1)] + sum[at(x1, y0)]
-            })
-            .collect();
-        Clearance {
-            grid: grid.clone(),
-            cell_size_m,
-            clearance_m,
-            open,
-        }
-    }
-
-    /// [`point_clear`] of `p` (m) on cells of `cell_size_m`.
-    pub fn clear(&self, p: (f64, f64), cell_size_m: f64) -> bool {
-        if cell_size_m == self.cell_size_m {
-            let c = Cell::new(
-                (p.0 / cell_size_m).floor() as i32,
-                (p.1 / cell_size_m).floor() as i32,
-            );
-            if self.grid.in_bounds(c) && self.open[self.grid.index(c)] {
-                return true;
-            }
-        }
-        point_clear(&self.grid, p, cell_size_m, self.clearance_m)
-    }
-}
-
-/// Whether point `p` (m) lies on a free cell at least `clearance_m` from every blocked cell
-/// and from the map's edge.
-pub fn point_clear(grid: &Grid, p: (f64, f64), cell_size_m: f64, clearance_m: f64) -> bool {
-    let reach = reach(clearance_m, cell_size_m);
-    let c = Cell::new(
-        (p.0 / cell_size_m).floor() as i32,
-        (p.1 / cell_size_m).floor() as i32,
-    );
-    if !grid.is_free(c) {
-        return false;
-    }
-    (-reach..=reach).all(|dy| {
-        (-reach..=reach).all(|dx| {
-            let q = Cell::new(c.x + dx, c.y + dy);
-            if grid.is_free(q) {
-                return true;
-            }
-            // The gap from p to the square of cell q (off the map counts as blocked).
-            let (x0, y0) = (f64::from(q.x) * cell_size_m, f64::from(q.y) * cell_size_m);
-            let gx = (x0 - p.0).max(p.0 - (x0 + cell_size_m)).max(0.0);
-            let gy = (y0 - p.1).max(p.1 - (y0 + cell_size_m)).max(0.0);
-            gx.hypot(gy) >= clearance_m
-        })
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
-
-    fn grid() -> Grid {
-        Grid::from_ascii(&[
-            "..........#.............",
-            "..##......#.............",
-            "..##....................",
-            "........#...............",
-            "........................",
-            "#.......####............",
-            "........................",
-            "........................",
-            "...............##.......",
-            "........................",
-            "........................",
-            "........................",
-            "....#...................",
-            "........................",
-        ])
-    }
-
-    /// The known open cells answer as the full look does, at every clearance, on every
-    /// point of the map and beyond its edge.
-    #[test]
-    fn clearance_agrees_with_point_clear() {
-        let (g, cs) = (grid(), 0.05);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        for clearance in [0.0, 0.01, 0.02, 0.05, 0.07, 0.12] {
-            let known = Clearance::new(&g, cs, clearance);
-            let mut open = 0;
-            for _ in 0..4000 {
-                let p = (rng.random_range(-0.1..1.3), rng.random_range(-0.1..0.8));
-                let c = Cell::new((p.0 / cs).floor() as i32, (p.1 / cs).floor() as i32);
-                open += usize::from(g.in_bounds(c) && known.open[g.index(c)]);
-                assert_eq!(
-                    known.clear(p, cs),
-                    point_clear(&g, p, cs, clearance),
-                    "{p:?} at {clearance}"
-                );
-            }
-            // The quick answer is taken (the test would prove nothing without it).
-            if clearance <= 0.07 {
-                assert!(open > 0, "no point on an open cell at {clearance}");
-            }
-        }
-    }
 
     /// The quick answer of `within` is the hypot's, also on the cells exactly one cell
     /// from a segment (the string pulling's own case: centres on a grid).
@@ -447,6 +377,11 @@ mod tests {
                 .map(|w| distance_to_polyline(p, w))
                 .fold(f64::INFINITY, f64::min);
             assert_eq!(distance_to_polyline(p, &pts), one_by_one);
+            // From any guess, also a wrong or out-of-range one.
+            let guess = rng.random_range(0..pts.len() + 2);
+            let (d, k) = distance_to_polyline_near(p, &pts, guess);
+            assert_eq!(d, one_by_one);
+            assert_eq!(distance_to_polyline(p, &pts[k..k + 2]), one_by_one);
         }
     }
 }

@@ -98,6 +98,11 @@ impl Raster {
         self.stroke(a, b, width_px, bits, true);
     }
 
+    /// Clear `bits` where [`Self::draw_segment`] set them for the same segment.
+    pub fn erase_segment(&mut self, a: (f64, f64), b: (f64, f64), width_px: f64, bits: u8) {
+        self.stroke(a, b, width_px, bits, false);
+    }
+
     /// Set (`set`) or clear `bits` on the pixels of segment a-b, `width_px` wide.
     fn stroke(&mut self, a: (f64, f64), b: (f64, f64), width_px: f64, bits: u8, set: bool) {
         let half = 0.5 * width_px;

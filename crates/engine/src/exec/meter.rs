@@ -3,7 +3,7 @@
 //! clearance to the dynamic obstacles, and the thinned trajectory.
 
 use super::outcome::{ExecutionOutcome, TRAJECTORY_STEP_RADII};
-use crate::control::route::distance_to_polyline;
+use crate::control::route::distance_to_polyline_near;
 use crate::robot::Pose;
 
 pub(crate) struct Meter {
@@ -14,6 +14,8 @@ pub(crate) struct Meter {
     distance_m: f64,
     deviation_sum: f64,
     max_deviation_m: f64,
+    /// The planned segment nearest the last position.
+    nearest: usize,
 }
 
 impl Meter {
@@ -27,6 +29,7 @@ impl Meter {
             distance_m: 0.0,
             deviation_sum: 0.0,
             max_deviation_m: 0.0,
+            nearest: 0,
         }
     }
 
@@ -46,7 +49,8 @@ impl Meter {
         if far {
             out.trajectory_m.push([here.0, here.1]);
         }
-        let deviation = distance_to_polyline(here, &self.planned);
+        let (deviation, nearest) = distance_to_polyline_near(here, &self.planned, self.nearest);
+        self.nearest = nearest;
         self.deviation_sum += deviation;
         self.max_deviation_m = self.max_deviation_m.max(deviation);
         for o in &poses[1..] {

@@ -9,6 +9,7 @@
 //! and `link` (backends). Above: `experiment` builds the world and the plan of each run.
 
 pub mod backend;
+pub mod cache;
 mod collide;
 pub mod latency;
 mod meter;
@@ -27,6 +28,7 @@ mod tests;
 mod tests_latency;
 
 pub use crate::link::camera::{FramesSpec, PoseSourceKind, TrackingSpec};
+pub use cache::ExecCache;
 pub use backend::{MicrobitSpec, Opened, RobotBackend, RobotSpec, RunSetup, SimSpec};
 pub use outcome::{ExecutionOutcome, FailureReason, ModeCounts, TickRecord};
 pub use params::ExecutionParams;

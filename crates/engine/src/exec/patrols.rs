@@ -3,6 +3,7 @@
 //! Also the patrols' known lines and cruise speeds, for the `lines` prediction (the host's
 //! knowledge of the patrols it programmed).
 
+use super::cache::{ExecCache, PatrolImage};
 use super::params::ExecutionParams;
 use super::world::ExecWorld;
 use crate::control::patrol::{LineGeometry, Patroller};
@@ -11,9 +12,11 @@ use crate::predict::Line;
 use crate::robot::kinematics::DriveParams;
 use crate::robot::{MotorCommand, Pose};
 use nalgebra::Vector2;
+use std::sync::Arc;
 
 pub(crate) struct Patrols {
-    drivers: Vec<(Raster, Patroller)>,
+    /// Each patrol's line image (shared with the other executions) and its driver.
+    drivers: Vec<(Arc<Raster>, Patroller)>,
     /// Each line's cell centres, m.
     pub lines: Vec<Line>,
     /// Each patrol's cruise speed, m/s.
@@ -21,7 +24,12 @@ pub(crate) struct Patrols {
 }
 
 impl Patrols {
-    pub fn new(world: &ExecWorld, params: &ExecutionParams, drive: &DriveParams) -> Self {
+    pub fn new(
+        world: &ExecWorld,
+        params: &ExecutionParams,
+        drive: &DriveParams,
+        cache: &ExecCache,
+    ) -> Self {
         let (gw, gh) = (world.grid.width(), world.grid.height());
         let cs = world.cell_size_m;
         let p = &params.patrol;
@@ -36,16 +44,16 @@ impl Patrols {
             speeds: Vec::new(),
         };
         for line in world.patrols {
-            let r = Raster::for_patrol(
-                gw,
-                gh,
+            let r = cache.patrol_image(&PatrolImage {
+                grid_width: gw,
+                grid_height: gh,
                 px_per_cell,
-                cs,
-                &line.cells,
-                params.follow.line_width_px,
-                p.marker_half_px,
-                p.marker_depth_px,
-            );
+                cell_size_m: cs,
+                line: line.cells.clone(),
+                line_width_px: params.follow.line_width_px,
+                marker_half_px: p.marker_half_px,
+                marker_depth_px: p.marker_depth_px,
+            });
             let mut g = p.gains();
             g.motor_initial = drive.command_for_speed(line.speed_mps);
             out.drivers.push((r, Patroller::new(g, geometry)));

@@ -11,6 +11,7 @@
 //! mean and max; clearance = the gap between the AMR's disc and an obstacle's disc.
 //! Success = target area reached, no collision of the AMR, within the time limit.
 
+use super::cache::ExecCache;
 use super::collide::pose_collision;
 use super::latency::{Cadence, CommandLog, LagParams};
 use super::meter::Meter;
@@ -46,6 +47,8 @@ pub struct Execution<'a> {
     pub drive: &'a DriveParams,
     /// The AMR's local controller (`[execution.controller]`).
     pub controller: &'a dyn ControllerConfig,
+    /// What the executions of its experiment share (the first route's image and more).
+    pub cache: &'a ExecCache,
 }
 
 impl Execution<'_> {
@@ -177,8 +180,9 @@ impl<'a> Loop<'a> {
         let p = job.params;
         let cs = job.world.cell_size_m;
         let start = job.start_route();
-        let mut route = p.follow.route(job.world.grid, cs);
-        route.set(None, &start, cs);
+        let route = job
+            .cache
+            .first_route(job.world.grid, cs, &p.follow, &start);
         let mut planned = job.plan.path.clone();
         planned.dedup();
         let planned: Vec<(f64, f64)> = planned.iter().map(|&c| c.centre_m(cs)).collect();
@@ -189,7 +193,7 @@ impl<'a> Loop<'a> {
             safety_margin_m: p.safety_margin_m,
             period_s: 1.0 / p.control_rate_hz,
         };
-        let patrols = Patrols::new(&job.world, p, job.drive);
+        let patrols = Patrols::new(&job.world, p, job.drive, job.cache);
         let robots = 1 + patrols.len();
         let mut out = ExecutionOutcome::not_run(FailureReason::Cancelled);
         out.failure = None;

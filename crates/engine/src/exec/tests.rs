@@ -43,6 +43,7 @@ fn job<'a>(
     params: &'a ExecutionParams,
     drive: &'a DriveParams,
     controller: &'a dyn ControllerConfig,
+    cache: &'a ExecCache,
 ) -> Execution<'a> {
     Execution {
         world,
@@ -51,6 +52,7 @@ fn job<'a>(
         params,
         drive,
         controller,
+        cache,
     }
 }
 
@@ -97,7 +99,8 @@ fn drive_with(
         patrols,
     };
     let c = controller(keys);
-    let d = job(w, world, &plan, params, &sim.drive, c.as_ref());
+    let cache = ExecCache::default();
+    let d = job(w, world, &plan, params, &sim.drive, c.as_ref(), &cache);
     let mut sim = sim_backend(&d.start_route(), &w, params, sim, seed, phases);
     let mut ticks = Vec::new();
     let mut on_tick = |t: &TickRecord| ticks.push(t.clone());
@@ -252,7 +255,8 @@ fn a_run_without_a_plan_fails_without_driving() {
         cell_size_m: 0.05,
         patrols: &[],
     };
-    let d = job(w, &world, &plan, &params, &drive_train, c.as_ref());
+    let cache = ExecCache::default();
+    let d = job(w, &world, &plan, &params, &drive_train, c.as_ref(), &cache);
     let mut b = Counting::default();
     let out = execute(
         &d,
@@ -313,7 +317,8 @@ fn a_cancelled_run_stops_the_robots() {
         cell_size_m: 0.05,
         patrols: &[],
     };
-    let d = job(w, &world, &plan, &params, &drive_train, c.as_ref());
+    let cache = ExecCache::default();
+    let d = job(w, &world, &plan, &params, &drive_train, c.as_ref(), &cache);
     let mut b = Counting::default();
     let calls = std::cell::Cell::new(0);
     let out = execute(

@@ -70,6 +70,7 @@ fn late_run(latency_s: f64, params: &ExecutionParams) -> (ExecutionOutcome, Vec<
         .expect("the cone")
         .configure(toml::Table::new())
         .expect("defaults");
+    let cache = crate::exec::ExecCache::default();
     let d = Execution {
         world: w,
         grid_world: &world,
@@ -77,6 +78,7 @@ fn late_run(latency_s: f64, params: &ExecutionParams) -> (ExecutionOutcome, Vec<
         params,
         drive: &sim.drive,
         controller: c.as_ref(),
+        cache: &cache,
     };
     let mut b = Late {
         sim: sim_backend(&d.start_route(), &w, params, &sim, 1, &[]),

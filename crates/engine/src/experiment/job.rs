@@ -7,7 +7,7 @@ use super::seeds::{execution_seed, noise_seed, phase_seed, planner_seed};
 use super::spec::Experiment;
 use crate::Rng;
 use crate::exec::{
-    Execution, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord, execute,
+    ExecCache, Execution, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord, execute,
     start_poses,
 };
 use crate::plan::dynamic::{self, world_phases};
@@ -26,6 +26,8 @@ pub(crate) struct Shared {
     link_lost: Mutex<Option<String>>,
     /// Warnings already reported.
     warned: Mutex<HashSet<String>>,
+    /// What the executions compute alike.
+    exec: ExecCache,
 }
 
 impl Shared {
@@ -238,6 +240,7 @@ impl ExecJob<'_> {
             params: self.params,
             drive: &amr_drive,
             controller: exp.controller.as_ref(),
+            cache: &shared.exec,
         };
         if let Some(why) = job.without_plan() {
             return ExecutionOutcome::not_run(why);

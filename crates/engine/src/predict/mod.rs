@@ -365,7 +365,10 @@ impl Prediction {
 pub fn cells_within(q: Vector2<f64>, r: f64, cell: f64) -> Vec<Cell> {
     let (cx, cy) = ((q.x / cell).floor() as i32, (q.y / cell).floor() as i32);
     let reach = (r / cell).ceil() as i32;
-    let mut out = vec![Cell::new(cx, cy)];
+    // Room for the whole square at once: this runs for every predicted position.
+    let side = (2 * reach.max(0) + 1) as usize;
+    let mut out = Vec::with_capacity(side * side + 1);
+    out.push(Cell::new(cx, cy));
     for dy in -reach..=reach {
         for dx in -reach..=reach {
             let c = Cell::new(cx + dx, cy + dy);

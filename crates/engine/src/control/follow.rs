@@ -18,7 +18,7 @@
 
 use super::pid::{Pid, PidGains, motor_commands};
 use super::route::Route;
-use super::sensors::{PATH, RING_STEP_RAD, Raster, read_ring, ring_error};
+use super::sensors::{PATH, RING_STEP_RAD, Raster, read_ring_error};
 use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
 use crate::robot::kinematics::wrap_angle;
@@ -155,7 +155,7 @@ impl Follower {
 
     /// Read the ring (Eq. 8-9).
     pub fn sense(&self, raster: &Raster, pose: Pose) -> Option<f64> {
-        ring_error(&read_ring(raster, pose, self.ring_radius_px, PATH))
+        read_ring_error(raster, pose, self.ring_radius_px, PATH)
     }
 
     /// The error to steer by: the measured one (Eq. 9), else the last one. Returns

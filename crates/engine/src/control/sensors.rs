@@ -265,11 +265,34 @@ pub fn read_ring(raster: &Raster, pose: Pose, radius_px: f64, bits: u8) -> [bool
     let (c, _, _) = frame(raster, pose);
     let mut det = [false; RING_SENSORS];
     for (k, d) in det.iter_mut().enumerate() {
-        let a = pose.heading_rad + (k as f64 + 1.0 - f64::from(RING_AHEAD)) * RING_STEP_RAD;
-        let (s, co) = a.sin_cos();
-        *d = raster.at_px(c.0 + radius_px * co, c.1 + radius_px * s) & bits != 0;
+        *d = ring_sensor(raster, c, pose.heading_rad, radius_px, k, bits);
     }
     det
+}
+
+/// Whether ring sensor `k + 1` of a robot centred at `c` (image px) detects.
+fn ring_sensor(raster: &Raster, c: (f64, f64), heading: f64, radius_px: f64, k: usize, bits: u8) -> bool {
+    let a = heading + (k as f64 + 1.0 - f64::from(RING_AHEAD)) * RING_STEP_RAD;
+    let (s, co) = a.sin_cos();
+    raster.at_px(c.0 + radius_px * co, c.1 + radius_px * s) & bits != 0
+}
+
+/// The ring's sensors (index n - 1 for sensor n) in the order [`ring_select`] ranks them
+/// when they detect: by Eq. 8 value (the one ahead first, then its neighbours outward),
+/// the lower number first on a tie, sensor 24 (value 12) last.
+const RING_RANK: [usize; RING_SENSORS] = [
+    11, 10, 12, 9, 13, 8, 14, 7, 15, 6, 16, 5, 17, 4, 18, 3, 19, 2, 20, 1, 21, 0, 22, 23,
+];
+
+/// Eq. 9 read off the ring: `ring_error(&read_ring(..))` to the bit, the sensors looked
+/// at in [`RING_RANK`] order up to the first that detects (on the line that is the one
+/// ahead or a neighbour: a few look-ups, not 24).
+pub fn read_ring_error(raster: &Raster, pose: Pose, radius_px: f64, bits: u8) -> Option<f64> {
+    let (c, _, _) = frame(raster, pose);
+    RING_RANK
+        .iter()
+        .find(|&&k| ring_sensor(raster, c, pose.heading_rad, radius_px, k, bits))
+        .map(|&k| (k as f64 + 1.0) - f64::from(RING_AHEAD))
 }
 
 /// Eq. 8: sensor value = |detection x number - 12| for each ring sensor.
@@ -382,6 +405,35 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Reading the ring in rank order up to the first detection gives Eq. 9 of all 24
+    /// readings, on and off a route of every direction (the test fails if the ranking is
+    /// wrong for any sensor that ever decides).
+    #[test]
+    fn ranked_ring_reading_is_eq_9_of_the_whole_ring() {
+        use rand::{RngExt, SeedableRng};
+        let path = [
+            Cell::new(2, 2),
+            Cell::new(8, 2),
+            Cell::new(8, 7),
+            Cell::new(3, 5),
+            Cell::new(3, 8),
+        ];
+        let r = Raster::for_path(12, 10, 10.0, 0.05, &path, 4.0, 10.0);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut decided = [0u32; RING_SENSORS + 1];
+        for _ in 0..20_000 {
+            let pose = Pose {
+                x_m: rng.random_range(0.0..0.6),
+                y_m: rng.random_range(0.0..0.5),
+                heading_rad: rng.random_range(-4.0..4.0),
+            };
+            let want = ring_error(&read_ring(&r, pose, 10.0, PATH));
+            assert_eq!(read_ring_error(&r, pose, 10.0, PATH), want, "{pose:?}");
+            decided[want.map_or(0, |e| (e + 12.0) as usize)] += 1;
+        }
+        assert!(decided.iter().all(|&n| n > 0), "every outcome seen: {decided:?}");
     }
 
     #[test]

@@ -339,18 +339,42 @@ impl Prediction {
         reach: f64,
         within_s: f64,
     ) -> Vec<(Cell, f64)> {
-        let mut out: Vec<(Cell, f64)> = Vec::new();
         let n = (within_s.max(0.0) / self.step).ceil() as u32;
+        let mut discs = Vec::new();
         for k in which.into_iter().filter(|&k| k < self.obstacles.len()) {
             let r = self.obstacles[k].radius + reach;
             for i in 0..=n {
                 let t = (f64::from(i) * self.step).min(within_s.max(0.0));
-                for q in self.positions(k, t) {
-                    for c in cells_within(q, r, cell) {
-                        match out.iter_mut().find(|(d, _)| *d == c) {
-                            Some((_, t0)) if *t0 <= t => {}
-                            Some(e) => e.1 = t,
-                            None => out.push((c, t)),
+                discs.extend(self.positions(k, t).map(|q| (q, r, t)));
+            }
+        }
+        // Each cell's place in `out`, over the box of every disc's square of cells
+        // ([`cells_within`]'s): a look-up per cell, not a search of the list.
+        let square = |&(q, r, _): &(Vector2<f64>, f64, f64)| {
+            let (cx, cy) = ((q.x / cell).floor() as i32, (q.y / cell).floor() as i32);
+            let reach = ((r / cell).ceil() as i32).max(0);
+            (cx - reach, cy - reach, cx + reach, cy + reach)
+        };
+        let (x0, y0, x1, y1) = discs.iter().map(square).fold(
+            (i32::MAX, i32::MAX, i32::MIN, i32::MIN),
+            |(a, b, c, d), (e, f, g, h)| (a.min(e), b.min(f), c.max(g), d.max(h)),
+        );
+        let width = (i64::from(x1) - i64::from(x0) + 1).max(0) as usize;
+        let height = (i64::from(y1) - i64::from(y0) + 1).max(0) as usize;
+        let mut place = vec![u32::MAX; width * height];
+        let mut out: Vec<(Cell, f64)> = Vec::new();
+        for (q, r, t) in discs {
+            for c in cells_within(q, r, cell) {
+                let at = (c.y - y0) as usize * width + (c.x - x0) as usize;
+                match place[at] {
+                    u32::MAX => {
+                        place[at] = out.len() as u32;
+                        out.push((c, t));
+                    }
+                    i => {
+                        let e = &mut out[i as usize];
+                        if e.1 > t {
+                            e.1 = t;
                         }
                     }
                 }

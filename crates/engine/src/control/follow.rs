@@ -18,7 +18,7 @@
 
 use super::pid::{Pid, PidGains, motor_commands};
 use super::route::Route;
-use super::sensors::{PATH, RING_STEP_RAD, Raster, read_ring_error};
+use super::sensors::{Image, PATH, RING_STEP_RAD, read_ring_error};
 use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
 use crate::robot::kinematics::wrap_angle;
@@ -154,13 +154,13 @@ impl Follower {
     }
 
     /// Read the ring (Eq. 8-9).
-    pub fn sense(&self, raster: &Raster, pose: Pose) -> Option<f64> {
+    pub fn sense(&self, raster: &impl Image, pose: Pose) -> Option<f64> {
         read_ring_error(raster, pose, self.ring_radius_px, PATH)
     }
 
     /// The error to steer by: the measured one (Eq. 9), else the last one. Returns
     /// (measured, used).
-    pub fn error(&mut self, raster: &Raster, pose: Pose) -> (Option<f64>, f64) {
+    pub fn error(&mut self, raster: &impl Image, pose: Pose) -> (Option<f64>, f64) {
         let measured = self.sense(raster, pose);
         let error = measured.unwrap_or(self.last_error);
         self.last_error = error;
@@ -180,7 +180,7 @@ impl Follower {
     }
 
     /// One control tick at the Table 3 base speed: Eq. 8-12.
-    pub fn step(&mut self, raster: &Raster, pose: Pose) -> FollowStep {
+    pub fn step(&mut self, raster: &impl Image, pose: Pose) -> FollowStep {
         let (measured, error) = self.error(raster, pose);
         let (left, right) = self.steer(error, self.pid.gains.motor_initial);
         FollowStep {
@@ -199,7 +199,7 @@ impl Follower {
         pose: Pose,
         rejoin_lookahead_m: f64,
     ) -> (Option<f64>, f64) {
-        let (measured, error) = self.error(route.raster(), pose);
+        let (measured, error) = self.error(route.image(), pose);
         if measured.is_some() || rejoin_lookahead_m <= 0.0 {
             return (measured, error);
         }
@@ -224,6 +224,7 @@ pub fn target_reached(pose: Pose, goal_x_m: f64, goal_y_m: f64, radius_m: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::sensors::Raster;
     use crate::grid::Cell;
 
     fn raster(path: &[Cell]) -> Raster {

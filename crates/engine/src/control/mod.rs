@@ -23,6 +23,7 @@ pub mod collision_cone;
 pub mod cone;
 pub mod dwa;
 pub mod follow;
+pub mod line_image;
 pub mod patrol;
 pub mod pid;
 pub mod registry;

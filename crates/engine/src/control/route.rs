@@ -2,7 +2,8 @@
 //! point to it, and the AMR's progress along it.
 
 pub use super::clearance::{Clearance, point_clear};
-use super::sensors::{PATH, Raster};
+use super::line_image::LineImage;
+use super::sensors::Raster;
 use crate::grid::{Cell, Grid};
 use std::sync::Arc;
 
@@ -86,11 +87,8 @@ pub struct Route {
     arc: Vec<f64>,
     s: f64,
     cells: Vec<Cell>,
-    /// Shared with the routes cloned from this one until one of them is set again.
-    raster: Arc<Raster>,
-    /// The line as drawn (image px), to erase it when the route changes.
-    drawn: Vec<(f64, f64)>,
-    line_width_px: f64,
+    /// The line through `pts` as the ring sees it.
+    image: LineImage,
     end_extension_px: f64,
     clearance: Arc<Clearance>,
 }
@@ -112,14 +110,13 @@ impl Route {
             arc: vec![0.0],
             s: 0.0,
             cells: Vec::new(),
-            raster: Arc::new(Raster::new(
+            image: LineImage::new(
                 grid.width(),
                 grid.height(),
                 px_per_cell,
                 cell_size_m,
-            )),
-            drawn: Vec::new(),
-            line_width_px,
+                line_width_px,
+            ),
             end_extension_px,
             clearance: Arc::new(Clearance::new(grid, cell_size_m, smooth_m)),
         }
@@ -136,19 +133,12 @@ impl Route {
         if pts.is_empty() {
             pts.push((0.0, 0.0));
         }
-        let px_per_m = self.raster.px_per_m();
+        let px_per_m = self.image.px_per_m();
         let px: Vec<(f64, f64)> = pts
             .iter()
             .map(|&(x, y)| (x * px_per_m, y * px_per_m))
             .collect();
-        let drawn = Raster::extended(&px, self.end_extension_px);
-        redraw(
-            Arc::make_mut(&mut self.raster),
-            &self.drawn,
-            &drawn,
-            self.line_width_px,
-        );
-        self.drawn = drawn;
+        self.image.set(Raster::extended(&px, self.end_extension_px));
         self.arc = vec![0.0; pts.len()];
         for k in 1..pts.len() {
             self.arc[k] =
@@ -165,8 +155,8 @@ impl Route {
     }
 
     /// The line as the ring sensors see it.
-    pub fn raster(&self) -> &Raster {
-        &self.raster
+    pub fn image(&self) -> &LineImage {
+        &self.image
     }
 
     /// Update with the AMR's position; returns the arc length of its nearest point.
@@ -248,44 +238,6 @@ impl Route {
             best = ((p.0 - self.pts[0].0).hypot(p.1 - self.pts[0].1), 0.0);
         }
         best
-    }
-}
-
-/// Turn the image of polyline `old` (image px) into that of `new`, as erasing the one and
-/// drawing the other would, stroking only what changes: a new route mostly ends as the
-/// old one did. The segments both share stay; the old ones that go are erased, the new
-/// ones drawn, and a shared segment near an erased one drawn again (its pixels that the
-/// erased one also covered).
-fn redraw(raster: &mut Raster, old: &[(f64, f64)], new: &[(f64, f64)], width_px: f64) {
-    if old.len() < 2 || new.len() < 2 {
-        raster.erase_polyline(old, width_px, PATH);
-        raster.draw_polyline(new, width_px, PATH);
-        return;
-    }
-    let segments = |pts: &[(f64, f64)]| -> Vec<[(f64, f64); 2]> {
-        pts.windows(2).map(|w| [w[0], w[1]]).collect()
-    };
-    let (old, new) = (segments(old), segments(new));
-    let kept: Vec<bool> = new.iter().map(|s| old.contains(s)).collect();
-    let gone: Vec<[(f64, f64); 2]> = old.into_iter().filter(|s| !new.contains(s)).collect();
-    for s in &gone {
-        raster.erase_segment(s[0], s[1], width_px, PATH);
-    }
-    // Two strokes share a pixel only where their boxes, widened by the half width and a
-    // pixel, overlap.
-    let reach = 0.5 * width_px + 1.0;
-    let near = |a: &[(f64, f64); 2], b: &[(f64, f64); 2]| {
-        let apart = |i: fn(&(f64, f64)) -> f64| {
-            let (a0, a1) = (i(&a[0]).min(i(&a[1])), i(&a[0]).max(i(&a[1])));
-            let (b0, b1) = (i(&b[0]).min(i(&b[1])), i(&b[0]).max(i(&b[1])));
-            a0 > b1 + 2.0 * reach || b0 > a1 + 2.0 * reach
-        };
-        !(apart(|p| p.0) || apart(|p| p.1))
-    };
-    for (s, kept) in new.iter().zip(kept) {
-        if !kept || gone.iter().any(|g| near(s, g)) {
-            raster.draw_segment(s[0], s[1], width_px, PATH);
-        }
     }
 }
 

@@ -41,11 +41,34 @@ pub struct Raster {
     data: Vec<u8>,
 }
 
+/// What the sensors read: the bits of the pixel that holds an image point (0 off the
+/// image), and the image's scale.
+pub trait Image {
+    fn px_per_m(&self) -> f64;
+    fn at_px(&self, x: f64, y: f64) -> u8;
+}
+
+impl Image for Raster {
+    fn px_per_m(&self) -> f64 {
+        self.px_per_m
+    }
+    fn at_px(&self, x: f64, y: f64) -> u8 {
+        Raster::at_px(self, x, y)
+    }
+}
+
+/// The pixel size of the image of a `grid_width` x `grid_height` grid.
+pub(crate) fn image_size(grid_width: usize, grid_height: usize, px_per_cell: f64) -> (usize, usize) {
+    (
+        (grid_width as f64 * px_per_cell).ceil() as usize,
+        (grid_height as f64 * px_per_cell).ceil() as usize,
+    )
+}
+
 impl Raster {
     /// An empty image for a `grid_width` x `grid_height` grid of `cell_size_m` cells.
     pub fn new(grid_width: usize, grid_height: usize, px_per_cell: f64, cell_size_m: f64) -> Self {
-        let width = (grid_width as f64 * px_per_cell).ceil() as usize;
-        let height = (grid_height as f64 * px_per_cell).ceil() as usize;
+        let (width, height) = image_size(grid_width, grid_height, px_per_cell);
         Raster {
             width,
             height,
@@ -96,11 +119,6 @@ impl Raster {
     /// Draw segment a-b (image pixels), `width_px` wide, setting `bits`.
     pub fn draw_segment(&mut self, a: (f64, f64), b: (f64, f64), width_px: f64, bits: u8) {
         self.stroke(a, b, width_px, bits, true);
-    }
-
-    /// Clear `bits` where [`Self::draw_segment`] set them for the same segment.
-    pub fn erase_segment(&mut self, a: (f64, f64), b: (f64, f64), width_px: f64, bits: u8) {
-        self.stroke(a, b, width_px, bits, false);
     }
 
     /// Set (`set`) or clear `bits` on the pixels of segment a-b, `width_px` wide.
@@ -233,7 +251,7 @@ impl Raster {
 
 /// Whether pixel centre `p` lies within `half` of the segment from `a` along `d` (`len2` =
 /// its squared length): the one test of which pixels a stroke covers.
-fn covers(a: (f64, f64), d: (f64, f64), len2: f64, half: f64, p: (f64, f64)) -> bool {
+pub(crate) fn covers(a: (f64, f64), d: (f64, f64), len2: f64, half: f64, p: (f64, f64)) -> bool {
     let t = if len2 > 0.0 {
         (((p.0 - a.0) * d.0 + (p.1 - a.1) * d.1) / len2).clamp(0.0, 1.0)
     } else {
@@ -254,14 +272,19 @@ fn end_direction(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
 }
 
 /// Image position of a robot's centre and its forward and right unit vectors.
-fn frame(raster: &Raster, pose: Pose) -> ((f64, f64), (f64, f64), (f64, f64)) {
-    let c = (pose.x_m * raster.px_per_m, pose.y_m * raster.px_per_m);
+fn frame<I: Image + ?Sized>(raster: &I, pose: Pose) -> ((f64, f64), (f64, f64), (f64, f64)) {
+    let c = (pose.x_m * raster.px_per_m(), pose.y_m * raster.px_per_m());
     let (s, co) = pose.heading_rad.sin_cos();
     (c, (co, s), (-s, co))
 }
 
 /// The AMR's 24 ring detections; index n - 1 is sensor n.
-pub fn read_ring(raster: &Raster, pose: Pose, radius_px: f64, bits: u8) -> [bool; RING_SENSORS] {
+pub fn read_ring<I: Image + ?Sized>(
+    raster: &I,
+    pose: Pose,
+    radius_px: f64,
+    bits: u8,
+) -> [bool; RING_SENSORS] {
     let (c, _, _) = frame(raster, pose);
     let mut det = [false; RING_SENSORS];
     for (k, d) in det.iter_mut().enumerate() {
@@ -271,7 +294,14 @@ pub fn read_ring(raster: &Raster, pose: Pose, radius_px: f64, bits: u8) -> [bool
 }
 
 /// Whether ring sensor `k + 1` of a robot centred at `c` (image px) detects.
-fn ring_sensor(raster: &Raster, c: (f64, f64), heading: f64, radius_px: f64, k: usize, bits: u8) -> bool {
+fn ring_sensor<I: Image + ?Sized>(
+    raster: &I,
+    c: (f64, f64),
+    heading: f64,
+    radius_px: f64,
+    k: usize,
+    bits: u8,
+) -> bool {
     let a = heading + (k as f64 + 1.0 - f64::from(RING_AHEAD)) * RING_STEP_RAD;
     let (s, co) = a.sin_cos();
     raster.at_px(c.0 + radius_px * co, c.1 + radius_px * s) & bits != 0
@@ -287,7 +317,12 @@ const RING_RANK: [usize; RING_SENSORS] = [
 /// Eq. 9 read off the ring: `ring_error(&read_ring(..))` to the bit, the sensors looked
 /// at in [`RING_RANK`] order up to the first that detects (on the line that is the one
 /// ahead or a neighbour: a few look-ups, not 24).
-pub fn read_ring_error(raster: &Raster, pose: Pose, radius_px: f64, bits: u8) -> Option<f64> {
+pub fn read_ring_error<I: Image + ?Sized>(
+    raster: &I,
+    pose: Pose,
+    radius_px: f64,
+    bits: u8,
+) -> Option<f64> {
     let (c, _, _) = frame(raster, pose);
     RING_RANK
         .iter()

@@ -1,8 +1,9 @@
 //! What the executions of one experiment compute alike, computed by the first one that
-//! needs it and shared by the others (on any worker thread): the follower's route with
-//! its image for each first route driven, and each patrol's line image. An entry keeps
-//! what it was computed from, so a cache that serves other worlds too only misses; it
-//! holds at most [`KEPT_BYTES`] of images, the oldest going first.
+//! needs it and shared by the others (on any worker thread): the follower's route for
+//! each first route driven (its string pulling), and each patrol's line image. An entry
+//! keeps what it was computed from, so a cache that serves other worlds too only misses;
+//! it holds at most [`KEPT_ROUTES`] routes and [`KEPT_BYTES`] of images, the oldest going
+//! first.
 
 use crate::control::follow::FollowParams;
 use crate::control::route::Route;
@@ -10,9 +11,12 @@ use crate::control::sensors::Raster;
 use crate::grid::{Cell, Grid};
 use std::sync::{Arc, Mutex, MutexGuard};
 
-/// How many bytes of images a cache keeps (each route and patrol image is one byte a
-/// pixel: 107 kB on the seed's 37 x 29 map, 26 MB on a 512 x 512 one).
+/// How many bytes of patrol images a cache keeps (one byte a pixel: 107 kB on the seed's
+/// 37 x 29 map, 26 MB on a 512 x 512 one).
 pub const KEPT_BYTES: usize = 64 << 20;
+
+/// How many routes a cache keeps (a route is its points and cells: a few kB).
+pub const KEPT_ROUTES: usize = 256;
 
 /// See the module docs. One per experiment run (`Default`), shared by reference.
 #[derive(Default)]
@@ -63,22 +67,18 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-/// Drop the oldest entries until the images of the rest fit in [`KEPT_BYTES`].
-fn bound<T>(entries: &mut Vec<T>, bytes: impl Fn(&T) -> usize) {
-    let mut total: usize = entries.iter().map(&bytes).sum();
+/// Drop the oldest images until the rest fit in [`KEPT_BYTES`].
+fn bound(entries: &mut Vec<PatrolEntry>) {
+    let bytes = |e: &PatrolEntry| e.raster.width() * e.raster.height();
+    let mut total: usize = entries.iter().map(bytes).sum();
     while total > KEPT_BYTES && !entries.is_empty() {
         total -= bytes(&entries.remove(0));
     }
 }
 
-fn raster_bytes(r: &Raster) -> usize {
-    r.width() * r.height()
-}
-
 impl ExecCache {
     /// The follower's route over `grid` set to `cells` from the first cell's centre:
     /// what `follow.route(grid, cell_size_m)` and `set(None, cells, cell_size_m)` give.
-    /// A route cloned from the cache shares its image until it is set again.
     pub fn first_route(
         &self,
         grid: &Grid,
@@ -125,7 +125,9 @@ impl ExecCache {
             cells: cells.to_vec(),
             route: route.clone(),
         });
-        bound(&mut routes, |e| raster_bytes(e.route.raster()));
+        if routes.len() > KEPT_ROUTES {
+            routes.remove(0);
+        }
     }
 
     /// A patrol's line image, drawn once per line.
@@ -149,7 +151,7 @@ impl ExecCache {
                 image: image.clone(),
                 raster: raster.clone(),
             });
-            bound(&mut patrols, |e| raster_bytes(&e.raster));
+            bound(&mut patrols);
         }
         raster
     }

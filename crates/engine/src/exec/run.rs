@@ -115,12 +115,14 @@ pub fn execute(
             Err(f) => break Some(f),
         };
         let prediction = l.predict(obs.time_s, &ahead);
-        let mut commands = vec![MotorCommand {
+        let mut commands = Vec::with_capacity(l.robots);
+        commands.push(MotorCommand {
             robot: 0,
             left: 0,
             right: 0,
-        }];
-        let mut errors = vec![None];
+        });
+        let mut errors = Vec::with_capacity(l.robots);
+        errors.push(None);
         l.patrols.step(&ahead, &mut commands, &mut errors);
         let t = l.out.time_taken_s.unwrap_or(0.0);
         if let Some(why) = l.decide(planner, rng, &obs.poses[0], &ahead[0], &prediction, t) {
@@ -468,7 +470,7 @@ impl<'a> Loop<'a> {
             not_run.wall_time_s = Some(wall.elapsed().as_secs_f64());
             return not_run;
         }
-        let px_per_m = self.route.raster().px_per_m();
+        let px_per_m = self.route.image().px_per_m();
         self.meter.finish(&mut self.out, px_per_m);
         self.out.decisions = self.online.counts;
         self.out.decision_time_s = Some(self.online.cpu_s);

@@ -362,9 +362,9 @@ impl Prediction {
         let width = (i64::from(x1) - i64::from(x0) + 1).max(0) as usize;
         let height = (i64::from(y1) - i64::from(y0) + 1).max(0) as usize;
         let mut place = vec![u32::MAX; width * height];
-        let mut out: Vec<(Cell, f64)> = Vec::new();
+        let mut out: Vec<(Cell, f64)> = Vec::with_capacity(place.len().min(1 << 12));
         for (q, r, t) in discs {
-            for c in cells_within(q, r, cell) {
+            for_cells_within(q, r, cell, |c| {
                 let at = (c.y - y0) as usize * width + (c.x - x0) as usize;
                 match place[at] {
                     u32::MAX => {
@@ -378,7 +378,7 @@ impl Prediction {
                         }
                     }
                 }
-            }
+            });
         }
         out
     }
@@ -387,22 +387,28 @@ impl Prediction {
 /// The cells (side `cell`) whose centres lie within `r` of `q`, and always the cell that
 /// holds `q`.
 pub fn cells_within(q: Vector2<f64>, r: f64, cell: f64) -> Vec<Cell> {
+    // Room for the whole square at once.
+    let side = (2 * ((r / cell).ceil() as i32).max(0) + 1) as usize;
+    let mut out = Vec::with_capacity(side * side + 1);
+    for_cells_within(q, r, cell, |c| out.push(c));
+    out
+}
+
+/// [`cells_within`], each cell handed to `f` in the same order, nothing collected.
+fn for_cells_within(q: Vector2<f64>, r: f64, cell: f64, mut f: impl FnMut(Cell)) {
     let (cx, cy) = ((q.x / cell).floor() as i32, (q.y / cell).floor() as i32);
     let reach = (r / cell).ceil() as i32;
-    // Room for the whole square at once: this runs for every predicted position.
-    let side = (2 * reach.max(0) + 1) as usize;
-    let mut out = Vec::with_capacity(side * side + 1);
-    out.push(Cell::new(cx, cy));
+    let own = Cell::new(cx, cy);
+    f(own);
     for dy in -reach..=reach {
         for dx in -reach..=reach {
             let c = Cell::new(cx + dx, cy + dy);
             let centre = Vector2::new((f64::from(c.x) + 0.5) * cell, (f64::from(c.y) + 0.5) * cell);
-            if c != out[0] && (centre - q).norm() < r {
-                out.push(c);
+            if c != own && (centre - q).norm() < r {
+                f(c);
             }
         }
     }
-    out
 }
 
 #[cfg(test)]

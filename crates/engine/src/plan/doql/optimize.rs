@@ -22,15 +22,26 @@ fn angle_diff(a: f64, b: f64) -> f64 {
     d.min(2.0 * PI - d)
 }
 
-/// The move nearest to a heading.
-pub fn snap(theta: f64) -> Move {
-    let mut best = Move::N;
+/// [`heading`] of each move, by [`Move::index`]: the PSO snaps every particle it weighs.
+static HEADINGS: std::sync::LazyLock<[f64; 8]> = std::sync::LazyLock::new(|| {
+    let mut h = [0.0; 8];
     for m in Move::ALL {
-        if angle_diff(theta, heading(m)) < angle_diff(theta, heading(best)) {
-            best = m;
+        h[m.index()] = heading(m);
+    }
+    h
+});
+
+/// The move nearest to a heading (a tie goes to N, then to the earlier of [`Move::ALL`]).
+pub fn snap(theta: f64) -> Move {
+    let off = |m: Move| angle_diff(theta, HEADINGS[m.index()]);
+    let mut best = (Move::N, off(Move::N));
+    for m in Move::ALL {
+        let d = off(m);
+        if d < best.1 {
+            best = (m, d);
         }
     }
-    best
+    best.0
 }
 
 /// A detected obstacle as the optimization sees it: its cell and its velocity, cells per

@@ -146,7 +146,8 @@ impl PlanField {
                     continue;
                 }
                 let j = next as usize;
-                if blocked(g.cell(j)) {
+                // `blocked` of the cell with index j, without the round trip through it.
+                if avoided[j] {
                     continue;
                 }
                 let nc = c + m.cost();

@@ -9,6 +9,7 @@
 //! and `link` (backends). Above: `experiment` builds the world and the plan of each run.
 
 pub mod backend;
+mod backoff;
 mod collide;
 pub mod latency;
 mod meter;

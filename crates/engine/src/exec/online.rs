@@ -220,6 +220,26 @@ impl Online {
         Some(route)
     }
 
+    /// The planner's way on from the cell under the AMR's centre (after a back-off took
+    /// it off its route: rejoining the old route could cut a wall's corner), around the
+    /// cells given up on; `None` when there is none (nothing changes then).
+    pub fn way_on_from_here(
+        &mut self,
+        planner: &dyn Planner,
+        world: &GridWorld,
+        plan: &Plan,
+        pose: Pose,
+    ) -> Option<Vec<Cell>> {
+        let at = cell_of(pose.x_m, pose.y_m, self.cell_size_m);
+        if !world.grid.is_free(at) {
+            return None;
+        }
+        let route = planner.route_from(world, plan, at, &self.avoid)?;
+        self.route = route.clone();
+        self.next = route.get(1).copied().unwrap_or(at);
+        Some(route)
+    }
+
     /// Whether `next` is where the route the controller drives goes after `at`.
     fn continues(&self, at: Cell, next: Cell) -> bool {
         self.route.windows(2).any(|w| w[0] == at && w[1] == next)

@@ -22,13 +22,12 @@
 //! Progress is the shortest grid length from the AMR's cell to the goal (the static map's,
 //! one search per execution): not a planner's value, just a yardstick of "nearer".
 
-use crate::control::wheel_commands;
 use crate::grid::{Cell, Move, Transitions};
 use crate::plan::GridWorld;
-use crate::predict::Prediction;
+use crate::predict::{Conflict, Prediction};
 use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
-use crate::robot::kinematics::{DriveParams, wrap_angle};
+use crate::robot::kinematics::DriveParams;
 use nalgebra::Vector2;
 use std::collections::VecDeque;
 
@@ -139,7 +138,12 @@ pub(crate) struct View<'a> {
     /// The AMR where its command takes effect, and its drive train.
     pub pose: Pose,
     pub drive: &'a DriveParams,
+    /// The control period, s.
+    pub period_s: f64,
     pub prediction: &'a Prediction,
+    /// The first predicted contact of the AMR following its route at `speed_mps` from
+    /// here over the horizon (`None`: the route ahead is clear).
+    pub route_conflict: Option<Conflict>,
     pub world: &'a GridWorld,
     pub cell_size_m: f64,
 }
@@ -225,6 +229,23 @@ impl Recovery {
                     self.go(v.t, RecoveryState::Wait, why);
                     return self.step(v);
                 }
+                if let Some(ahead) = v.route_conflict
+                    && let Some(c) = v.prediction.standing_conflict(v.here, v.reach_m)
+                    && let Some(route) = self.refuge(v)
+                {
+                    // Neither going on nor stopping is safe: the threat comes whatever the
+                    // AMR does on its route, so it leaves the route while there is time.
+                    let why = format!(
+                        "the route ahead meets obstacle {} in {:.1} s and standing here obstacle {} in {:.1} s",
+                        ahead.obstacle + 1,
+                        ahead.t,
+                        c.obstacle + 1,
+                        c.t
+                    );
+                    self.backoff = route.into_iter().skip(1).collect();
+                    self.go(v.t, RecoveryState::BackOff, why);
+                    return self.step(v);
+                }
                 if bounded && v.t - self.best.1 >= self.p.max_wait_s {
                     self.best.1 = v.t;
                     self.counts.replans += 1;
@@ -287,7 +308,13 @@ impl Recovery {
                 let timed_out = bounded && stuck_for >= self.p.max_wait_s;
                 match self.backoff.front() {
                     Some(&c) if !timed_out => {
-                        let (l, r) = drive_to(v.pose, c.centre_m(cs), v.speed_mps, v.drive);
+                        let (l, r) = super::backoff::drive_to(
+                            v.pose,
+                            c.centre_m(cs),
+                            v.speed_mps,
+                            v.drive,
+                            v.period_s,
+                        );
                         Directive::Wheels(l, r)
                     }
                     _ => {
@@ -351,88 +378,18 @@ impl Recovery {
         }
     }
 
-    /// The way to the cell within `backoff_cells` moves that an obstacle reaches last
-    /// over the horizon (never, best), the nearest of those; through cells the AMR leaves
-    /// before an obstacle is predicted to reach them (at its cruise speed). `None` when
-    /// nothing beats staying.
     fn refuge(&self, v: &View<'_>) -> Option<Vec<Cell>> {
-        if self.p.backoff_cells == 0 {
-            return None;
-        }
-        let reached =
-            v.prediction
-                .cells_reached(v.cell_size_m, v.reach_m, v.prediction.horizon_s());
-        let when = |c: Cell| {
-            reached
-                .iter()
-                .find(|(r, _)| *r == c)
-                .map_or(f64::INFINITY, |(_, t)| *t)
-        };
-        let cell_s = v.cell_size_m / v.speed_mps.max(1e-6);
-        let g = &v.world.grid;
-        let mut parent = vec![u32::MAX; g.len()];
-        let mut depth = vec![u32::MAX; g.len()];
-        let start = g.index(v.cell);
-        depth[start] = 0;
-        let mut queue = VecDeque::from([start]);
-        let mut best: Option<(f64, u32, usize)> = None;
-        while let Some(s) = queue.pop_front() {
-            let t = when(g.cell(s));
-            let better = match best {
-                None => true,
-                Some((bt, bd, _)) => t > bt + 1e-9 || (t >= bt - 1e-9 && depth[s] < bd),
-            };
-            if s != start && better {
-                best = Some((t, depth[s], s));
-            }
-            if depth[s] >= self.p.backoff_cells {
-                continue;
-            }
-            for m in Move::ALL {
-                let nb = v.world.transitions.get(s, m.index());
-                if nb == Transitions::BLOCKED || depth[nb as usize] != u32::MAX {
-                    continue;
-                }
-                let nb = nb as usize;
-                // Left again before an obstacle gets there, or never reached.
-                let leave_s = f64::from(depth[s] + 2) * cell_s;
-                if when(g.cell(nb)) <= leave_s {
-                    continue;
-                }
-                depth[nb] = depth[s] + 1;
-                parent[nb] = s as u32;
-                queue.push_back(nb);
-            }
-        }
-        let (t, _, target) = best?;
-        if t <= when(v.cell) + 1e-9 {
-            return None;
-        }
-        let mut route = vec![g.cell(target)];
-        let mut s = target;
-        while parent[s] != u32::MAX {
-            s = parent[s] as usize;
-            route.push(g.cell(s));
-        }
-        route.reverse();
-        Some(route)
+        super::backoff::refuge(&super::backoff::Ask {
+            pose: v.pose,
+            speed_mps: v.speed_mps,
+            reach_m: v.reach_m,
+            drive: v.drive,
+            prediction: v.prediction,
+            world: v.world,
+            cell_size_m: v.cell_size_m,
+            max_cells: self.p.backoff_cells,
+        })
     }
-}
-
-/// Wheel commands that take the AMR at `pose` toward `target` (m) at up to `speed_mps`:
-/// forward when the target is ahead of its axle, in reverse when it is behind, turning at
-/// a rate proportional to the heading error (CHOICE: 4 rad/s per rad, the speed falling
-/// with the cosine of the error so that it turns before it drives).
-fn drive_to(pose: Pose, target: (f64, f64), speed_mps: f64, drive: &DriveParams) -> (i16, i16) {
-    let bearing = (target.1 - pose.y_m).atan2(target.0 - pose.x_m);
-    let ahead = wrap_angle(bearing - pose.heading_rad);
-    let (error, sign) = if ahead.abs() <= std::f64::consts::FRAC_PI_2 {
-        (ahead, 1.0)
-    } else {
-        (wrap_angle(ahead - std::f64::consts::PI), -1.0)
-    };
-    let v = sign * speed_mps * error.cos().max(0.0).powi(2);
-    wheel_commands(drive, v, 4.0 * error)
 }
 
 /// The shortest grid length (Eq. 5) from every cell to the goal.

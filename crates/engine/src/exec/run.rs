@@ -18,7 +18,7 @@ use super::online::{Change, Online};
 use super::outcome::{ExecutionOutcome, FailureReason, TickRecord};
 use super::params::ExecutionParams;
 use super::patrols::Patrols;
-use super::recovery::{Directive, Recovery, View};
+use super::recovery::{Directive, Recovery, RecoveryState, View};
 use super::world::ExecWorld;
 use crate::Rng;
 use crate::control::follow::target_reached;
@@ -320,7 +320,7 @@ impl<'a> Loop<'a> {
         let job = self.job;
         let cs = job.world.cell_size_m;
         let here = Some((ahead.x_m, ahead.y_m));
-        let backing_off = self.recovery.state() == super::recovery::RecoveryState::BackOff;
+        let backing_off = self.recovery.state() == RecoveryState::BackOff;
         if !backing_off && self.online.due(*observed, t) {
             match self.online.decide(
                 planner,
@@ -340,6 +340,20 @@ impl<'a> Loop<'a> {
             }
             self.hold = self.online.holding();
         }
+        let speed_mps = job.params.amr_speed_mps(job.drive) * self.speed_factor;
+        let route_conflict = (!prediction.is_empty())
+            .then(|| {
+                let s0 = self.route.progress();
+                let route = &self.route;
+                prediction.first_conflict(
+                    &|t: f64| {
+                        let (x, y) = route.point_at(s0 + speed_mps * t);
+                        Vector2::new(x, y)
+                    },
+                    job.params.amr_radius_m + job.params.safety_margin_m,
+                )
+            })
+            .flatten();
         let view = View {
             t,
             cell: self.online.cell(*observed),
@@ -347,17 +361,28 @@ impl<'a> Loop<'a> {
             holding: self.hold,
             here: Vector2::new(ahead.x_m, ahead.y_m),
             reach_m: job.params.amr_radius_m + job.params.safety_margin_m,
-            speed_mps: job.params.amr_speed_mps(job.drive) * self.speed_factor,
+            speed_mps,
             pose: *ahead,
             drive: job.drive,
+            period_s: 1.0 / job.params.control_rate_hz,
             prediction,
+            route_conflict,
             world: job.grid_world,
             cell_size_m: cs,
         };
         if self.recovery.new_best(&view) {
             self.online.clear_avoid();
         }
+        let was = self.recovery.state();
         let mut directive = self.recovery.step(&view);
+        if was == RecoveryState::BackOff
+            && self.recovery.state() != RecoveryState::BackOff
+            && let Some(r) =
+                self.online
+                    .way_on_from_here(planner, job.grid_world, job.plan, *observed)
+        {
+            self.route.set(here, &r, cs);
+        }
         if let Directive::Replan(avoid) = &directive {
             let found = self
                 .online

@@ -29,7 +29,9 @@ fn view<'a>(
             heading_rad: 0.0,
         },
         drive,
+        period_s: 0.05,
         prediction: p,
+        route_conflict: None,
         world: w,
         cell_size_m: 0.05,
     }
@@ -125,4 +127,43 @@ fn no_nearer_the_goal_for_max_wait_replans_even_while_driving() {
     );
     assert!(patient.new_best(&view(0.0, &w, &p, &d, None)));
     assert_eq!(patient.step(&view(100.0, &w, &p, &d, None)), Directive::Go);
+}
+
+#[test]
+fn a_threat_that_following_and_standing_both_meet_sends_the_amr_off_its_route_early() {
+    let w = world();
+    let d = DriveParams::default();
+    // Head-on along the AMR's row, 0.6 m away at 0.3 m/s: the cone would not stop yet.
+    let p = Prediction::observed(
+        &PredictionParams::default(),
+        [(Vector2::new(0.875, 0.275), Vector2::new(-0.3, 0.0))],
+        0.05,
+    );
+    let ahead = Some(Conflict {
+        t: 0.6,
+        obstacle: 0,
+    });
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    let mut v = view(0.0, &w, &p, &d, None);
+    v.route_conflict = ahead;
+    assert!(matches!(r.step(&v), Directive::Wheels(..)));
+    assert_eq!(r.state(), RecoveryState::BackOff);
+    assert!(
+        r.transitions[0]
+            .reason
+            .starts_with("the route ahead meets obstacle 1"),
+        "{:?}",
+        r.transitions
+    );
+    // The route ahead meeting it while standing stays safe: the controller's business.
+    let still = Prediction::observed(
+        &PredictionParams::default(),
+        [(Vector2::new(0.575, 0.275), Vector2::zeros())],
+        0.05,
+    );
+    let mut calm = Recovery::new(RecoveryParams::default(), &w);
+    let mut v = view(0.0, &w, &still, &d, None);
+    v.route_conflict = ahead;
+    assert_eq!(calm.step(&v), Directive::Go);
+    assert_eq!(calm.state(), RecoveryState::Follow);
 }

@@ -324,8 +324,11 @@ impl Planner for Doql {
                     .is_some_and(|c| c.chebyshev(at) <= p.detect_radius)
             })
             .collect();
-        if detected.is_empty() && self.escaping.is_none() {
+        // No obstacle in range: normal mode (seed sec. 3.4), whatever trap the AMR
+        // escaped before; an escape lasts only while there is an obstacle to escape.
+        if detected.is_empty() {
             self.optimizing = 0;
+            self.escaping = None;
             if let Some(n) = note {
                 n.mode = if table_next == at {
                     Mode::Wait

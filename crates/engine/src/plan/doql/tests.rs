@@ -332,3 +332,31 @@ fn the_learned_table_drives_the_online_choice() {
         assert_eq!(decide(&mut d), Step::To(cell), "preferring {prefer:?}");
     }
 }
+
+#[test]
+fn an_escape_ends_when_no_obstacle_is_in_range() {
+    // Seed sec. 3.4: with nothing detected DOQL is in normal mode, whatever trap it was
+    // escaping before (an escape left standing would hold the AMR where nothing is near).
+    let (mut d, w, plan) = learned(DoqlParams::default());
+    d.escaping = Some(0.0);
+    d.optimizing = 7;
+    let prediction =
+        crate::predict::Prediction::empty(&crate::predict::PredictionParams::default());
+    let at = Cell::new(3, 2);
+    let sit = Situation {
+        world: &w,
+        plan: &plan,
+        t: 1,
+        at,
+        prediction: &prediction,
+        cell: 1.0,
+        step: 1.0,
+        reach: 0.0,
+        avoid: &[],
+    };
+    let mut note = TraceStep::new(1, at, Mode::Normal);
+    let step = d.react(&sit, &mut Rng::seed_from_u64(6), Some(&mut note));
+    assert_eq!(note.mode, Mode::Normal);
+    assert_eq!(step, Step::To(note.table_step.expect("the table's step")));
+    assert_eq!((d.escaping, d.optimizing), (None, 0));
+}

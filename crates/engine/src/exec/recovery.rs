@@ -242,7 +242,7 @@ impl Recovery {
                         c.obstacle + 1,
                         c.t
                     );
-                    self.backoff = route.into_iter().skip(1).collect();
+                    self.backoff = route.into_iter().collect();
                     self.go(v.t, RecoveryState::BackOff, why);
                     return self.step(v);
                 }
@@ -361,7 +361,7 @@ impl Recovery {
     fn back_off(&mut self, v: &View<'_>, why: String) -> Directive {
         match self.refuge(v) {
             Some(route) => {
-                self.backoff = route.into_iter().skip(1).collect();
+                self.backoff = route.into_iter().collect();
                 self.go(v.t, RecoveryState::BackOff, why);
                 self.step(v)
             }

@@ -171,7 +171,10 @@ fn crossing() -> (GridWorld, [PatrolLine; 2]) {
 #[test]
 fn patrols_crossing_the_route_hit_a_blind_robot_and_not_an_avoiding_one() {
     let (world, lines) = crossing();
-    let params = ExecutionParams::default();
+    // Blind: neither the controller's avoidance nor recovery's back-off (which also keeps
+    // a robot out of a patrol's way).
+    let mut params = ExecutionParams::default();
+    params.recovery.backoff_cells = 0;
     let sim = SimParams::default();
     let blind = |p: &[Option<f64>]| {
         drive_with(
@@ -185,8 +188,8 @@ fn patrols_crossing_the_route_hit_a_blind_robot_and_not_an_avoiding_one() {
             1,
         )
     };
-    let phases: Vec<[Option<f64>; 2]> = (0..6)
-        .flat_map(|a| (0..6).map(move |b| [Some(f64::from(a) / 6.0), Some(f64::from(b) / 6.0)]))
+    let phases: Vec<[Option<f64>; 2]> = (0..12)
+        .flat_map(|a| (0..12).map(move |b| [Some(f64::from(a) / 12.0), Some(f64::from(b) / 12.0)]))
         .collect();
     let hit = phases
         .iter()

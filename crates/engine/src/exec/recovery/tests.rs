@@ -91,6 +91,9 @@ fn standing_in_an_obstacles_way_backs_off_out_of_it() {
     assert!(l != 0 || rr != 0);
     // Its refuge is out of the obstacle's band: at least two cells aside.
     let target = *r.backoff.back().expect("a way");
+    // The way starts next to the AMR's cell, not on it.
+    let first = *r.backoff.front().expect("a way");
+    assert_eq!(first.chebyshev(Cell::new(5, 5)), 1, "{:?}", r.backoff);
     assert!((target.x - 5).abs() >= 2, "{target}");
     assert_eq!(r.counts.backoffs, 1);
     // Without back-off cells, it can only wait.

@@ -22,7 +22,7 @@
 //! Progress is the shortest grid length from the AMR's cell to the goal (the static map's,
 //! searched once per world): not a planner's value, just a yardstick of "nearer".
 
-use crate::grid::{Cell, Move, Transitions};
+use crate::grid::Cell;
 use crate::plan::GridWorld;
 use crate::predict::{Conflict, Prediction};
 use crate::ranges::{KeyRange, RangeTable};

@@ -41,7 +41,8 @@ pub(crate) struct Online {
     reach_m: f64,
     last: Option<(Cell, f64)>,
     decisions: u32,
-    /// The cells of the route the controller drives.
+    /// The cells of the route the controller drives; changed only by `set_route`, which
+    /// forgets `last_cell`.
     route: Vec<Cell>,
     holding: bool,
     pub mode: Mode,
@@ -258,7 +259,7 @@ impl Online {
             return None;
         }
         let route = planner.route_from(world, plan, at, &self.avoid)?;
-        self.route = route.clone();
+        self.set_route(route.clone());
         self.next = route.get(1).copied().unwrap_or(at);
         Some(route)
     }

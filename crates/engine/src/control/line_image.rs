@@ -3,9 +3,9 @@
 //! reads a few pixels a tick, and the route changes at every new decision: drawing and
 //! erasing it cost more than all the reads (and an image a byte a pixel per execution).
 
-use super::sensors::{Image, PATH, covers, image_size};
 #[cfg(doc)]
 use super::sensors::Raster;
+use super::sensors::{Image, PATH, covers, image_size};
 
 /// See the module docs.
 #[derive(Debug, Clone)]
@@ -109,12 +109,20 @@ mod tests {
             for _ in 0..3 {
                 let n = rng.random_range(1..7);
                 let mut pts: Vec<(f64, f64)> = (0..n)
-                    .map(|_| (rng.random_range(-20.0..140.0), rng.random_range(-20.0..110.0)))
+                    .map(|_| {
+                        (
+                            rng.random_range(-20.0..140.0),
+                            rng.random_range(-20.0..110.0),
+                        )
+                    })
                     .collect();
                 if case % 3 == 0 {
                     // A route's: cell centres of 10 px cells.
                     for p in &mut pts {
-                        *p = ((p.0 / 10.0).round() * 10.0 + 5.0, (p.1 / 10.0).round() * 10.0 + 5.0);
+                        *p = (
+                            (p.0 / 10.0).round() * 10.0 + 5.0,
+                            (p.1 / 10.0).round() * 10.0 + 5.0,
+                        );
                     }
                 }
                 raster.erase_polyline(&drawn, width, PATH);

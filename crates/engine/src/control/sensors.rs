@@ -58,7 +58,11 @@ impl Image for Raster {
 }
 
 /// The pixel size of the image of a `grid_width` x `grid_height` grid.
-pub(crate) fn image_size(grid_width: usize, grid_height: usize, px_per_cell: f64) -> (usize, usize) {
+pub(crate) fn image_size(
+    grid_width: usize,
+    grid_height: usize,
+    px_per_cell: f64,
+) -> (usize, usize) {
     (
         (grid_width as f64 * px_per_cell).ceil() as usize,
         (grid_height as f64 * px_per_cell).ceil() as usize,
@@ -468,7 +472,10 @@ mod tests {
             assert_eq!(read_ring_error(&r, pose, 10.0, PATH), want, "{pose:?}");
             decided[want.map_or(0, |e| (e + 12.0) as usize)] += 1;
         }
-        assert!(decided.iter().all(|&n| n > 0), "every outcome seen: {decided:?}");
+        assert!(
+            decided.iter().all(|&n| n > 0),
+            "every outcome seen: {decided:?}"
+        );
     }
 
     #[test]

@@ -115,7 +115,10 @@ impl ExecCache {
         route: &Route,
     ) {
         let mut routes = lock(&self.routes);
-        if routes.iter().any(|e| e.is(grid, cell_size_m, follow, cells)) {
+        if routes
+            .iter()
+            .any(|e| e.is(grid, cell_size_m, follow, cells))
+        {
             return;
         }
         routes.push(RouteEntry {

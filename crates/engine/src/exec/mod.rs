@@ -29,8 +29,8 @@ mod tests;
 mod tests_latency;
 
 pub use crate::link::camera::{FramesSpec, PoseSourceKind, TrackingSpec};
-pub use cache::ExecCache;
 pub use backend::{MicrobitSpec, Opened, RobotBackend, RobotSpec, RunSetup, SimSpec};
+pub use cache::ExecCache;
 pub use outcome::{ExecutionOutcome, FailureReason, ModeCounts, TickRecord};
 pub use params::ExecutionParams;
 pub use recovery::{RecoveryCounts, RecoveryParams, RecoveryState};

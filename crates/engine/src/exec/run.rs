@@ -182,9 +182,7 @@ impl<'a> Loop<'a> {
         let p = job.params;
         let cs = job.world.cell_size_m;
         let start = job.start_route();
-        let route = job
-            .cache
-            .first_route(job.world.grid, cs, &p.follow, &start);
+        let route = job.cache.first_route(job.world.grid, cs, &p.follow, &start);
         let mut planned = job.plan.path.clone();
         planned.dedup();
         let planned: Vec<(f64, f64)> = planned.iter().map(|&c| c.centre_m(cs)).collect();

@@ -7,8 +7,8 @@ use super::seeds::{execution_seed, noise_seed, phase_seed, planner_seed};
 use super::spec::Experiment;
 use crate::Rng;
 use crate::exec::{
-    ExecCache, Execution, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord, execute,
-    start_poses,
+    ExecCache, Execution, ExecutionOutcome, ExecutionParams, FailureReason, RunSetup, TickRecord,
+    execute, start_poses,
 };
 use crate::plan::dynamic::{self, world_phases};
 use crate::plan::{Plan, Planner, TraceStep};

@@ -37,7 +37,11 @@ struct ToGoal(OnceLock<(Cell, Arc<[f64]>)>);
 
 impl std::fmt::Debug for ToGoal {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(if self.0.get().is_some() { "searched" } else { "not searched" })
+        f.write_str(if self.0.get().is_some() {
+            "searched"
+        } else {
+            "not searched"
+        })
     }
 }
 

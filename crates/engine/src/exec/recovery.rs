@@ -24,7 +24,7 @@
 
 use crate::grid::{Cell, Move, Transitions};
 use crate::plan::GridWorld;
-use crate::predict::{Conflict, Prediction};
+use crate::predict::{Conflict, Prediction, Trails};
 use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
 use crate::robot::kinematics::DriveParams;
@@ -144,6 +144,8 @@ pub(crate) struct View<'a> {
     /// The first predicted contact of the AMR following its route at `speed_mps` from
     /// here over the horizon (`None`: the route ahead is clear).
     pub route_conflict: Option<Conflict>,
+    /// Where each obstacle has been (its beat).
+    pub trails: &'a Trails,
     pub world: &'a GridWorld,
     pub cell_size_m: f64,
 }
@@ -343,19 +345,33 @@ impl Recovery {
         }
     }
 
-    /// The cells obstacle `k` (every obstacle without one) reaches over the horizon.
+    /// The cells obstacle `k` (every obstacle without one) reaches over the horizon, and
+    /// its beat (the cells it crossed lately, enlarged by the reach).
     fn cells_of(&self, v: &View<'_>, k: Option<usize>) -> Vec<Cell> {
         let all = 0..v.prediction.obstacles().len();
         let which: Vec<usize> = match k {
             Some(k) => vec![k],
             None => all.collect(),
         };
-        v.prediction
-            .cells_reached_by(which, v.cell_size_m, v.reach_m, v.prediction.horizon_s())
+        let mut cells: Vec<Cell> = v
+            .prediction
+            .cells_reached_by(
+                which.iter().copied(),
+                v.cell_size_m,
+                v.reach_m,
+                v.prediction.horizon_s(),
+            )
             .into_iter()
             .map(|(c, _)| c)
-            .filter(|&c| c != v.cell)
-            .collect()
+            .collect();
+        for &k in &which {
+            let r = v.prediction.obstacles()[k].radius + v.reach_m;
+            cells.extend(v.trails.cells_near(k, r));
+        }
+        cells.sort();
+        cells.dedup();
+        cells.retain(|&c| c != v.cell);
+        cells
     }
 
     fn back_off(&mut self, v: &View<'_>, why: String) -> Directive {

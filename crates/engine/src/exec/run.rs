@@ -27,7 +27,7 @@ use crate::control::route::Route;
 use crate::control::{ControlInput, ControlOutput, ControllerSetup, LocalController};
 use crate::grid::Cell;
 use crate::plan::{GridWorld, Plan, Planner};
-use crate::predict::{Prediction, PredictionKind, VelocityEstimator};
+use crate::predict::{Prediction, PredictionKind, Trails, VelocityEstimator};
 use crate::robot::kinematics::DriveParams;
 use crate::robot::{Backend, Contact, MotorCommand, Observation, Pose};
 use nalgebra::Vector2;
@@ -161,6 +161,7 @@ struct Loop<'a> {
     /// Recovery drives the wheels this tick (a back-off).
     wheels: Option<(i16, i16)>,
     velocities: VelocityEstimator,
+    trails: Trails,
     lag: LagParams,
     logs: Vec<CommandLog>,
     cadence: Cadence,
@@ -207,6 +208,7 @@ impl<'a> Loop<'a> {
             hold: false,
             wheels: None,
             velocities: VelocityEstimator::new(robots, p.prediction.window_s),
+            trails: Trails::new(robots - 1, cs, p.prediction.trail_s),
             lag: p.lag_params(job.drive, cs),
             logs: vec![CommandLog::default(); robots],
             cadence: Cadence::default(),
@@ -283,6 +285,10 @@ impl<'a> Loop<'a> {
     fn predict(&mut self, time_s: f64, ahead: &[Pose]) -> Prediction {
         self.velocities
             .observe(time_s, ahead.iter().map(|q| Vector2::new(q.x_m, q.y_m)));
+        self.trails.observe(
+            time_s,
+            ahead[1..].iter().map(|q| Vector2::new(q.x_m, q.y_m)),
+        );
         let p = &self.job.params;
         let now: Vec<(Vector2<f64>, Vector2<f64>)> = (1..self.robots)
             .map(|i| {
@@ -294,7 +300,14 @@ impl<'a> Loop<'a> {
             .collect();
         match p.prediction.kind {
             PredictionKind::Observed => {
-                Prediction::observed(&p.prediction, now, p.obstacle_radius_m)
+                let peaks: Vec<Vector2<f64>> =
+                    (1..self.robots).map(|i| self.velocities.peak(i)).collect();
+                Prediction::observed_with_reversals(
+                    &p.prediction,
+                    &now,
+                    &peaks,
+                    p.obstacle_radius_m,
+                )
             }
             PredictionKind::Lines => Prediction::along_lines(
                 &p.prediction,
@@ -367,6 +380,7 @@ impl<'a> Loop<'a> {
             period_s: 1.0 / job.params.control_rate_hz,
             prediction,
             route_conflict,
+            trails: &self.trails,
             world: job.grid_world,
             cell_size_m: cs,
         };

@@ -15,9 +15,11 @@
 //! (`plan::dynamic`) cells and steps, a cell of side 1 and a step of 1.
 
 mod lines;
+mod trail;
 mod velocity;
 
 pub use lines::Line;
+pub use trail::Trails;
 pub use velocity::VelocityEstimator;
 
 use crate::grid::Cell;
@@ -39,6 +41,15 @@ pub struct PredictionParams {
     /// four control periods: short enough to see a patrol turn, long enough to average
     /// out a camera's jitter).
     pub window_s: f64,
+    /// The cells each obstacle crossed this far back are its beat, which recovery's replan
+    /// routes around along with where it is predicted to go, s (CHOICE 10: a few passes of
+    /// a patrol; 0 = only the horizon's prediction).
+    pub trail_s: f64,
+    /// `observed`: an obstacle slower than this fraction of its fastest velocity of the
+    /// last second is stopping, and may come back the way it came at that speed (a patrol
+    /// turning at its line's end, a shuttle): both are predicted (CHOICE 0.5; 0 = only the
+    /// current velocity).
+    pub reversal_fraction: f64,
 }
 
 /// The kind of prediction (see the module docs).
@@ -66,6 +77,8 @@ impl Default for PredictionParams {
             horizon_s: 2.0,
             step_s: 0.1,
             window_s: 0.2,
+            trail_s: 10.0,
+            reversal_fraction: 0.5,
         }
     }
 }
@@ -76,6 +89,13 @@ impl PredictionParams {
             crate::ranges::KeyRange::above("horizon_s", 0.0, 60.0, "s"),
             crate::ranges::KeyRange::real("step_s", 0.001, 10.0, "s"),
             crate::ranges::KeyRange::real("window_s", 0.0, 10.0, "s; 0 = the last two poses"),
+            crate::ranges::KeyRange::real("trail_s", 0.0, 3600.0, "s; 0 = off"),
+            crate::ranges::KeyRange::real(
+                "reversal_fraction",
+                0.0,
+                1.0,
+                "of the recent top speed; 0 = off",
+            ),
         ],
         tables: &[],
     };
@@ -157,6 +177,25 @@ impl Prediction {
                 futures: vec![Future::Straight { p, v }],
             })
             .collect();
+        out
+    }
+
+    /// The `observed` kind, with the reversal of each stopping obstacle: obstacle k, whose
+    /// fastest velocity of the last second was `peaks[k]`, is also predicted to come back
+    /// at `-peaks[k]` while it is slower than `reversal_fraction` of it.
+    pub fn observed_with_reversals(
+        params: &PredictionParams,
+        now: &[(Vector2<f64>, Vector2<f64>)],
+        peaks: &[Vector2<f64>],
+        radius: f64,
+    ) -> Self {
+        let mut out = Prediction::observed(params, now.iter().copied(), radius);
+        let f = params.reversal_fraction;
+        for (o, &peak) in out.obstacles.iter_mut().zip(peaks) {
+            if f > 0.0 && peak.norm() > 1e-6 && o.v.norm() < f * peak.norm() {
+                o.futures.push(Future::Straight { p: o.p, v: -peak });
+            }
+        }
         out
     }
 

@@ -131,3 +131,47 @@ fn cells_reached_are_each_cell_once_at_its_earliest_instant_in_order() {
         assert_eq!(p.cells_reached(cell, reach, within), plain);
     }
 }
+
+#[test]
+fn a_stopping_obstacle_is_also_predicted_back_the_way_it_came_and_a_driving_one_not() {
+    // It drove +x at 0.3 m/s and has all but stopped (turning): it may come back.
+    let peak = [v(0.3, 0.0)];
+    let stopping =
+        Prediction::observed_with_reversals(&params(), &[(v(1.0, 0.0), v(0.02, 0.0))], &peak, 0.05);
+    let at: Vec<_> = stopping.positions(0, 1.0).collect();
+    assert_eq!(at.len(), 2, "{at:?}");
+    assert!(at.iter().any(|q| (q - v(0.7, 0.0)).norm() < 1e-9), "{at:?}");
+    // Still at speed: its velocity only.
+    let driving =
+        Prediction::observed_with_reversals(&params(), &[(v(1.0, 0.0), v(0.29, 0.0))], &peak, 0.05);
+    assert_eq!(driving.positions(0, 1.0).count(), 1);
+    // Switched off: its velocity only, stopping or not.
+    let off = Prediction::observed_with_reversals(
+        &PredictionParams {
+            reversal_fraction: 0.0,
+            ..params()
+        },
+        &[(v(1.0, 0.0), v(0.02, 0.0))],
+        &peak,
+        0.05,
+    );
+    assert_eq!(off.positions(0, 1.0).count(), 1);
+}
+
+#[test]
+fn the_peak_is_the_fastest_estimate_of_the_last_second() {
+    let mut e = VelocityEstimator::new(1, 0.2);
+    // 0.3 m/s for 1 s, then standing for 0.5 s: the peak remembers the drive.
+    for i in 0..=30 {
+        let t = f64::from(i) * 0.05;
+        let x = 0.3 * t.min(1.0);
+        e.observe(t, [v(x, 0.0)]);
+    }
+    assert!(e.velocity(0).norm() < 1e-9);
+    assert!((e.peak(0) - v(0.3, 0.0)).norm() < 1e-6, "{:?}", e.peak(0));
+    // A second more of standing: forgotten.
+    for i in 31..=55 {
+        e.observe(f64::from(i) * 0.05, [v(0.3, 0.0)]);
+    }
+    assert!(e.peak(0).norm() < 1e-9);
+}

@@ -5,11 +5,17 @@
 use nalgebra::Vector2;
 use std::collections::VecDeque;
 
+/// How far back the fastest recent velocity is remembered, s (CHOICE 1: longer than a
+/// patrol's turn at a line's end, about 0.3 s at the defaults).
+pub const PEAK_WINDOW_S: f64 = 1.0;
+
 /// Recent positions of each tracked robot, and their velocity estimates.
 #[derive(Debug, Clone)]
 pub struct VelocityEstimator {
     window_s: f64,
     history: Vec<VecDeque<(f64, Vector2<f64>)>>,
+    /// Each robot's estimates over the last [`PEAK_WINDOW_S`].
+    estimates: Vec<VecDeque<(f64, Vector2<f64>)>>,
 }
 
 impl VelocityEstimator {
@@ -17,13 +23,15 @@ impl VelocityEstimator {
         VelocityEstimator {
             window_s: window_s.max(0.0),
             history: vec![VecDeque::new(); robots],
+            estimates: vec![VecDeque::new(); robots],
         }
     }
 
     /// Take the positions observed at `time_s` (robot k at `positions[k]`). A time that does
     /// not advance replaces nothing: the same frame seen twice adds no information.
     pub fn observe(&mut self, time_s: f64, positions: impl IntoIterator<Item = Vector2<f64>>) {
-        for (h, p) in self.history.iter_mut().zip(positions) {
+        for (k, p) in positions.into_iter().enumerate().take(self.history.len()) {
+            let h = &mut self.history[k];
             if h.back().is_some_and(|&(t, _)| time_s <= t) {
                 continue;
             }
@@ -35,7 +43,32 @@ impl VelocityEstimator {
             {
                 h.pop_front();
             }
+            let v = self.velocity(k);
+            let e = &mut self.estimates[k];
+            e.push_back((time_s, v));
+            while e
+                .front()
+                .is_some_and(|&(t, _)| time_s - t > PEAK_WINDOW_S + 1e-9)
+            {
+                e.pop_front();
+            }
         }
+    }
+
+    /// Robot `k`'s fastest velocity estimate over the last [`PEAK_WINDOW_S`], per second.
+    pub fn peak(&self, k: usize) -> Vector2<f64> {
+        self.estimates
+            .get(k)
+            .into_iter()
+            .flatten()
+            .map(|&(_, v)| v)
+            .fold(Vector2::zeros(), |m, v| {
+                if v.norm_squared() > m.norm_squared() {
+                    v
+                } else {
+                    m
+                }
+            })
     }
 
     /// Robot `k`'s velocity, per second (zero until it was seen twice).

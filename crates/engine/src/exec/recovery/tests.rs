@@ -8,6 +8,10 @@ fn world() -> GridWorld {
     GridWorld::new(Grid::new(20, 11), Cell::new(1, 5), Cell::new(18, 5))
 }
 
+/// No obstacle seen before the test's tick.
+static NO_TRAILS: std::sync::LazyLock<Trails> =
+    std::sync::LazyLock::new(|| Trails::new(0, 0.05, 0.0));
+
 fn view<'a>(
     t: f64,
     w: &'a GridWorld,
@@ -32,6 +36,7 @@ fn view<'a>(
         period_s: 0.05,
         prediction: p,
         route_conflict: None,
+        trails: &NO_TRAILS,
         world: w,
         cell_size_m: 0.05,
     }
@@ -169,4 +174,43 @@ fn a_threat_that_following_and_standing_both_meet_sends_the_amr_off_its_route_ea
     v.route_conflict = ahead;
     assert_eq!(calm.step(&v), Directive::Go);
     assert_eq!(calm.state(), RecoveryState::Follow);
+}
+
+#[test]
+fn a_replan_routes_around_the_obstacles_beat_as_well_as_its_prediction() {
+    let w = world();
+    let d = DriveParams::default();
+    // Standing still now at (11, 5), but seen earlier down the whole column x = 11.
+    let p = Prediction::observed(
+        &PredictionParams::default(),
+        [(Vector2::new(0.575, 0.275), Vector2::zeros())],
+        0.05,
+    );
+    let mut trails = Trails::new(1, 0.05, 10.0);
+    for y in 0..11 {
+        trails.observe(
+            f64::from(y) * 0.1,
+            [Vector2::new(0.575, 0.025 + 0.05 * f64::from(y))],
+        );
+    }
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    let mut v = view(0.0, &w, &p, &d, Some(0));
+    v.trails = &trails;
+    r.step(&v);
+    let mut v = view(5.0, &w, &p, &d, Some(0));
+    v.trails = &trails;
+    let Directive::Replan(avoid) = r.step(&v) else {
+        panic!("a replan after max_wait_s");
+    };
+    assert!(
+        avoid.contains(&Cell::new(11, 0)),
+        "the beat's end: {avoid:?}"
+    );
+    // Without the beat, only what the prediction reaches.
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    r.step(&view(0.0, &w, &p, &d, Some(0)));
+    let Directive::Replan(avoid) = r.step(&view(5.0, &w, &p, &d, Some(0))) else {
+        panic!("a replan after max_wait_s");
+    };
+    assert!(!avoid.contains(&Cell::new(11, 0)), "{avoid:?}");
 }

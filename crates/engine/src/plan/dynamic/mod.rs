@@ -275,6 +275,8 @@ pub fn grid_prediction(seen: &[SeenObstacle]) -> Prediction {
         horizon_s: 8.0,
         step_s: 0.25,
         window_s: 1.0,
+        trail_s: 0.0,
+        reversal_fraction: 0.0,
     };
     Prediction::observed(
         &params,

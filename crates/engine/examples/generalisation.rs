@@ -80,6 +80,30 @@ const VARIANTS: &[(&str, &str, &str, &str)] = &[
         "",
         "kappa = 0",
     ),
+    (
+        "no-monitor",
+        "the collision monitor off (monitor.time_s = 0)",
+        "[execution.monitor]\ntime_s = 0\n",
+        "",
+    ),
+    (
+        "no-reversal",
+        "a stopping obstacle predicted at its velocity only (prediction.reversal_fraction = 0)",
+        "[execution.prediction]\nreversal_fraction = 0\n",
+        "",
+    ),
+    (
+        "no-trail",
+        "recovery's replan without the obstacles' beats (prediction.trail_s = 0)",
+        "[execution.prediction]\ntrail_s = 0\n",
+        "",
+    ),
+    (
+        "no-backoff",
+        "recovery waits and replans but never backs off (recovery.backoff_cells = 0)",
+        "[execution.recovery]\nbackoff_cells = 0\n",
+        "",
+    ),
 ];
 
 #[derive(Default)]

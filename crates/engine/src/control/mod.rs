@@ -22,6 +22,7 @@ pub mod collision_cone;
 pub mod cone;
 pub mod dwa;
 pub mod follow;
+pub mod monitor;
 pub mod patrol;
 pub mod pid;
 pub mod registry;

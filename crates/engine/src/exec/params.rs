@@ -1,5 +1,5 @@
 //! The `[execution]` table, one sub-table per role of the execution level (follow,
-//! patrol, controller, prediction, recovery, link), each with its defaults and its ranges.
+//! patrol, controller, prediction, recovery, monitor, link), each with its defaults and its ranges.
 //! The robots themselves (drive train, simulator noise) are the `[robot]` table's.
 //!
 //! ```toml
@@ -14,6 +14,7 @@
 
 use super::recovery::RecoveryParams;
 use crate::control::follow::FollowParams;
+use crate::control::monitor::MonitorParams;
 use crate::control::pid::PidGains;
 use crate::control::registry::Registry as Controllers;
 use crate::predict::PredictionParams;
@@ -49,6 +50,8 @@ pub struct ExecutionParams {
     pub prediction: PredictionParams,
     /// What the AMR does when it cannot go on.
     pub recovery: RecoveryParams,
+    /// The safety layer under the controller: no command into a wall.
+    pub monitor: MonitorParams,
     /// Driving over a slow real-time link.
     pub link: LinkParams,
 }
@@ -67,6 +70,7 @@ impl Default for ExecutionParams {
             controller: ControllerTable::default(),
             prediction: PredictionParams::default(),
             recovery: RecoveryParams::default(),
+            monitor: MonitorParams::default(),
             link: LinkParams::default(),
         }
     }
@@ -203,6 +207,7 @@ impl ExecutionParams {
             ("patrol", &PatrolParams::RANGES),
             ("prediction", &PredictionParams::RANGES),
             ("recovery", &RecoveryParams::RANGES),
+            ("monitor", &MonitorParams::RANGES),
             ("link", &LinkParams::RANGES),
         ],
     };

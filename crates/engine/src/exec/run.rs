@@ -441,7 +441,16 @@ impl<'a> Loop<'a> {
             speed_mps: job.params.amr_speed_mps(job.drive) * self.speed_factor,
             hold: self.hold,
         };
-        let cmd = self.controller.command(&input);
+        let mut cmd = self.controller.command(&input);
+        if let Some((left, right)) = job.params.monitor.check(
+            job.world.grid,
+            job.world.cell_size_m,
+            job.drive,
+            *ahead,
+            (cmd.left, cmd.right),
+        ) {
+            (cmd.left, cmd.right) = (left, right);
+        }
         if cmd.mode.is_avoiding() {
             self.out.avoid_ticks += 1;
         }

@@ -33,8 +33,8 @@ pub use emulator::{
     EmulatorReport, Faults, run_emulator,
 };
 pub use microbit::{
-    CarStatus, LinkStats, MicrobitBackend, MicrobitOptions, PortChoice, PortInfo, PoseSource,
-    ReadyCheck, TelemetryFault, TelemetryFeed, TelemetryLimits, emergency_stop, halt, halted,
+    CarStatus, LinkStats, MicrobitBackend, MicrobitOptions, PortChoice, PortInfo, ReadyCheck,
+    TelemetryFault, TelemetryFeed, TelemetryLimits, emergency_stop, halt, halted,
     install_signal_stop, keep_running_on_signals, list_ports,
 };
 pub use protocol::Rgb;

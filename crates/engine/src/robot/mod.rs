@@ -136,3 +136,30 @@ pub trait Backend: Send {
         None
     }
 }
+
+/// Where a real link's robot poses come from (in the lab: a camera and a colour tracker;
+/// the relay's telemetry without one). It lives beside [`Backend`], whose `observe` it
+/// feeds: the link's backend reads one, the camera and the rig's tools provide one.
+pub trait PoseSource: Send {
+    /// The latest poses, robot 0 first, with their clock.
+    fn poses(&mut self) -> Result<Observation, BackendError>;
+    /// The wheel commands just sent (a camera predicts poses forward with them).
+    fn commanded(&mut self, cmds: &[MotorCommand]) {
+        let _ = cmds;
+    }
+    /// The robots were put somewhere else ([`Backend::place`]): poses from
+    /// before are void.
+    fn placed(&mut self) -> Result<(), BackendError> {
+        Ok(())
+    }
+    /// Counters of a camera tracker; `None` for other sources.
+    fn tracking(&self) -> Option<TrackingStats> {
+        None
+    }
+    /// How much of its commanded speed robot `robot` may drive now, 0..=1: a camera
+    /// whose markers of it are lost slows it to a stop within its blind distance.
+    fn speed_scale(&self, robot: usize) -> f64 {
+        let _ = robot;
+        1.0
+    }
+}

@@ -34,7 +34,7 @@ use std::collections::VecDeque;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::link::PoseSource;
+use crate::robot::PoseSource;
 use crate::robot::kinematics::{DriveParams, integrate};
 use crate::robot::{BackendError, MotorCommand, Observation, Pose, TrackingStats};
 use crate::vision::{

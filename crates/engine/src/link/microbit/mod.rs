@@ -11,7 +11,7 @@
 //!
 //! Held motor commands are sent again every [`MicrobitOptions::refresh`], because the
 //! robots stop by themselves when no command came for 300 ms. Poses come from a
-//! [`PoseSource`]: by default the relay's telemetry feed ([`TelemetryFeed`], which only the
+//! [`PoseSource`](crate::robot::PoseSource): by default the relay's telemetry feed ([`TelemetryFeed`], which only the
 //! emulator fills; a camera tracker is the lab's source).
 //!
 //! Stopping: [`Backend::stop_all`], `Drop` (also during a panic's unwinding) and
@@ -33,7 +33,7 @@ use std::time::{Duration, Instant};
 
 use super::protocol::{self, LineReader, MAX_RADIO_BAND, MOTOR_MAX, Message, Rgb};
 use crate::robot::{
-    Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose, TrackingStats,
+    Backend, BackendError, LinkStatus, MotorCommand, Observation, Pose, PoseSource, TrackingStats,
 };
 
 use cars::CarBoard;
@@ -47,8 +47,8 @@ pub use ports::{
     DEFAULT_BAUD, MICROBIT_PID, MICROBIT_VID, PortChoice, PortInfo, find_microbit, list_ports,
 };
 pub use ready::ReadyCheck;
+pub use telemetry::TelemetryFeed;
 use telemetry::TelemetryTable;
-pub use telemetry::{PoseSource, TelemetryFeed};
 
 /// Settings of a [`MicrobitBackend`]. The defaults suit a real relay.
 #[derive(Debug, Clone)]

@@ -5,32 +5,7 @@ use std::time::{Duration, Instant};
 
 use super::check::{Clock, RESYNC_AFTER, TelemetryFault, TelemetryLimits, check};
 use crate::link::protocol::Telemetry;
-use crate::robot::{BackendError, MotorCommand, Observation, TrackingStats};
-
-/// Where the robots' poses come from (in the lab: a camera and a colour tracker).
-pub trait PoseSource: Send {
-    /// The latest poses, robot 0 first, with their clock.
-    fn poses(&mut self) -> Result<Observation, BackendError>;
-    /// The wheel commands just sent (a camera predicts poses forward with them).
-    fn commanded(&mut self, cmds: &[MotorCommand]) {
-        let _ = cmds;
-    }
-    /// The robots were put somewhere else ([`crate::robot::Backend::place`]): poses from
-    /// before are void.
-    fn placed(&mut self) -> Result<(), BackendError> {
-        Ok(())
-    }
-    /// Counters of a camera tracker; `None` for other sources.
-    fn tracking(&self) -> Option<TrackingStats> {
-        None
-    }
-    /// How much of its commanded speed robot `robot` may drive now, 0..=1: a camera
-    /// whose markers of it are lost slows it to a stop within its blind distance.
-    fn speed_scale(&self, robot: usize) -> f64 {
-        let _ = robot;
-        1.0
-    }
-}
+use crate::robot::{BackendError, Observation, PoseSource};
 
 /// Each robot's latest accepted telemetry, and the stream's clock.
 #[derive(Debug, Default)]

@@ -17,8 +17,9 @@ use std::time::{Duration, Instant};
 use super::camera::live::{self, FrameIndex};
 use super::camera::newest::NewestFrame;
 use super::camera::{FramesSpec, TrackingSpec};
-use super::microbit::{MicrobitBackend, MicrobitOptions, PoseSource};
+use super::microbit::{MicrobitBackend, MicrobitOptions};
 use super::protocol::Rgb;
+use crate::robot::PoseSource;
 use crate::robot::{Backend, BackendError, MotorCommand, Observation, Pose};
 use crate::vision::{
     Calibration, HttpSource, Image, MarkerPair, PipeSource, TrackedCar, Tracker, TrackerParams,

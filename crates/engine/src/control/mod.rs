@@ -24,6 +24,7 @@ pub mod cone;
 pub mod dwa;
 pub mod follow;
 pub mod line_image;
+pub mod monitor;
 pub mod patrol;
 pub mod pid;
 pub mod registry;

@@ -26,18 +26,24 @@ pub struct ExecCache {
 }
 
 /// A route as `follow.route(grid, cell_size_m)` then `set(None, cells, cell_size_m)`
-/// builds it; no cells: before its first `set`.
+/// builds it; `None`: before its first `set`.
 struct RouteEntry {
     grid: Grid,
     cell_size_m: f64,
     follow: FollowParams,
-    cells: Vec<Cell>,
+    cells: Option<Vec<Cell>>,
     route: Route,
 }
 
 impl RouteEntry {
-    fn is(&self, grid: &Grid, cell_size_m: f64, follow: &FollowParams, cells: &[Cell]) -> bool {
-        self.cells == cells
+    fn is(
+        &self,
+        grid: &Grid,
+        cell_size_m: f64,
+        follow: &FollowParams,
+        cells: Option<&[Cell]>,
+    ) -> bool {
+        self.cells.as_deref() == cells
             && self.cell_size_m == cell_size_m
             && self.follow == *follow
             && self.grid == *grid
@@ -86,23 +92,23 @@ impl ExecCache {
         follow: &FollowParams,
         cells: &[Cell],
     ) -> Route {
-        let find = |cells: &[Cell]| {
+        let find = |cells: Option<&[Cell]>| {
             lock(&self.routes)
                 .iter()
                 .find(|e| e.is(grid, cell_size_m, follow, cells))
                 .map(|e| e.route.clone())
         };
-        if let Some(r) = find(cells) {
+        if let Some(r) = find(Some(cells)) {
             return r;
         }
-        let blank = find(&[]).unwrap_or_else(|| {
+        let blank = find(None).unwrap_or_else(|| {
             let r = follow.route(grid, cell_size_m);
-            self.keep_route(grid, cell_size_m, follow, &[], &r);
+            self.keep_route(grid, cell_size_m, follow, None, &r);
             r
         });
         let mut route = blank;
         route.set(None, cells, cell_size_m);
-        self.keep_route(grid, cell_size_m, follow, cells, &route);
+        self.keep_route(grid, cell_size_m, follow, Some(cells), &route);
         route
     }
 
@@ -111,7 +117,7 @@ impl ExecCache {
         grid: &Grid,
         cell_size_m: f64,
         follow: &FollowParams,
-        cells: &[Cell],
+        cells: Option<&[Cell]>,
         route: &Route,
     ) {
         let mut routes = lock(&self.routes);
@@ -125,7 +131,7 @@ impl ExecCache {
             grid: grid.clone(),
             cell_size_m,
             follow: follow.clone(),
-            cells: cells.to_vec(),
+            cells: cells.map(<[Cell]>::to_vec),
             route: route.clone(),
         });
         if routes.len() > KEPT_ROUTES {
@@ -157,5 +163,44 @@ impl ExecCache {
             bound(&mut patrols);
         }
         raster
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::sensors::Image;
+
+    /// A route from the cache is the one built fresh: the same points, cells and image,
+    /// for a route seen before, a new one, and no cells at all (not the unset blank).
+    #[test]
+    fn cached_routes_are_the_fresh_ones() {
+        let grid = Grid::from_ascii(&[
+            "............",
+            "....#.......",
+            "....#...##..",
+            "............",
+        ]);
+        let (cs, follow) = (0.05, FollowParams::default());
+        let line = |n: i32, y: i32| -> Vec<Cell> { (1..n).map(|x| Cell::new(x, y)).collect() };
+        let cache = ExecCache::default();
+        for cells in [line(11, 0), line(11, 0), line(9, 3), Vec::new()] {
+            let cached = cache.first_route(&grid, cs, &follow, &cells);
+            let mut fresh = follow.route(&grid, cs);
+            fresh.set(None, &cells, cs);
+            assert_eq!(cached.cells(), fresh.cells());
+            assert_eq!(cached.length(), fresh.length());
+            for k in 0..20 {
+                let s = f64::from(k) * 0.03;
+                assert_eq!(cached.point_at(s), fresh.point_at(s));
+            }
+            for j in 0..40 {
+                for i in 0..120 {
+                    let (x, y) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    assert_eq!(cached.image().at_px(x, y), fresh.image().at_px(x, y));
+                }
+            }
+        }
+        assert_eq!(lock(&cache.routes).len(), 4, "the blank and three routes");
     }
 }

@@ -38,7 +38,8 @@ pub struct TrackArgs {
     /// Frame size WIDTHxHEIGHT of `pipe:` frames (default: the calibration's).
     #[arg(long)]
     pub size: Option<String>,
-    /// Frame rate that stamps directory frames.
+    /// Frame rate: stamps directory frames, and spaces `pipe:` frames that come faster
+    /// (a recorded file piped through `cat`) at least one period apart.
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
     /// The seed's tracker only: no blob refinement, no re-acquisition.

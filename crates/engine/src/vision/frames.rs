@@ -4,7 +4,10 @@
 //!   rendered test sequences); frame k is stamped k / fps seconds.
 //! - `pipe:COMMAND`: a shell command writing raw RGB24 frames of width x height to its
 //!   stdout (ffmpeg from a V4L2 webcam or DroidCam: docs/hardware.md); each frame is
-//!   stamped when its last byte is read, seconds since the source was opened.
+//!   stamped when its last byte is read, seconds since the source was opened; opened with
+//!   a frame rate ([`open_source`]), never sooner than one period after the frame before:
+//!   a recorded file piped through `cat` arrives all at once, and the tracker's motion
+//!   gate must see the time the frames took to film, not the time they took to copy.
 //! - `http://HOST:PORT/PATH`: an MJPEG stream (DroidCam, IP cameras), decoded in-process
 //!   ([`super::mjpeg`]); each frame is stamped when its last byte is read.
 //!
@@ -110,6 +113,9 @@ pub struct PipeSource {
     height: u32,
     start: Instant,
     next: u64,
+    /// The shortest time between two frames' stamps, s (0: stamped on arrival).
+    period_s: f64,
+    last_t: Option<f64>,
     /// Bytes read ahead (the first frames, to check their size), not yet handed out.
     pending: Vec<u8>,
 }
@@ -155,8 +161,18 @@ impl PipeSource {
             height,
             start: Instant::now(),
             next: 0,
+            period_s: 0.0,
+            last_t: None,
             pending: Vec::new(),
         })
+    }
+
+    /// Stamp frames no closer together than one period at `fps` (0 or less: on arrival
+    /// only). A camera delivering faster than `fps` would fall behind its stamps: give
+    /// its true rate.
+    pub fn paced(mut self, fps: f64) -> Self {
+        self.period_s = if fps > 0.0 { 1.0 / fps } else { 0.0 };
+        self
     }
 
     /// Fill `buf` from the bytes read ahead, then from the pipe; how many bytes came.
@@ -238,7 +254,11 @@ impl FrameSource for PipeSource {
                 self.height
             )));
         }
-        let t_s = self.start.elapsed().as_secs_f64();
+        let arrived = self.start.elapsed().as_secs_f64();
+        let t_s = self
+            .last_t
+            .map_or(arrived, |t| arrived.max(t + self.period_s));
+        self.last_t = Some(t_s);
         let index = self.next;
         self.next += 1;
         Ok(Some(CapturedFrame {
@@ -258,7 +278,8 @@ impl Drop for PipeSource {
 }
 
 /// Open `dir:PATH`, `pipe:COMMAND` or `http://...` (a bare path is a directory). `size`
-/// is needed by `pipe:`; `fps` stamps `dir:` frames.
+/// is needed by `pipe:`; `fps` stamps `dir:` frames and paces `pipe:` ones
+/// ([`PipeSource::paced`]).
 pub fn open_source(
     spec: &str,
     size: Option<(u32, u32)>,
@@ -268,7 +289,7 @@ pub fn open_source(
         let (w, h) = size.ok_or_else(|| {
             VisionError::Invalid("`pipe:` frames need the frame size (width x height)".into())
         })?;
-        return Ok(Box::new(PipeSource::spawn(cmd, w, h)?));
+        return Ok(Box::new(PipeSource::spawn(cmd, w, h)?.paced(fps)));
     }
     if spec.starts_with("http://") || spec.starts_with("https://") {
         return Ok(Box::new(super::HttpSource::open(spec)?));
@@ -325,6 +346,12 @@ mod tests {
         assert_eq!((a.image, b.image.pixel(3, 2)), (tiny(7), [9, 9, 9]));
         assert!(b.t_s >= a.t_s);
         assert!(s.next_frame().unwrap().is_none());
+        // Paced at 10 fps: the two frames that came at once are stamped 0.1 s apart.
+        let mut s =
+            open_source(&format!("pipe:cat '{}'", raw.display()), Some((4, 3)), 10.0).unwrap();
+        let a = s.next_frame().unwrap().unwrap();
+        let b = s.next_frame().unwrap().unwrap();
+        assert!(b.t_s - a.t_s >= 0.1 - 1e-12, "{} {}", a.t_s, b.t_s);
         for (cmd, want) in [
             ("false", "exit status: 1) after 0 frame"),
             ("true", "after 0 frame"),

@@ -404,3 +404,52 @@ fn a_controller_of_another_crate_runs_through_the_registry() {
     let err = spec::parse(file, &text).unwrap_err().to_string();
     assert!(err.contains("gentle") && err.contains("cone"), "{err}");
 }
+
+#[test]
+fn each_patrol_is_driven_by_its_own_cars_drive_train() {
+    // Cars 1 and 2 (the first two patrols) identified slower than the others: the same
+    // speed in metres per second takes a larger motor command on them.
+    let text = r#"
+name = "cars"
+map = "../maps/dynamic-37x29.map"
+start = [2, 14]
+goal = [34, 14]
+runs = 1
+[[planner]]
+name = "A*"
+kind = "astar"
+[[dynamic_obstacle]]
+path = [[14, 4], [14, 24]]
+speed = 0.5
+[[dynamic_obstacle]]
+path = [[24, 4], [24, 24]]
+[[dynamic_obstacle]]
+path = [[24, 4], [24, 24]]
+[execution]
+[[robot.car_drive]]
+car = 1
+max_speed_mps = 0.8
+[[robot.car_drive]]
+car = 2
+max_speed_mps = 0.8
+"#;
+    let exp = spec::parse(Path::new("experiments/cars.toml"), text).expect("parses");
+    let params = exp.execution.clone().expect("[execution]");
+    let lines = exp.patrol_lines(&params);
+    let base = exp.robot.drive_of(0);
+    assert_eq!(lines[0].drive.max_speed_mps, 0.8);
+    // `speed` is in the AMR's cruise speeds: the same m/s whatever the car.
+    assert!((lines[0].speed_mps - 0.5 * params.amr_speed_mps(&base)).abs() < 1e-12);
+    assert!(
+        lines[0].drive.command_for_speed(lines[0].speed_mps)
+            > base.command_for_speed(lines[0].speed_mps)
+    );
+    // Without `speed`: Table 4's motor 70 of the cars' drive train, the same m/s on
+    // every car, each commanded by its own (the slower car at a larger command).
+    assert_eq!(lines[1].speed_mps, lines[2].speed_mps, "{lines:?}");
+    assert!((lines[1].speed_mps - base.wheel_speed_mps(70)).abs() < 1e-12);
+    assert!(
+        lines[1].drive.command_for_speed(lines[1].speed_mps)
+            > lines[2].drive.command_for_speed(lines[2].speed_mps)
+    );
+}

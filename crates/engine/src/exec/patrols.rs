@@ -8,7 +8,6 @@ use super::world::ExecWorld;
 use crate::control::patrol::{LineGeometry, Patroller};
 use crate::control::sensors::Raster;
 use crate::predict::Line;
-use crate::robot::kinematics::DriveParams;
 use crate::robot::{MotorCommand, Pose};
 use nalgebra::Vector2;
 
@@ -21,7 +20,7 @@ pub(crate) struct Patrols {
 }
 
 impl Patrols {
-    pub fn new(world: &ExecWorld, params: &ExecutionParams, drive: &DriveParams) -> Self {
+    pub fn new(world: &ExecWorld, params: &ExecutionParams) -> Self {
         let (gw, gh) = (world.grid.width(), world.grid.height());
         let cs = world.cell_size_m;
         let p = &params.patrol;
@@ -47,7 +46,7 @@ impl Patrols {
                 p.marker_depth_px,
             );
             let mut g = p.gains();
-            g.motor_initial = drive.command_for_speed(line.speed_mps);
+            g.motor_initial = line.drive.command_for_speed(line.speed_mps);
             out.drivers.push((r, Patroller::new(g, geometry)));
             out.lines.push(Line::new(
                 line.cells

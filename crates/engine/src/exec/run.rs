@@ -190,7 +190,7 @@ impl<'a> Loop<'a> {
             safety_margin_m: p.safety_margin_m,
             period_s: 1.0 / p.control_rate_hz,
         };
-        let patrols = Patrols::new(&job.world, p, job.drive);
+        let patrols = Patrols::new(&job.world, p);
         let robots = 1 + patrols.len();
         let mut out = ExecutionOutcome::not_run(FailureReason::Cancelled);
         out.failure = None;

@@ -164,6 +164,7 @@ fn crossing() -> (GridWorld, [PatrolLine; 2]) {
     let lines = [14, 24].map(|x| PatrolLine {
         cells: vec![Cell::new(x, 2), Cell::new(x, 26)],
         speed_mps: speed,
+        drive: DriveParams::default(),
     });
     (world, lines)
 }

@@ -4,6 +4,7 @@
 use super::params::ExecutionParams;
 use crate::grid::{Cell, Grid};
 use crate::robot::Pose;
+use crate::robot::kinematics::DriveParams;
 use crate::robot::sim::{SimBackend, SimParams, SimRobot};
 use nalgebra::Vector2;
 
@@ -15,6 +16,10 @@ use nalgebra::Vector2;
 pub struct PatrolLine {
     pub cells: Vec<Cell>,
     pub speed_mps: f64,
+    /// The patrol car's own drive train (`[[robot.car_drive]]` where identified): the motor
+    /// command that gives `speed_mps` is this car's.
+    #[serde(skip)]
+    pub drive: DriveParams,
 }
 
 /// The world the path runs in.

@@ -63,12 +63,16 @@ impl Experiment {
     /// The dynamic obstacles as patrol lines for the continuous world (robots 1..), each
     /// at its `speed` (cells per grid step, see [`ExecutionParams::grid_step_s`]).
     pub fn patrol_lines(&self, params: &ExecutionParams) -> Vec<PatrolLine> {
+        // The speed is the world's (the cars' drive train, as the loader resolved a patrol
+        // without `speed`); the command that gives it is each patrol car's own.
         let drive = self.robot.drive();
         self.obstacles
             .iter()
-            .map(|o| PatrolLine {
+            .enumerate()
+            .map(|(k, o)| PatrolLine {
                 cells: o.path.clone(),
                 speed_mps: params.patrol_speed_mps(drive, o.speed),
+                drive: self.robot.drive_of(k + 1),
             })
             .collect()
     }

@@ -194,7 +194,7 @@ impl<'a> Loop<'a> {
             safety_margin_m: p.safety_margin_m,
             period_s: 1.0 / p.control_rate_hz,
         };
-        let patrols = Patrols::new(&job.world, p, job.drive, job.cache);
+        let patrols = Patrols::new(&job.world, p, job.cache);
         let robots = 1 + patrols.len();
         let mut out = ExecutionOutcome::not_run(FailureReason::Cancelled);
         out.failure = None;

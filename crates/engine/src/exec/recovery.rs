@@ -143,7 +143,8 @@ pub(crate) struct View<'a> {
     pub period_s: f64,
     pub prediction: &'a Prediction,
     /// The first predicted contact of the AMR following its route at `speed_mps` from
-    /// here over the horizon (`None`: the route ahead is clear).
+    /// here over the horizon (`None`: the route ahead is clear). Worked out only where it
+    /// is read: in follow, while standing here is predicted to be hit (else `None`).
     pub route_conflict: Option<Conflict>,
     /// Where each obstacle has been (its beat).
     pub trails: &'a Trails,

@@ -358,26 +358,31 @@ impl<'a> Loop<'a> {
             self.hold = self.online.holding();
         }
         let speed_mps = job.params.amr_speed_mps(job.drive) * self.speed_factor;
-        let route_conflict = (!prediction.is_empty())
-            .then(|| {
-                let s0 = self.route.progress();
-                let route = &self.route;
-                prediction.first_conflict(
-                    &|t: f64| {
-                        let (x, y) = route.point_at(s0 + speed_mps * t);
-                        Vector2::new(x, y)
-                    },
-                    job.params.amr_radius_m + job.params.safety_margin_m,
-                )
-            })
-            .flatten();
+        let reach_m = job.params.amr_radius_m + job.params.safety_margin_m;
+        let here_m = Vector2::new(ahead.x_m, ahead.y_m);
+        // Only recovery's follow state reads it, and only when standing here would be hit:
+        // the route's roll-out is not worked out on the other ticks.
+        let route_conflict = (self.recovery.state() == RecoveryState::Follow
+            && prediction.standing_conflict(here_m, reach_m).is_some())
+        .then(|| {
+            let s0 = self.route.progress();
+            let route = &self.route;
+            prediction.first_conflict(
+                &|t: f64| {
+                    let (x, y) = route.point_at(s0 + speed_mps * t);
+                    Vector2::new(x, y)
+                },
+                reach_m,
+            )
+        })
+        .flatten();
         let view = View {
             t,
             cell: self.online.cell(*observed),
             blocked: self.last.and_then(|c| c.blocked()),
             holding: self.hold,
-            here: Vector2::new(ahead.x_m, ahead.y_m),
-            reach_m: job.params.amr_radius_m + job.params.safety_margin_m,
+            here: here_m,
+            reach_m,
             speed_mps,
             pose: *ahead,
             drive: job.drive,

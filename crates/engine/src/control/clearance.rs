@@ -82,6 +82,32 @@ impl Clearance {
         }
     }
 
+    /// Only the open cells (no list of the others' near squares): for [`Self::surely_clear`].
+    pub(crate) fn open_only(grid: &Grid, cell_size_m: f64, clearance_m: f64) -> Self {
+        let mut c = Clearance::new(&Grid::new(0, 0), cell_size_m, clearance_m);
+        let r = reach(clearance_m, cell_size_m);
+        let (w, h) = (grid.width() as i32, grid.height() as i32);
+        c.open = (0..h)
+            .flat_map(|y| (0..w).map(move |x| Cell::new(x, y)))
+            .map(|cell| {
+                (-r..=r)
+                    .all(|dy| (-r..=r).all(|dx| grid.is_free(Cell::new(cell.x + dx, cell.y + dy))))
+            })
+            .collect();
+        c.grid = grid.clone();
+        c
+    }
+
+    /// Whether `p` (m) is at least `clearance_m` from every blocked cell and the map's edge
+    /// for sure, by its cell alone (`false`: maybe not; ask [`Self::clear`]). A cell is
+    /// open when every cell within `reach` of it is free, and the nearest cell outside
+    /// that square is `reach` cells (more than the clearance) from any point of it.
+    pub(crate) fn surely_clear(&self, p: (f64, f64)) -> bool {
+        let cs = self.cell_size_m;
+        let c = Cell::new((p.0 / cs).floor() as i32, (p.1 / cs).floor() as i32);
+        self.grid.in_bounds(c) && self.open[self.grid.index(c)]
+    }
+
     /// [`point_clear`] of `p` (m) on cells of `cell_size_m`.
     pub fn clear(&self, p: (f64, f64), cell_size_m: f64) -> bool {
         if cell_size_m != self.cell_size_m {

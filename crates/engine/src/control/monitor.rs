@@ -6,7 +6,7 @@
 //! follower swings a centimetre or two about its line, and a route that rounds a corner
 //! passes a quarter cell from it.
 
-use super::route::point_clear;
+use super::clearance::Clearance;
 use super::wheel_commands;
 use crate::grid::Grid;
 use crate::ranges::{KeyRange, RangeTable};
@@ -36,30 +36,61 @@ impl MonitorParams {
         keys: &[KeyRange::real("time_s", 0.0, 10.0, "s; 0 = off")],
         tables: &[],
     };
+}
+
+/// The monitor of one execution: [`MonitorParams`] over one grid, with what the grid alone
+/// decides worked out once.
+pub struct Monitor {
+    p: MonitorParams,
+    cell_size_m: f64,
+    /// The samples' test.
+    near: Clearance,
+    /// Points this far from every blocked cell keep any roll-out of up to `far_m -
+    /// CLEARANCE_M` of travel free without a sample.
+    far: Clearance,
+    far_m: f64,
+}
+
+impl Monitor {
+    /// For the AMR on `grid` at up to `cruise_mps` (faster commands are sampled).
+    pub fn new(p: &MonitorParams, grid: &Grid, cell_size_m: f64, cruise_mps: f64) -> Self {
+        let far_m = 1.5 * cruise_mps * p.time_s + CLEARANCE_M;
+        Monitor {
+            p: p.clone(),
+            cell_size_m,
+            near: Clearance::new(grid, cell_size_m, CLEARANCE_M),
+            far: Clearance::open_only(grid, cell_size_m, far_m),
+            far_m,
+        }
+    }
 
     /// The wheel commands `(left, right)` for the AMR at `pose`, slowed if the command
     /// would take its centre off the free cells within `time_s`; `None`: unchanged.
     pub fn check(
         &self,
-        grid: &Grid,
-        cell_size_m: f64,
         drive: &DriveParams,
         pose: Pose,
         (left, right): (i16, i16),
     ) -> Option<(i16, i16)> {
-        if self.time_s <= 0.0 || (left == 0 && right == 0) {
+        let time_s = self.p.time_s;
+        if time_s <= 0.0 || (left == 0 && right == 0) {
             return None;
         }
         let (v, omega) =
             drive.body_velocity(drive.wheel_speed_mps(left), drive.wheel_speed_mps(right));
+        // Every point of the roll-out lies within its travel of the start.
+        if v.abs() * time_s + CLEARANCE_M + 1e-9 <= self.far_m
+            && self.far.surely_clear((pose.x_m, pose.y_m))
+        {
+            return None;
+        }
+        let cs = self.cell_size_m;
         let free = |v: f64| {
-            // Four samples a cell of travel, at least one a control period's worth.
-            let n = ((v.abs() * self.time_s) / (0.25 * cell_size_m))
-                .ceil()
-                .max(6.0) as u32;
+            // Four samples a cell of travel, at least six.
+            let n = ((v.abs() * time_s) / (0.25 * cs)).ceil().max(6.0) as u32;
             (1..=n).all(|i| {
-                let q = integrate(pose, v, omega, self.time_s * f64::from(i) / f64::from(n));
-                point_clear(grid, (q.x_m, q.y_m), cell_size_m, CLEARANCE_M)
+                let q = integrate(pose, v, omega, time_s * f64::from(i) / f64::from(n));
+                self.near.clear((q.x_m, q.y_m), cs)
             })
         };
         if free(v) {
@@ -93,9 +124,9 @@ mod tests {
             y_m: 0.25,
             heading_rad: 0.0,
         };
-        let m = MonitorParams::default();
+        let m = Monitor::new(&MonitorParams::default(), &g, 0.05, 0.44);
         let (l, r) = m
-            .check(&g, 0.05, &d, at_wall, (120, 80))
+            .check(&d, at_wall, (120, 80))
             .expect("slowed before the wall");
         // The turn is kept, the forward part gone (within a motor unit's rounding).
         let (v, w) = d.body_velocity(d.wheel_speed_mps(l), d.wheel_speed_mps(r));
@@ -106,8 +137,20 @@ mod tests {
             heading_rad: std::f64::consts::PI,
             ..at_wall
         };
-        assert_eq!(m.check(&g, 0.05, &d, away, (120, 80)), None);
-        let off = MonitorParams { time_s: 0.0 };
-        assert_eq!(off.check(&g, 0.05, &d, at_wall, (120, 80)), None);
+        assert_eq!(m.check(&d, away, (120, 80)), None);
+        let off = Monitor::new(&MonitorParams { time_s: 0.0 }, &g, 0.05, 0.44);
+        assert_eq!(off.check(&d, at_wall, (120, 80)), None);
+        // Far from the wall and the edges (the wall 0.1 m off, at most 0.2 m of travel
+        // looked at): clear by its cell alone.
+        let open = Grid::new(20, 20);
+        let m = Monitor::new(&MonitorParams::default(), &open, 0.05, 0.44);
+        let middle = Pose {
+            x_m: 0.5,
+            y_m: 0.5,
+            heading_rad: 0.0,
+        };
+        assert!(m.far.surely_clear((middle.x_m, middle.y_m)));
+        assert_eq!(m.check(&d, middle, (120, 80)), None);
+        assert!(!m.far.surely_clear((0.1, 0.5)), "0.1 m from the map's edge");
     }
 }

@@ -23,6 +23,7 @@ use super::recovery::{Directive, Recovery, RecoveryState, View};
 use super::world::ExecWorld;
 use crate::Rng;
 use crate::control::follow::target_reached;
+use crate::control::monitor::Monitor;
 use crate::control::registry::ControllerConfig;
 use crate::control::route::Route;
 use crate::control::{ControlInput, ControlOutput, ControllerSetup, LocalController};
@@ -167,6 +168,7 @@ struct Loop<'a> {
     wheels: Option<(i16, i16)>,
     velocities: VelocityEstimator,
     trails: Trails,
+    monitor: Monitor,
     lag: LagParams,
     logs: Vec<CommandLog>,
     cadence: Cadence,
@@ -213,6 +215,7 @@ impl<'a> Loop<'a> {
             wheels: None,
             velocities: VelocityEstimator::new(robots, p.prediction.window_s),
             trails: Trails::new(robots - 1, cs, p.prediction.trail_s),
+            monitor: Monitor::new(&p.monitor, job.world.grid, cs, p.amr_speed_mps(job.drive)),
             lag: p.lag_params(job.drive, cs),
             logs: vec![CommandLog::default(); robots],
             cadence: Cadence::default(),
@@ -451,13 +454,7 @@ impl<'a> Loop<'a> {
             hold: self.hold,
         };
         let mut cmd = self.controller.command(&input);
-        if let Some((left, right)) = job.params.monitor.check(
-            job.world.grid,
-            job.world.cell_size_m,
-            job.drive,
-            *ahead,
-            (cmd.left, cmd.right),
-        ) {
+        if let Some((left, right)) = self.monitor.check(job.drive, *ahead, (cmd.left, cmd.right)) {
             (cmd.left, cmd.right) = (left, right);
         }
         if cmd.mode.is_avoiding() {

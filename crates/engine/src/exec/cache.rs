@@ -1,11 +1,13 @@
 //! What the executions of one experiment compute alike, computed by the first one that
 //! needs it and shared by the others (on any worker thread): the follower's route for
-//! each first route driven (its string pulling), and each patrol's line image. An entry
+//! each first route driven (its string pulling), each patrol's line image, and the
+//! collision monitor's clearance tables. An entry
 //! keeps what it was computed from, so a cache that serves other worlds too only misses;
 //! it holds at most [`KEPT_ROUTES`] routes and [`KEPT_BYTES`] of images, the oldest going
 //! first.
 
 use crate::control::follow::FollowParams;
+use crate::control::monitor::{Monitor, MonitorParams};
 use crate::control::route::Route;
 use crate::control::sensors::Raster;
 use crate::grid::{Cell, Grid};
@@ -23,6 +25,16 @@ pub const KEPT_ROUTES: usize = 256;
 pub struct ExecCache {
     routes: Mutex<Vec<RouteEntry>>,
     patrols: Mutex<Vec<PatrolEntry>>,
+    monitors: Mutex<Vec<MonitorEntry>>,
+}
+
+/// A collision monitor as [`Monitor::new`] builds it from these.
+struct MonitorEntry {
+    params: MonitorParams,
+    grid: Grid,
+    cell_size_m: f64,
+    cruise_mps: f64,
+    monitor: Arc<Monitor>,
 }
 
 /// A route as `follow.route(grid, cell_size_m)` then `set(None, cells, cell_size_m)`
@@ -137,6 +149,42 @@ impl ExecCache {
         if routes.len() > KEPT_ROUTES {
             routes.remove(0);
         }
+    }
+
+    /// The collision monitor of `grid`, built once per grid and parameters (its clearance
+    /// tables are a pass over the grid).
+    pub(crate) fn monitor(
+        &self,
+        params: &MonitorParams,
+        grid: &Grid,
+        cell_size_m: f64,
+        cruise_mps: f64,
+    ) -> Arc<Monitor> {
+        let same = |e: &MonitorEntry| {
+            e.params == *params
+                && e.cell_size_m == cell_size_m
+                && e.cruise_mps == cruise_mps
+                && e.grid == *grid
+        };
+        if let Some(e) = lock(&self.monitors).iter().find(|e| same(e)) {
+            return e.monitor.clone();
+        }
+        let monitor = Arc::new(Monitor::new(params, grid, cell_size_m, cruise_mps));
+        let mut monitors = lock(&self.monitors);
+        if !monitors.iter().any(|e| same(e)) {
+            monitors.push(MonitorEntry {
+                params: params.clone(),
+                grid: grid.clone(),
+                cell_size_m,
+                cruise_mps,
+                monitor: monitor.clone(),
+            });
+            // A sweep over grids keeps only the latest few.
+            if monitors.len() > 16 {
+                monitors.remove(0);
+            }
+        }
+        monitor
     }
 
     /// A patrol's line image, drawn once per line.

@@ -168,7 +168,7 @@ struct Loop<'a> {
     wheels: Option<(i16, i16)>,
     velocities: VelocityEstimator,
     trails: Trails,
-    monitor: Monitor,
+    monitor: std::sync::Arc<Monitor>,
     lag: LagParams,
     logs: Vec<CommandLog>,
     cadence: Cadence,
@@ -215,7 +215,9 @@ impl<'a> Loop<'a> {
             wheels: None,
             velocities: VelocityEstimator::new(robots, p.prediction.window_s),
             trails: Trails::new(robots - 1, cs, p.prediction.trail_s),
-            monitor: Monitor::new(&p.monitor, job.world.grid, cs, p.amr_speed_mps(job.drive)),
+            monitor: job
+                .cache
+                .monitor(&p.monitor, job.world.grid, cs, p.amr_speed_mps(job.drive)),
             lag: p.lag_params(job.drive, cs),
             logs: vec![CommandLog::default(); robots],
             cadence: Cadence::default(),

@@ -171,7 +171,7 @@ impl ExecCache {
         }
         let monitor = Arc::new(Monitor::new(params, grid, cell_size_m, cruise_mps));
         let mut monitors = lock(&self.monitors);
-        if !monitors.iter().any(|e| same(e)) {
+        if !monitors.iter().any(same) {
             monitors.push(MonitorEntry {
                 params: params.clone(),
                 grid: grid.clone(),

@@ -84,18 +84,22 @@ impl Clearance {
 
     /// Only the open cells (no list of the others' near squares): for [`Self::surely_clear`].
     pub(crate) fn open_only(grid: &Grid, cell_size_m: f64, clearance_m: f64) -> Self {
-        let mut c = Clearance::new(&Grid::new(0, 0), cell_size_m, clearance_m);
         let r = reach(clearance_m, cell_size_m);
         let (w, h) = (grid.width() as i32, grid.height() as i32);
-        c.open = (0..h)
+        let open = (0..h)
             .flat_map(|y| (0..w).map(move |x| Cell::new(x, y)))
-            .map(|cell| {
-                (-r..=r)
-                    .all(|dy| (-r..=r).all(|dx| grid.is_free(Cell::new(cell.x + dx, cell.y + dy))))
+            .map(|c| {
+                (-r..=r).all(|dy| (-r..=r).all(|dx| grid.is_free(Cell::new(c.x + dx, c.y + dy))))
             })
             .collect();
-        c.grid = grid.clone();
-        c
+        Clearance {
+            grid: grid.clone(),
+            cell_size_m,
+            clearance_m,
+            open,
+            starts: Vec::new(),
+            near: Vec::new(),
+        }
     }
 
     /// Whether `p` (m) is at least `clearance_m` from every blocked cell and the map's edge

@@ -238,10 +238,8 @@ impl Online {
         avoid.dedup();
         let route = planner.route_from(world, plan, at, &avoid)?;
         self.avoid = avoid;
-        self.set_route(route.clone());
         self.holding = false;
-        self.next = route.get(1).copied().unwrap_or(at);
-        Some(route)
+        Some(self.take(route, at))
     }
 
     /// The planner's way on from the cell under the AMR's centre (after a back-off took
@@ -259,9 +257,15 @@ impl Online {
             return None;
         }
         let route = planner.route_from(world, plan, at, &self.avoid)?;
+        Some(self.take(route, at))
+    }
+
+    /// Drive `route`, a planner's way on from `at`, from now on; it is handed back for the
+    /// controller's line.
+    fn take(&mut self, route: Vec<Cell>, at: Cell) -> Vec<Cell> {
         self.set_route(route.clone());
         self.next = route.get(1).copied().unwrap_or(at);
-        Some(route)
+        route
     }
 
     /// Whether `next` is where the route the controller drives goes after `at`.

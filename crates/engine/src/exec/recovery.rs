@@ -28,7 +28,6 @@ use crate::predict::{Conflict, Prediction, Trails};
 use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
 use crate::robot::kinematics::DriveParams;
-use nalgebra::Vector2;
 use std::collections::VecDeque;
 use std::sync::Arc;
 
@@ -131,8 +130,7 @@ pub(crate) struct View<'a> {
     pub blocked: Option<usize>,
     /// The planner's decision holds the AMR.
     pub holding: bool,
-    /// The AMR at its position, m, and how near an obstacle's disc it may come.
-    pub here: Vector2<f64>,
+    /// How near an obstacle's disc the AMR's centre may come, m.
     pub reach_m: f64,
     /// The AMR's cruise speed now, m/s.
     pub speed_mps: f64,
@@ -142,9 +140,12 @@ pub(crate) struct View<'a> {
     /// The control period, s.
     pub period_s: f64,
     pub prediction: &'a Prediction,
+    /// The first predicted contact of the AMR standing at `here` over the horizon (a
+    /// patrol does not stop for it), from `prediction`; `None`: standing is safe.
+    pub standing: Option<Conflict>,
     /// The first predicted contact of the AMR following its route at `speed_mps` from
     /// here over the horizon (`None`: the route ahead is clear). Worked out only where it
-    /// is read: in follow, while standing here is predicted to be hit (else `None`).
+    /// is read: in follow, while `standing` is `Some` (else `None`).
     pub route_conflict: Option<Conflict>,
     /// Where each obstacle has been (its beat).
     pub trails: &'a Trails,
@@ -234,7 +235,7 @@ impl Recovery {
                     return self.step(v);
                 }
                 if let Some(ahead) = v.route_conflict
-                    && let Some(c) = v.prediction.standing_conflict(v.here, v.reach_m)
+                    && let Some(c) = v.standing
                     && let Some(route) = self.refuge(v)
                 {
                     // Neither going on nor stopping is safe: the threat comes whatever the
@@ -274,7 +275,7 @@ impl Recovery {
                 if v.blocked.is_some() {
                     self.blocker = v.blocked;
                 }
-                if let Some(c) = v.prediction.standing_conflict(v.here, v.reach_m) {
+                if let Some(c) = v.standing {
                     let why = format!(
                         "standing here obstacle {} reaches it in {:.1} s",
                         c.obstacle + 1,

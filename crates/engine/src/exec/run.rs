@@ -365,34 +365,34 @@ impl<'a> Loop<'a> {
         let speed_mps = job.params.amr_speed_mps(job.drive) * self.speed_factor;
         let reach_m = job.params.amr_radius_m + job.params.safety_margin_m;
         let here_m = Vector2::new(ahead.x_m, ahead.y_m);
+        let standing = prediction.standing_conflict(here_m, reach_m);
         // Only recovery's follow state reads it, and only when standing here would be hit:
         // the route's roll-out is not worked out on the other ticks.
-        let route_conflict = (self.recovery.state() == RecoveryState::Follow
-            && prediction.standing_conflict(here_m, reach_m).is_some())
-        .then(|| {
-            let s0 = self.route.progress();
-            let route = &self.route;
-            prediction.first_conflict(
-                &|t: f64| {
-                    let (x, y) = route.point_at(s0 + speed_mps * t);
-                    Vector2::new(x, y)
-                },
-                reach_m,
-            )
-        })
-        .flatten();
+        let route_conflict = (self.recovery.state() == RecoveryState::Follow && standing.is_some())
+            .then(|| {
+                let s0 = self.route.progress();
+                let route = &self.route;
+                prediction.first_conflict(
+                    &|t: f64| {
+                        let (x, y) = route.point_at(s0 + speed_mps * t);
+                        Vector2::new(x, y)
+                    },
+                    reach_m,
+                )
+            })
+            .flatten();
         let view = View {
             t,
             cell: self.online.cell(*observed),
             blocked: self.last.and_then(|c| c.blocked()),
             holding: self.hold,
-            here: here_m,
             reach_m,
             speed_mps,
             pose: *ahead,
             drive: job.drive,
             period_s: 1.0 / job.params.control_rate_hz,
             prediction,
+            standing,
             route_conflict,
             trails: &self.trails,
             world: job.grid_world,

@@ -3,6 +3,7 @@
 use super::*;
 use crate::grid::Grid;
 use crate::predict::PredictionParams;
+use nalgebra::Vector2;
 
 fn world() -> GridWorld {
     GridWorld::new(Grid::new(20, 11), Cell::new(1, 5), Cell::new(18, 5))
@@ -19,12 +20,12 @@ fn view<'a>(
     drive: &'a DriveParams,
     blocked: Option<usize>,
 ) -> View<'a> {
+    let here = Vector2::new(0.275, 0.275);
     View {
         t,
         cell: Cell::new(5, 5),
         blocked,
         holding: false,
-        here: Vector2::new(0.275, 0.275),
         reach_m: 0.08,
         speed_mps: 0.44,
         pose: Pose {
@@ -35,6 +36,7 @@ fn view<'a>(
         drive,
         period_s: 0.05,
         prediction: p,
+        standing: p.standing_conflict(here, 0.08),
         route_conflict: None,
         trails: &NO_TRAILS,
         world: w,

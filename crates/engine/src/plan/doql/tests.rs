@@ -241,6 +241,26 @@ fn dynamic_runs_are_deterministic() {
     assert_ne!(once(11, true).1[0].obstacles, once(12, true).1[0].obstacles);
 }
 
+/// DOQL's situation at `at`, decision 1, on the grid's units (a cell of 1, a step of 1).
+fn situation<'a>(
+    world: &'a GridWorld,
+    plan: &'a Plan,
+    at: Cell,
+    prediction: &'a crate::predict::Prediction,
+) -> Situation<'a> {
+    Situation {
+        world,
+        plan,
+        t: 1,
+        at,
+        prediction,
+        cell: 1.0,
+        step: 1.0,
+        reach: 0.0,
+        avoid: &[],
+    }
+}
+
 /// DOQL's decision at (3, 2) of an open 10x5 grid with one obstacle at (6, 2) coming
 /// west one cell a step (the grid's units), from DOQL `d` after learning.
 fn decide_facing_a_patrol(d: &mut Doql, w: &GridWorld, plan: &Plan) -> (Step, TraceStep) {
@@ -249,17 +269,7 @@ fn decide_facing_a_patrol(d: &mut Doql, w: &GridWorld, plan: &Plan) -> (Step, Tr
         velocity: (-1.0, 0.0),
     }]);
     let at = Cell::new(3, 2);
-    let sit = Situation {
-        world: w,
-        plan,
-        t: 1,
-        at,
-        prediction: &prediction,
-        cell: 1.0,
-        step: 1.0,
-        reach: 0.0,
-        avoid: &[],
-    };
+    let sit = situation(w, plan, at, &prediction);
     let mut note = TraceStep::new(1, at, Mode::Normal);
     let step = d.react(&sit, &mut Rng::seed_from_u64(6), Some(&mut note));
     (step, note)
@@ -311,17 +321,7 @@ fn the_learned_table_drives_the_online_choice() {
         crate::predict::Prediction::empty(&crate::predict::PredictionParams::default());
     let at = Cell::new(3, 2);
     let decide = |d: &mut Doql| {
-        let sit = Situation {
-            world: &w,
-            plan: &plan,
-            t: 1,
-            at,
-            prediction: &prediction,
-            cell: 1.0,
-            step: 1.0,
-            reach: 0.0,
-            avoid: &[],
-        };
+        let sit = situation(&w, &plan, at, &prediction);
         d.react(&sit, &mut Rng::seed_from_u64(6), None)
     };
     let s = w.grid.index(at);
@@ -343,17 +343,7 @@ fn an_escape_ends_when_no_obstacle_is_in_range() {
     let prediction =
         crate::predict::Prediction::empty(&crate::predict::PredictionParams::default());
     let at = Cell::new(3, 2);
-    let sit = Situation {
-        world: &w,
-        plan: &plan,
-        t: 1,
-        at,
-        prediction: &prediction,
-        cell: 1.0,
-        step: 1.0,
-        reach: 0.0,
-        avoid: &[],
-    };
+    let sit = situation(&w, &plan, at, &prediction);
     let mut note = TraceStep::new(1, at, Mode::Normal);
     let step = d.react(&sit, &mut Rng::seed_from_u64(6), Some(&mut note));
     assert_eq!(note.mode, Mode::Normal);

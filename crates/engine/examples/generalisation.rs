@@ -94,8 +94,14 @@ const VARIANTS: &[(&str, &str, &str, &str)] = &[
     ),
     (
         "no-trail",
-        "recovery's replan without the obstacles' beats (prediction.trail_s = 0)",
+        "no beats: no turns learned from the trails, no crossed cells in recovery's replan (prediction.trail_s = 0)",
         "[execution.prediction]\ntrail_s = 0\n",
+        "",
+    ),
+    (
+        "no-gap",
+        "recovery's gap acceptance off (recovery.clear_ahead_s = 0)",
+        "[execution.recovery]\nclear_ahead_s = 0\n",
         "",
     ),
     (

@@ -12,6 +12,7 @@ pub mod backend;
 mod backoff;
 pub mod cache;
 mod collide;
+mod gap;
 pub mod latency;
 mod meter;
 mod online;

@@ -4,7 +4,10 @@
 //!
 //! ```text
 //!  follow --(the controller stops for an obstacle, or the planner waits)--> wait
-//!  wait   --(the controller drives again and the planner goes on)--------> follow
+//!  follow --(standing here is safe, following the route is predicted hit
+//!            within clear_ahead_s: gap acceptance)--------------------------> wait
+//!  wait   --(the controller drives again, the planner goes on and the
+//!            route ahead is clear for clear_ahead_s)------------------------> follow
 //!  wait   --(standing here is predicted to be hit)-------------------------> back off
 //!  wait   --(waited max_wait_s)--> replan: a route around the cells the blocking
 //!            obstacle reaches over the horizon; found --> follow, none --> back off
@@ -40,6 +43,11 @@ pub struct RecoveryParams {
     pub max_wait_s: f64,
     /// How far a back-off may go to find free space, cells (CHOICE 3).
     pub backoff_cells: u32,
+    /// Gap acceptance (`exec/gap.rs`): where standing is safe, the AMR waits when its route
+    /// meets an obstacle within this long and no point before the contact is safe to stop
+    /// at, s (CHOICE 2, the prediction's horizon; 0 = off: go on and leave it to the
+    /// controller and the back-off).
+    pub clear_ahead_s: f64,
 }
 
 impl Default for RecoveryParams {
@@ -47,6 +55,7 @@ impl Default for RecoveryParams {
         RecoveryParams {
             max_wait_s: 5.0,
             backoff_cells: 3,
+            clear_ahead_s: 2.0,
         }
     }
 }
@@ -56,6 +65,7 @@ impl RecoveryParams {
         keys: &[
             KeyRange::real("max_wait_s", 0.0, 3600.0, "s; 0 = wait for ever"),
             KeyRange::whole("backoff_cells", 0, 100, "cells; 0 = never back off"),
+            KeyRange::real("clear_ahead_s", 0.0, 60.0, "s; 0 = off"),
         ],
         tables: &[],
     };
@@ -145,8 +155,12 @@ pub(crate) struct View<'a> {
     pub standing: Option<Conflict>,
     /// The first predicted contact of the AMR following its route at `speed_mps` from
     /// here over the horizon (`None`: the route ahead is clear). Worked out only where it
-    /// is read: in follow, while `standing` is `Some` (else `None`).
+    /// is read ([`Recovery::reads_route_conflict`]; else `None`).
     pub route_conflict: Option<Conflict>,
+    /// Gap acceptance: the route's first predicted contact within `clear_ahead_s` when no
+    /// point before it is safe to stop at (`exec/gap.rs`). Worked out only where it is
+    /// read ([`Recovery::gap_window`]; else `None`).
+    pub gap_refused: Option<Conflict>,
     /// Where each obstacle has been (its beat).
     pub trails: &'a Trails,
     pub world: &'a GridWorld,
@@ -186,6 +200,19 @@ impl Recovery {
 
     pub fn state(&self) -> RecoveryState {
         self.state
+    }
+
+    /// Whether this tick's step reads [`View::route_conflict`], given whether standing
+    /// here is predicted to be hit (the roll-out is not worked out otherwise).
+    pub fn reads_route_conflict(&self, standing_hit: bool) -> bool {
+        self.state == RecoveryState::Follow && standing_hit
+    }
+
+    /// The window of gap acceptance ([`View::gap_refused`]) this tick, given whether
+    /// standing here is predicted to be hit; `None`: not read.
+    pub fn gap_window(&self, standing_hit: bool) -> Option<f64> {
+        let reads = matches!(self.state, RecoveryState::Follow | RecoveryState::Wait);
+        (reads && !standing_hit && self.p.clear_ahead_s > 0.0).then_some(self.p.clear_ahead_s)
     }
 
     fn go(&mut self, t: f64, to: RecoveryState, reason: String) {
@@ -251,6 +278,16 @@ impl Recovery {
                     self.go(v.t, RecoveryState::BackOff, why);
                     return self.step(v);
                 }
+                if let Some(ahead) = v.gap_refused {
+                    self.blocker = Some(ahead.obstacle);
+                    let why = format!(
+                        "the route ahead meets obstacle {} in {:.1} s: wait here, where standing is safe",
+                        ahead.obstacle + 1,
+                        ahead.t
+                    );
+                    self.go(v.t, RecoveryState::Wait, why);
+                    return Directive::Hold;
+                }
                 if bounded && v.t - self.best.1 >= self.p.max_wait_s {
                     self.best.1 = v.t;
                     self.counts.replans += 1;
@@ -268,7 +305,7 @@ impl Recovery {
                 Directive::Go
             }
             RecoveryState::Wait => {
-                if v.blocked.is_none() && !v.holding {
+                if v.blocked.is_none() && !v.holding && v.gap_refused.is_none() {
                     self.go(v.t, RecoveryState::Follow, "clear".into());
                     return Directive::Go;
                 }

@@ -317,6 +317,7 @@ impl<'a> Loop<'a> {
                     &peaks,
                     p.obstacle_radius_m,
                 )
+                .with_beats(&self.trails)
             }
             PredictionKind::Lines => Prediction::along_lines(
                 &p.prediction,
@@ -366,21 +367,22 @@ impl<'a> Loop<'a> {
         let reach_m = job.params.amr_radius_m + job.params.safety_margin_m;
         let here_m = Vector2::new(ahead.x_m, ahead.y_m);
         let standing = prediction.standing_conflict(here_m, reach_m);
-        // Only recovery's follow state reads it, and only when standing here would be hit:
-        // the route's roll-out is not worked out on the other ticks.
-        let route_conflict = (self.recovery.state() == RecoveryState::Follow && standing.is_some())
-            .then(|| {
-                let s0 = self.route.progress();
-                let route = &self.route;
-                prediction.first_conflict(
-                    &|t: f64| {
-                        let (x, y) = route.point_at(s0 + speed_mps * t);
-                        Vector2::new(x, y)
-                    },
-                    reach_m,
-                )
-            })
+        let s0 = self.route.progress();
+        let route = &self.route;
+        let along = |t: f64| {
+            let (x, y) = route.point_at(s0 + speed_mps * t);
+            Vector2::new(x, y)
+        };
+        // The route's roll-outs are worked out only on the ticks recovery reads them.
+        let busy = !prediction.is_empty();
+        let route_conflict = (busy && self.recovery.reads_route_conflict(standing.is_some()))
+            .then(|| prediction.first_conflict(&along, reach_m))
             .flatten();
+        let gap_refused = self
+            .recovery
+            .gap_window(standing.is_some())
+            .filter(|_| busy)
+            .and_then(|within| super::gap::refused(prediction, &along, reach_m, within));
         let view = View {
             t,
             cell: self.online.cell(*observed),
@@ -394,6 +396,7 @@ impl<'a> Loop<'a> {
             prediction,
             standing,
             route_conflict,
+            gap_refused,
             trails: &self.trails,
             world: job.grid_world,
             cell_size_m: cs,

@@ -6,7 +6,9 @@
 //! - `observed` (the default): each obstacle keeps the velocity estimated from its tracked
 //!   poses ([`VelocityEstimator`]), constant over the horizon. This is the collision cone's
 //!   own assumption (seed sec. 4.5, Eq. 15-16 take the obstacles' current velocities) and
-//!   all a camera gives a real host.
+//!   all a camera gives a real host. Two refinements from the same tracked poses: a
+//!   stopping obstacle may come back the way it came (the reversal), and one heading for
+//!   a place where it was seen to turn back turns there again (its beat, [`Trails`]).
 //! - `lines`: each obstacle drives its known patrol line at its cruise speed, turning at the
 //!   ends. This is the host's own knowledge of the patrols it programmed, not something it
 //!   observes, and tables and docs label it so.
@@ -19,7 +21,7 @@ mod trail;
 mod velocity;
 
 pub use lines::Line;
-pub use trail::Trails;
+pub use trail::{Beat, Trails};
 pub use velocity::VelocityEstimator;
 
 use crate::grid::Cell;
@@ -41,9 +43,10 @@ pub struct PredictionParams {
     /// four control periods: short enough to see a patrol turn, long enough to average
     /// out a camera's jitter).
     pub window_s: f64,
-    /// The cells each obstacle crossed this far back are its beat, which recovery's replan
-    /// routes around along with where it is predicted to go, s (CHOICE 10: a few passes of
-    /// a patrol; 0 = only the horizon's prediction).
+    /// How long where each obstacle turned back and the cells it crossed are kept, s
+    /// (CHOICE 10: a few passes of a patrol). `observed`: an obstacle heading for a turn
+    /// seen is predicted to turn there again; recovery's replan routes around the crossed
+    /// cells along with where it is predicted to go. 0 = neither.
     pub trail_s: f64,
     /// `observed`: an obstacle slower than this fraction of its fastest velocity of the
     /// last second is stopping, and may come back the way it came at that speed (a patrol
@@ -199,6 +202,43 @@ impl Prediction {
         out
     }
 
+    /// Each obstacle's beat, learned from its trail ([`Trails::beat`]): a future at
+    /// constant velocity that heads for a place where the obstacle was seen to turn back
+    /// is predicted to drive there, turn, and come back to the turn before (or on), back
+    /// and forth, as a patrol on a known line does (the `lines` kind) but on the line its
+    /// turns were seen at. A future with no turn ahead keeps its velocity.
+    pub fn with_beats(mut self, trails: &Trails) -> Self {
+        let long = 4.0 * self.horizon;
+        for (k, o) in self.obstacles.iter_mut().enumerate() {
+            for f in &mut o.futures {
+                let Future::Straight { p, v } = *f else {
+                    continue;
+                };
+                let Some(b) = trails.beat(k, p, v) else {
+                    continue;
+                };
+                let speed = v.norm();
+                let to = b.ahead - p;
+                // No turn seen behind: a far end it cannot reach within any query.
+                let from = b
+                    .behind
+                    .unwrap_or_else(|| p - to.normalize() * (speed * long));
+                let line = Line::new(vec![from, b.ahead]);
+                let (_, s0) = line.nearest(p);
+                let offset = p - line.point(s0);
+                self.lines.push(line);
+                *f = Future::Along {
+                    line: self.lines.len() - 1,
+                    s0,
+                    dir: 1.0,
+                    speed,
+                    offset,
+                };
+            }
+        }
+        self
+    }
+
     /// Along known lines: obstacle k at `now[k]` (position, observed velocity) on
     /// `lines[k]` at `speeds[k]` (the `lines` kind). An obstacle with no line is predicted
     /// at constant velocity.
@@ -341,10 +381,20 @@ impl Prediction {
         path: &dyn Fn(f64) -> Vector2<f64>,
         reach: f64,
     ) -> Option<Conflict> {
+        self.first_conflict_within(path, reach, self.horizon)
+    }
+
+    /// [`Self::first_conflict`] over `horizon` (s) instead of the prediction's own.
+    pub fn first_conflict_within(
+        &self,
+        path: &dyn Fn(f64) -> Vector2<f64>,
+        reach: f64,
+        horizon: f64,
+    ) -> Option<Conflict> {
         if self.obstacles.is_empty() {
             return None;
         }
-        self.gaps(path, self.horizon)
+        self.gaps(path, horizon)
             .find(|&(_, _, gap)| gap < reach)
             .map(|(t, obstacle, _)| Conflict { t, obstacle })
     }

@@ -38,6 +38,7 @@ fn view<'a>(
         prediction: p,
         standing: p.standing_conflict(here, 0.08),
         route_conflict: None,
+        gap_refused: None,
         trails: &NO_TRAILS,
         world: w,
         cell_size_m: 0.05,
@@ -215,4 +216,54 @@ fn a_replan_routes_around_the_obstacles_beat_as_well_as_its_prediction() {
         panic!("a replan after max_wait_s");
     };
     assert!(!avoid.contains(&Cell::new(11, 0)), "{avoid:?}");
+}
+
+#[test]
+fn a_refused_gap_holds_the_amr_where_standing_is_safe_until_the_route_clears() {
+    let w = world();
+    let d = DriveParams::default();
+    // An obstacle crossing far ahead: standing here is safe.
+    let p = Prediction::observed(
+        &PredictionParams::default(),
+        [(Vector2::new(0.775, 0.0), Vector2::new(0.0, 0.3))],
+        0.05,
+    );
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
+    assert_eq!(r.gap_window(false), Some(2.0));
+    assert_eq!(
+        r.gap_window(true),
+        None,
+        "standing hit is the back-off's case"
+    );
+    let mut v = view(0.0, &w, &p, &d, None);
+    assert_eq!(v.standing, None);
+    v.gap_refused = Some(Conflict {
+        t: 0.8,
+        obstacle: 0,
+    });
+    assert_eq!(r.step(&v), Directive::Hold);
+    assert_eq!(r.state(), RecoveryState::Wait);
+    let last = r.transitions.last().expect("a transition");
+    assert!(
+        last.reason.contains("route ahead meets obstacle 1"),
+        "{last}"
+    );
+    // Still refused: it keeps waiting, though neither the controller nor the planner holds.
+    v.t = 0.5;
+    assert_eq!(r.step(&v), Directive::Hold);
+    assert_eq!(r.state(), RecoveryState::Wait);
+    // The route clears: on.
+    v.t = 1.0;
+    v.gap_refused = None;
+    assert_eq!(r.step(&v), Directive::Go);
+    assert_eq!(r.state(), RecoveryState::Follow);
+    // Off: never read.
+    let off = Recovery::new(
+        RecoveryParams {
+            clear_ahead_s: 0.0,
+            ..RecoveryParams::default()
+        },
+        &w,
+    );
+    assert_eq!(off.gap_window(false), None);
 }

@@ -99,9 +99,9 @@ const VARIANTS: &[(&str, &str, &str, &str)] = &[
         "",
     ),
     (
-        "gap",
-        "recovery's gap acceptance on (recovery.clear_ahead_s = 2; off by default)",
-        "[execution.recovery]\nclear_ahead_s = 2\n",
+        "no-gap",
+        "recovery's gap acceptance off (recovery.clear_ahead_s = 0)",
+        "[execution.recovery]\nclear_ahead_s = 0\n",
         "",
     ),
     (

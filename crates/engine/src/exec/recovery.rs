@@ -45,10 +45,9 @@ pub struct RecoveryParams {
     pub backoff_cells: u32,
     /// Gap acceptance (`exec/gap.rs`): where standing is safe, the AMR waits when its route
     /// meets an obstacle within this long and no point before the contact is safe to stop
-    /// at, s (CHOICE 0 = off: go on and leave it to the controller and the back-off. With
-    /// 2, the prediction's horizon, the generalisation set's success moved by less than
-    /// half a point, within the noise of 1,800 runs, for a tenth more of paper-dynamic's
-    /// instructions: docs/algorithms.md).
+    /// at, s (CHOICE 2, the prediction's horizon; 0 = off: go on and leave it to the
+    /// controller and the back-off). Measured in docs/algorithms.md: it is worth most to
+    /// DOQL in the door a patrol sweeps.
     pub clear_ahead_s: f64,
 }
 
@@ -57,7 +56,7 @@ impl Default for RecoveryParams {
         RecoveryParams {
             max_wait_s: 5.0,
             backoff_cells: 3,
-            clear_ahead_s: 0.0,
+            clear_ahead_s: 2.0,
         }
     }
 }

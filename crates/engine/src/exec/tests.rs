@@ -175,10 +175,11 @@ fn crossing() -> (GridWorld, [PatrolLine; 2]) {
 #[test]
 fn patrols_crossing_the_route_hit_a_blind_robot_and_not_an_avoiding_one() {
     let (world, lines) = crossing();
-    // Blind: neither the controller's avoidance nor recovery's back-off (which also keeps
-    // a robot out of a patrol's way).
+    // Blind: neither the controller's avoidance nor recovery's back-off and gap acceptance
+    // (which also keep a robot out of a patrol's way).
     let mut params = ExecutionParams::default();
     params.recovery.backoff_cells = 0;
+    params.recovery.clear_ahead_s = 0.0;
     let sim = SimParams::default();
     let blind = |p: &[Option<f64>]| {
         drive_with(

@@ -228,13 +228,7 @@ fn a_refused_gap_holds_the_amr_where_standing_is_safe_until_the_route_clears() {
         [(Vector2::new(0.775, 0.0), Vector2::new(0.0, 0.3))],
         0.05,
     );
-    let mut r = Recovery::new(
-        RecoveryParams {
-            clear_ahead_s: 2.0,
-            ..RecoveryParams::default()
-        },
-        &w,
-    );
+    let mut r = Recovery::new(RecoveryParams::default(), &w);
     assert_eq!(r.gap_window(false), Some(2.0));
     assert_eq!(
         r.gap_window(true),
@@ -263,7 +257,13 @@ fn a_refused_gap_holds_the_amr_where_standing_is_safe_until_the_route_clears() {
     v.gap_refused = None;
     assert_eq!(r.step(&v), Directive::Go);
     assert_eq!(r.state(), RecoveryState::Follow);
-    // Off (the default): never read.
-    let off = Recovery::new(RecoveryParams::default(), &w);
+    // Off: never read.
+    let off = Recovery::new(
+        RecoveryParams {
+            clear_ahead_s: 0.0,
+            ..RecoveryParams::default()
+        },
+        &w,
+    );
     assert_eq!(off.gap_window(false), None);
 }

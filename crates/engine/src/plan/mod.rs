@@ -29,6 +29,8 @@ pub struct GridWorld {
     /// [`GridWorld::lengths_to_goal`], searched on its first call: every execution of an
     /// experiment asks for it on the same world.
     to_goal: ToGoal,
+    /// [`GridWorld::plan_field`]'s last few fields.
+    fields: rejoin::Fields,
 }
 
 /// The goal a search ran for and its lengths.
@@ -54,6 +56,7 @@ impl GridWorld {
             start,
             goal,
             to_goal: ToGoal::default(),
+            fields: rejoin::Fields::default(),
         }
     }
 
@@ -70,6 +73,13 @@ impl GridWorld {
         } else {
             grid_lengths_to(self).into()
         }
+    }
+
+    /// The cost to the goal along `plan` from every cell, nothing avoided
+    /// ([`rejoin::PlanField`]); searched on the first call for a plan and shared by the
+    /// next calls for it. `None` when the plan did not reach the goal.
+    pub fn plan_field(&self, plan: &Plan) -> Option<Arc<rejoin::PlanField>> {
+        self.fields.get(self, plan)
     }
 
     pub fn start_index(&self) -> usize {

@@ -7,7 +7,8 @@
 use super::{GridWorld, Plan};
 use crate::grid::{Cell, Move, Transitions};
 use std::cmp::Ordering;
-use std::collections::BinaryHeap;
+use std::collections::{BinaryHeap, VecDeque};
+use std::sync::{Arc, Mutex};
 
 /// A frontier entry, cheapest first.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,7 +53,63 @@ pub fn rejoin_avoiding(
     {
         return Some(plan.path[i..].to_vec());
     }
+    if avoid.is_empty() {
+        return world.plan_field(plan)?.route(world, plan, from);
+    }
     PlanField::new(world, plan, avoid, &[from], from)?.route(world, plan, from)
+}
+
+/// How many plans' fields a world keeps: the plans of the executions running at once.
+const FIELDS_KEPT: usize = 4;
+
+/// The whole-map fields (nothing avoided) of the last few plans asked for on a world: an
+/// execution rejoins its plan from a cell off it at many decisions, and a bounded search
+/// per decision cost more than one search of the whole map. The route from a cell is the
+/// same either way: the search stops once that cell is settled, and a settled cell's cost
+/// and next cell never change afterwards (every move costs more than nothing).
+#[derive(Default)]
+pub(crate) struct Fields(Mutex<VecDeque<(Vec<Cell>, Arc<PlanField>)>>);
+
+impl Fields {
+    /// The field of `plan` on `world`, searched on the first call for its path.
+    pub(crate) fn get(&self, world: &GridWorld, plan: &Plan) -> Option<Arc<PlanField>> {
+        if !plan.success || plan.path.last() != Some(&world.goal) {
+            return None;
+        }
+        let kept = |f: &Self| {
+            let fields = f.0.lock().unwrap_or_else(|e| e.into_inner());
+            fields
+                .iter()
+                .find(|(path, _)| *path == plan.path)
+                .map(|(_, field)| field.clone())
+        };
+        if let Some(field) = kept(self) {
+            return Some(field);
+        }
+        // Searched outside the lock: another execution may search the same plan meanwhile,
+        // and both find the same field.
+        let field = Arc::new(PlanField::new(world, plan, &[], &[], world.goal)?);
+        let mut fields = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if fields.len() == FIELDS_KEPT {
+            fields.pop_front();
+        }
+        fields.push_back((plan.path.clone(), field.clone()));
+        Some(field)
+    }
+}
+
+/// A copy of a world starts with no fields of its own.
+impl Clone for Fields {
+    fn clone(&self) -> Self {
+        Fields::default()
+    }
+}
+
+impl std::fmt::Debug for Fields {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |fields| fields.len());
+        write!(f, "{n} plan fields")
+    }
 }
 
 /// The cost to the goal along a plan from every cell reached: the length of the cheapest
@@ -231,6 +288,22 @@ mod tests {
         // row and along the plan would be 8).
         let len = crate::grid::path_length(&r);
         assert!((len - (4.0 + 2f64.sqrt())).abs() < 1e-9, "{len} {r:?}");
+    }
+
+    #[test]
+    fn the_worlds_whole_map_field_routes_as_a_search_bounded_at_the_cell() {
+        let (w, plan) = world();
+        let field = w.plan_field(&plan).unwrap();
+        assert!(Arc::ptr_eq(&field, &w.plan_field(&plan).unwrap()));
+        for i in 0..w.grid.len() {
+            let c = w.grid.cell(i);
+            let bounded = PlanField::new(&w, &plan, &[], &[c], c).unwrap();
+            assert_eq!(
+                field.route(&w, &plan, c),
+                bounded.route(&w, &plan, c),
+                "{c:?}"
+            );
+        }
     }
 
     #[test]

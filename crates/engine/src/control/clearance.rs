@@ -108,7 +108,7 @@ impl Clearance {
     /// that square is `reach` cells (more than the clearance) from any point of it.
     pub(crate) fn surely_clear(&self, p: (f64, f64)) -> bool {
         let cs = self.cell_size_m;
-        let c = Cell::new((p.0 / cs).floor() as i32, (p.1 / cs).floor() as i32);
+        let c = Cell::containing(p.0, p.1, cs);
         self.grid.in_bounds(c) && self.open[self.grid.index(c)]
     }
 
@@ -117,10 +117,7 @@ impl Clearance {
         if cell_size_m != self.cell_size_m {
             return point_clear(&self.grid, p, cell_size_m, self.clearance_m);
         }
-        let c = Cell::new(
-            (p.0 / cell_size_m).floor() as i32,
-            (p.1 / cell_size_m).floor() as i32,
-        );
+        let c = Cell::containing(p.0, p.1, cell_size_m);
         if !self.grid.is_free(c) {
             return false;
         }
@@ -153,10 +150,7 @@ fn square_gap_at_least(p: (f64, f64), q: Cell, cell_size_m: f64, clearance_m: f6
 /// and from the map's edge.
 pub fn point_clear(grid: &Grid, p: (f64, f64), cell_size_m: f64, clearance_m: f64) -> bool {
     let reach = reach(clearance_m, cell_size_m);
-    let c = Cell::new(
-        (p.0 / cell_size_m).floor() as i32,
-        (p.1 / cell_size_m).floor() as i32,
-    );
+    let c = Cell::containing(p.0, p.1, cell_size_m);
     if !grid.is_free(c) {
         return false;
     }

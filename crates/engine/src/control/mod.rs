@@ -173,10 +173,7 @@ pub fn heading_free(
     (1..=steps).all(|i| {
         let d = length_m * f64::from(i) / f64::from(steps);
         let (x, y) = (pose.x_m + d * heading.cos(), pose.y_m + d * heading.sin());
-        let c = crate::grid::Cell::new(
-            (x / cell_size_m).floor() as i32,
-            (y / cell_size_m).floor() as i32,
-        );
+        let c = crate::grid::Cell::containing(x, y, cell_size_m);
         grid.is_free(c)
     })
 }

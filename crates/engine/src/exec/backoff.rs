@@ -84,10 +84,7 @@ pub(crate) fn refuge(a: &Ask<'_>) -> Option<Vec<Cell>> {
     let v = a.speed_mps.max(1e-6);
     let w = turn_rate(a.drive, v);
     let cell_s = cs / v;
-    let here = Cell::new(
-        (a.pose.x_m / cs).floor() as i32,
-        (a.pose.y_m / cs).floor() as i32,
-    );
+    let here = Cell::containing(a.pose.x_m, a.pose.y_m, cs);
     if !g.is_free(here) {
         return None;
     }

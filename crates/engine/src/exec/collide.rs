@@ -15,7 +15,7 @@ pub(crate) fn pose_collision(
 ) -> Option<Collision> {
     let amr = poses.first()?;
     let cs = world.cell_size_m;
-    let cell = Cell::new((amr.x_m / cs).floor() as i32, (amr.y_m / cs).floor() as i32);
+    let cell = Cell::containing(amr.x_m, amr.y_m, cs);
     if !world.grid.in_bounds(cell) {
         return Some(Collision {
             time_s,

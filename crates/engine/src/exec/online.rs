@@ -62,10 +62,7 @@ pub(crate) struct Online {
 
 /// The cell of a position, m.
 pub(crate) fn cell_of(x_m: f64, y_m: f64, cell_size_m: f64) -> Cell {
-    Cell::new(
-        (x_m / cell_size_m).floor() as i32,
-        (y_m / cell_size_m).floor() as i32,
-    )
+    Cell::containing(x_m, y_m, cell_size_m)
 }
 
 impl Online {

@@ -10,6 +10,20 @@ pub use scen::{Problem, ScenError, Scenario, Selection, parse_scen, read_scen};
 
 use std::f64::consts::SQRT_2;
 
+/// `v.floor() as i32` to the bit (saturating, NaN to 0) without the call: the build's
+/// target has no rounding instruction, so `floor` is a library routine of some twenty
+/// instructions, and the executor turns points into cells half a million times a run.
+#[inline]
+pub fn floor_i32(v: f64) -> i32 {
+    let t = v as i32;
+    // Truncation went up (a negative fraction): one less, as floor does.
+    if f64::from(t) > v {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// A grid cell. Signed so that neighbour arithmetic can step off the map and be rejected.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
@@ -37,6 +51,12 @@ impl Cell {
             (f64::from(self.x) + 0.5) * cell_size_m,
             (f64::from(self.y) + 0.5) * cell_size_m,
         )
+    }
+
+    /// The cell that holds the point (`x`, `y`) on cells of side `side` (the point's
+    /// length unit): `(x / side).floor() as i32` each way.
+    pub fn containing(x: f64, y: f64, side: f64) -> Cell {
+        Cell::new(floor_i32(x / side), floor_i32(y / side))
     }
 
     /// Chebyshev (king-move) distance, in cells.
@@ -335,6 +355,45 @@ pub fn path_turns(path: &[Cell]) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn floor_i32_is_floor_as_i32() {
+        let edges = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999_999,
+            -2.000_000_001,
+            1e-300,
+            -1e-300,
+            2_147_483_647.5,
+            2_147_483_648.0,
+            -2_147_483_648.0,
+            -2_147_483_648.5,
+            -3e9,
+            3e9,
+            f64::MAX,
+            f64::MIN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let random = (0..100_000).map(|_| {
+            // xorshift: values over many magnitudes and both signs.
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x as i64 as f64) * 2f64.powi((x % 64) as i32 - 90)
+        });
+        for v in edges.into_iter().chain(random) {
+            assert_eq!(floor_i32(v), v.floor() as i32, "{v:e}");
+        }
+        assert_eq!(Cell::containing(-0.01, 0.12, 0.05), Cell::new(-1, 2));
+    }
 
     #[test]
     fn move_order_and_costs() {

@@ -390,7 +390,8 @@ impl Prediction {
         // Each cell's place in `out`, over the box of every disc's square of cells
         // ([`cells_within`]'s): a look-up per cell, not a search of the list.
         let square = |&(q, r, _): &(Vector2<f64>, f64, f64)| {
-            let (cx, cy) = ((q.x / cell).floor() as i32, (q.y / cell).floor() as i32);
+            let c = Cell::containing(q.x, q.y, cell);
+            let (cx, cy) = (c.x, c.y);
             let reach = ((r / cell).ceil() as i32).max(0);
             (cx - reach, cy - reach, cx + reach, cy + reach)
         };

@@ -19,7 +19,7 @@ use super::{
     Backend, BackendError, Collision, Contact, LinkStatus, MotorCommand, Observation, Pose,
 };
 use crate::Rng;
-use crate::grid::{Cell, Grid};
+use crate::grid::{Cell, Grid, floor_i32};
 use rand::{RngExt, SeedableRng};
 use std::time::{Duration, Instant};
 
@@ -195,10 +195,10 @@ impl SimBackend {
         if p.x_m - r < 0.0 || p.y_m - r < 0.0 || p.x_m + r >= w || p.y_m + r >= h {
             return Some(Contact::Boundary);
         }
-        let x0 = ((p.x_m - r) / cs).floor() as i32;
-        let x1 = ((p.x_m + r) / cs).floor() as i32;
-        let y0 = ((p.y_m - r) / cs).floor() as i32;
-        let y1 = ((p.y_m + r) / cs).floor() as i32;
+        let x0 = floor_i32((p.x_m - r) / cs);
+        let x1 = floor_i32((p.x_m + r) / cs);
+        let y0 = floor_i32((p.y_m - r) / cs);
+        let y1 = floor_i32((p.y_m + r) / cs);
         for cy in y0..=y1 {
             for cx in x0..=x1 {
                 let c = Cell::new(cx, cy);

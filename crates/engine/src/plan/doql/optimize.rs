@@ -56,19 +56,44 @@ pub struct Seen {
 /// `theta`, obstacle `o`, combined radius `rho`. True when gamma, the angle between the
 /// relative velocity and the line of sight, is below mu = asin(rho / d).
 pub fn in_collision_cone(at: Cell, theta: f64, o: &Seen, rho: f64) -> bool {
-    let los = (f64::from(o.cell.x - at.x), f64::from(o.cell.y - at.y));
-    let d = (los.0 * los.0 + los.1 * los.1).sqrt();
-    let rel = (theta.cos() - o.velocity.0, theta.sin() - o.velocity.1);
-    let speed = (rel.0 * rel.0 + rel.1 * rel.1).sqrt();
-    if d == 0.0 {
-        return true;
+    Sight::new(at, o, rho).in_cone((theta.cos(), theta.sin()))
+}
+
+/// What [`in_collision_cone`] works out of an obstacle before any heading: the PSO weighs
+/// hundreds of headings against the same obstacles.
+struct Sight {
+    los: (f64, f64),
+    d: f64,
+    mu: f64,
+    velocity: (f64, f64),
+}
+
+impl Sight {
+    fn new(at: Cell, o: &Seen, rho: f64) -> Self {
+        let los = (f64::from(o.cell.x - at.x), f64::from(o.cell.y - at.y));
+        let d = (los.0 * los.0 + los.1 * los.1).sqrt();
+        Sight {
+            los,
+            d,
+            mu: (rho / d).min(1.0).asin(),
+            velocity: o.velocity,
+        }
     }
-    if speed < 1e-9 {
-        return false;
+
+    /// The test for the heading whose cosine and sine are `cs`.
+    fn in_cone(&self, cs: (f64, f64)) -> bool {
+        let rel = (cs.0 - self.velocity.0, cs.1 - self.velocity.1);
+        let speed = (rel.0 * rel.0 + rel.1 * rel.1).sqrt();
+        if self.d == 0.0 {
+            return true;
+        }
+        if speed < 1e-9 {
+            return false;
+        }
+        let cos_gamma =
+            ((rel.0 * self.los.0 + rel.1 * self.los.1) / (speed * self.d)).clamp(-1.0, 1.0);
+        cos_gamma.acos() < self.mu
     }
-    let mu = (rho / d).min(1.0).asin();
-    let cos_gamma = ((rel.0 * los.0 + rel.1 * los.1) / (speed * d)).clamp(-1.0, 1.0);
-    cos_gamma.acos() < mu
 }
 
 /// What the optimization found: the cell to go to (None = no feasible heading: wait).
@@ -92,29 +117,36 @@ pub(super) fn optimize(
     // The cost along the learned route, around the blocked cells: out of a pocket the way
     // runs back along the route, not toward the goal.
     let field = PlanField::new(world, plan, blocked, &neighbours, at);
-    let cell_of =
-        |theta: f64| -> Option<Cell> { g.step(at, snap(theta)).filter(|c| !blocked.contains(c)) };
+    // What a heading leads to depends on its move alone: the move's cell when it is not
+    // blocked, and the cost from there when the field reaches it, by move index.
+    let mut to: [Option<(Cell, f64)>; 8] = [None; 8];
+    for m in Move::ALL {
+        to[m.index()] = g.step(at, m).filter(|c| !blocked.contains(c)).map(|c| {
+            let togo = field
+                .as_ref()
+                .map_or(f64::INFINITY, |f| f.cost_at(world, c));
+            (c, togo)
+        });
+    }
+    let reached = |theta: f64| to[snap(theta).index()].filter(|(_, togo)| togo.is_finite());
+    let sights: Vec<Sight> = detected
+        .iter()
+        .map(|o| Sight::new(at, o, p.cone_radius))
+        .collect();
     let cones = |theta: f64| -> u32 {
-        detected
-            .iter()
-            .filter(|o| in_collision_cone(at, theta, o, p.cone_radius))
-            .count() as u32
-    };
-    let togo = |c: Cell| {
-        field
-            .as_ref()
-            .map_or(f64::INFINITY, |f| f.cost_at(world, c))
+        let cs = (theta.cos(), theta.sin());
+        sights.iter().filter(|s| s.in_cone(cs)).count() as u32
     };
     let fitness = |x: &[f64]| -> f64 {
         let theta = x[0];
         let cone = p.cone_penalty * f64::from(cones(theta));
-        match cell_of(theta) {
-            Some(c) if togo(c).is_finite() => at.dist(c) + togo(c) + cone,
-            _ => p.blocked_penalty + cone,
+        match reached(theta) {
+            Some((c, togo)) => at.dist(c) + togo + cone,
+            None => p.blocked_penalty + cone,
         }
     };
     let (x, f) = Pso::new(p.pso.clone()).minimize(&[(-PI, PI)], fitness, rng);
-    let chosen = cell_of(x[0]).filter(|c| togo(*c).is_finite());
+    let chosen = reached(x[0]).map(|(c, _)| c);
     Found {
         chosen,
         note: OptimisationNote {

@@ -127,9 +127,26 @@ pub fn drive_of(base: &DriveParams, cars: &[CarDrive], k: usize) -> DriveParams 
     d
 }
 
+/// `a.rem_euclid(2 pi)` to the bit, without the library's `fmod` (a routine of some thirty
+/// instructions on this target) for |a| < 4 pi, every angle the executor wraps: there the
+/// remainder is `a` or `a` -+ 2 pi, both exact (Sterbenz), and a zero remainder keeps the
+/// sign of `a`, as `fmod`'s does.
+pub fn rem_two_pi(a: f64) -> f64 {
+    const TAU: f64 = 2.0 * PI;
+    let r = if a.abs() < TAU {
+        a
+    } else if a.abs() < 2.0 * TAU {
+        let r = a - TAU.copysign(a);
+        if r == 0.0 { 0.0f64.copysign(a) } else { r }
+    } else {
+        return a.rem_euclid(TAU);
+    };
+    if r < 0.0 { r + TAU } else { r }
+}
+
 /// Wrap an angle to (-pi, pi].
 pub fn wrap_angle(a: f64) -> f64 {
-    let mut r = a.rem_euclid(2.0 * PI);
+    let mut r = rem_two_pi(a);
     if r > PI {
         r -= 2.0 * PI;
     }
@@ -158,6 +175,34 @@ pub fn integrate(pose: Pose, v_mps: f64, omega_rad_s: f64, dt_s: f64) -> Pose {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rem_two_pi_is_rem_euclid_to_the_bit() {
+        let tau = 2.0 * PI;
+        let near = |v: f64| {
+            [
+                v,
+                v.next_up(),
+                v.next_down(),
+                -v,
+                (-v).next_up(),
+                (-v).next_down(),
+            ]
+        };
+        let mut values: Vec<f64> = [0.0, PI, tau, 2.0 * tau, 3.0 * tau, 1e-300, 1e300]
+            .into_iter()
+            .flat_map(near)
+            .chain([-0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN])
+            .collect();
+        values.extend((0..200_000).map(|i| (f64::from(i) - 1e5) * 1.37e-4));
+        for a in values {
+            let (fast, slow) = (rem_two_pi(a), a.rem_euclid(tau));
+            assert!(
+                fast.to_bits() == slow.to_bits() || fast.is_nan() && slow.is_nan(),
+                "{a:e}"
+            );
+        }
+    }
 
     #[test]
     fn full_command_is_1_2966_mps() {

@@ -18,7 +18,7 @@ fn heading(m: Move) -> f64 {
 }
 
 fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(2.0 * PI);
+    let d = crate::robot::kinematics::rem_two_pi(a - b);
     d.min(2.0 * PI - d)
 }
 

@@ -11,7 +11,7 @@ use super::wheel_commands;
 use crate::grid::Grid;
 use crate::ranges::{KeyRange, RangeTable};
 use crate::robot::Pose;
-use crate::robot::kinematics::{DriveParams, integrate};
+use crate::robot::kinematics::{Arcs, DriveParams};
 
 /// How far the monitor keeps the centre from blocked cells, m (CHOICE 0.005: the
 /// controllers' commands are whole motor units, so the robot drives a little off its arc).
@@ -85,12 +85,13 @@ impl Monitor {
             return None;
         }
         let cs = self.cell_size_m;
+        let arcs = Arcs::from(pose);
         let free = |v: f64| {
             // Four samples a cell of travel, at least six.
             let n = ((v.abs() * time_s) / (0.25 * cs)).ceil().max(6.0) as u32;
             (1..=n).all(|i| {
-                let q = integrate(pose, v, omega, time_s * f64::from(i) / f64::from(n));
-                self.near.clear((q.x_m, q.y_m), cs)
+                let q = arcs.position(v, omega, time_s * f64::from(i) / f64::from(n));
+                self.near.clear(q, cs)
             })
         };
         if free(v) {

@@ -156,19 +156,43 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// Move a pose for `dt_s` seconds at forward speed `v_mps` and turn rate `omega_rad_s`,
 /// exactly (a circular arc; a straight line when the turn rate is ~0).
 pub fn integrate(pose: Pose, v_mps: f64, omega_rad_s: f64, dt_s: f64) -> Pose {
-    let dtheta = omega_rad_s * dt_s;
-    // Displacement in the body frame (x forward, y to the robot's right).
-    let body = if dtheta.abs() < 1e-9 {
-        Vector2::new(v_mps * dt_s, 0.5 * v_mps * dt_s * dtheta)
-    } else {
-        let r = v_mps / omega_rad_s;
-        Vector2::new(r * dtheta.sin(), r * (1.0 - dtheta.cos()))
-    };
-    let world = Rotation2::new(pose.heading_rad) * body;
+    let (x_m, y_m) = Arcs::from(pose).position(v_mps, omega_rad_s, dt_s);
     Pose {
-        x_m: pose.x_m + world.x,
-        y_m: pose.y_m + world.y,
-        heading_rad: wrap_angle(pose.heading_rad + dtheta),
+        x_m,
+        y_m,
+        heading_rad: wrap_angle(pose.heading_rad + omega_rad_s * dt_s),
+    }
+}
+
+/// [`integrate`]'s positions from one pose, its heading's rotation worked out once: a
+/// roll-out samples many instants of the same arcs.
+pub struct Arcs {
+    pose: Pose,
+    rotation: Rotation2<f64>,
+}
+
+impl From<Pose> for Arcs {
+    fn from(pose: Pose) -> Self {
+        Arcs {
+            pose,
+            rotation: Rotation2::new(pose.heading_rad),
+        }
+    }
+}
+
+impl Arcs {
+    /// Where [`integrate`] puts the centre after `dt_s` (m).
+    pub fn position(&self, v_mps: f64, omega_rad_s: f64, dt_s: f64) -> (f64, f64) {
+        let dtheta = omega_rad_s * dt_s;
+        // Displacement in the body frame (x forward, y to the robot's right).
+        let body = if dtheta.abs() < 1e-9 {
+            Vector2::new(v_mps * dt_s, 0.5 * v_mps * dt_s * dtheta)
+        } else {
+            let r = v_mps / omega_rad_s;
+            Vector2::new(r * dtheta.sin(), r * (1.0 - dtheta.cos()))
+        };
+        let world = self.rotation * body;
+        (self.pose.x_m + world.x, self.pose.y_m + world.y)
     }
 }
 

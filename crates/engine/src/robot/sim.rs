@@ -131,7 +131,41 @@ pub struct SimBackend {
     static_contact: Vec<bool>,
     /// Whether robots i < j touch now, `pair[i * n + j]`.
     pair_contact: Vec<bool>,
+    /// Per cell (row-major), whether every cell within [`open_reach`] of it is free and on
+    /// the map: a disc of `static_radius_m` centred on such a cell touches nothing static,
+    /// so the check (after every sub-step, of every robot) needs no look at the cells.
+    open: Vec<bool>,
     last_wall: Option<Instant>,
+}
+
+/// How far [`SimBackend::static_contact_of`]'s square of cells can reach from the cell of
+/// a disc's centre for radius `r_m`: `ceil(r / cell)` and one cell more for the rounding
+/// of `(x + r) / cell`.
+fn open_reach(r_m: f64, cell_size_m: f64) -> i32 {
+    (r_m / cell_size_m).ceil() as i32 + 1
+}
+
+/// [`SimBackend::open`] of `grid`: the square about a cell is free when, along its row,
+/// the cells within `reach` are all free on every row within `reach` of it (two passes of
+/// `2 reach + 1` look-ups a cell, once per execution).
+fn open_cells(grid: &Grid, reach: i32) -> Vec<bool> {
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let at = |x: i32, y: i32| (y * w + x) as usize;
+    let free: Vec<bool> = (0..grid.len())
+        .map(|i| grid.is_free(grid.cell(i)))
+        .collect();
+    let row_free: Vec<bool> = (0..grid.len() as i32)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            (x - reach..=x + reach).all(|xx| xx >= 0 && xx < w && free[at(xx, y)])
+        })
+        .collect();
+    (0..grid.len() as i32)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            (y - reach..=y + reach).all(|yy| yy >= 0 && yy < h && row_free[at(x, yy)])
+        })
+        .collect()
 }
 
 /// A standard normal sample (Box-Muller).
@@ -152,6 +186,7 @@ impl SimBackend {
     ) -> Self {
         let n = robots.len();
         let drives = (0..n).map(|k| params.drive_of(k)).collect();
+        let open = open_cells(&grid, open_reach(params.static_radius_m, cell_size_m));
         let mut sim = SimBackend {
             grid,
             cell_size_m,
@@ -163,6 +198,7 @@ impl SimBackend {
             collisions: Vec::new(),
             static_contact: vec![false; n],
             pair_contact: vec![false; n * n],
+            open,
             last_wall: None,
         };
         sim.check_contacts();
@@ -195,6 +231,19 @@ impl SimBackend {
         if p.x_m - r < 0.0 || p.y_m - r < 0.0 || p.x_m + r >= w || p.y_m + r >= h {
             return Some(Contact::Boundary);
         }
+        let own = Cell::containing(p.x_m, p.y_m, cs);
+        if r == self.params.static_radius_m
+            && self.grid.in_bounds(own)
+            && self.open[self.grid.index(own)]
+        {
+            return None;
+        }
+        self.blocked_cell_touched(p, r)
+    }
+
+    /// The first blocked cell (row by row) that a disc inside the map touches.
+    fn blocked_cell_touched(&self, p: Pose, r: f64) -> Option<Contact> {
+        let cs = self.cell_size_m;
         let x0 = floor_i32((p.x_m - r) / cs);
         let x1 = floor_i32((p.x_m + r) / cs);
         let y0 = floor_i32((p.y_m - r) / cs);
@@ -410,6 +459,54 @@ mod tests {
             x_m: x,
             y_m: y,
             heading_rad: h,
+        }
+    }
+
+    /// The open cells' shortcut answers as the look at every cell does, at several radii,
+    /// on points all over a map with blocks and by its edges.
+    #[test]
+    fn open_cells_touch_nothing() {
+        let grid = Grid::from_ascii(&[
+            "....#...........",
+            "................",
+            ".....#..........",
+            "#...............",
+            "................",
+            "................",
+            "................",
+            "................",
+            "...........#....",
+            "................",
+        ]);
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for r in [0.0, 0.01, 0.025, 0.04, 0.05, 0.08] {
+            let params = SimParams {
+                static_radius_m: r,
+                ..SimParams::default()
+            };
+            let sim = SimBackend::new(grid.clone(), 0.05, params, Vec::new(), 1);
+            let mut shortcuts = 0;
+            for _ in 0..20_000 {
+                let p = pose(0.8 * unit(), 0.5 * unit(), 0.0);
+                let c = Cell::containing(p.x_m, p.y_m, 0.05);
+                shortcuts += usize::from(grid.in_bounds(c) && sim.open[grid.index(c)]);
+                let inside =
+                    p.x_m - r >= 0.0 && p.y_m - r >= 0.0 && p.x_m + r < 0.8 && p.y_m + r < 0.5;
+                if inside {
+                    assert_eq!(
+                        sim.static_contact_of(p, r),
+                        sim.blocked_cell_touched(p, r),
+                        "{p:?} {r}"
+                    );
+                }
+            }
+            assert!(shortcuts > 0, "no open cell at {r}");
         }
     }
 

@@ -50,8 +50,10 @@ pub(crate) struct Online {
     /// The cells the last decision distorted.
     pub distorted: Vec<Cell>,
     pub counts: ModeCounts,
-    /// CPU seconds spent in the planner's decisions.
-    pub cpu_s: f64,
+    /// Wall-clock seconds spent in the planner's decisions (the monotonic clock: the
+    /// thread's CPU clock is a system call, and two a decision cost more than a fifth of
+    /// a simulated execution's wall time).
+    pub decision_wall_s: f64,
     /// Cells recovery routes around (an obstacle waited for too long), until the AMR gets
     /// nearer the goal than it ever was.
     avoid: Vec<Cell>,
@@ -80,7 +82,7 @@ impl Online {
             distorted: Vec::new(),
             next: route.get(1).copied().unwrap_or(start),
             counts: ModeCounts::default(),
-            cpu_s: 0.0,
+            decision_wall_s: 0.0,
             avoid: Vec::new(),
             last_cell: std::cell::Cell::new(None),
         }
@@ -168,7 +170,7 @@ impl Online {
             avoid: &self.avoid,
         };
         let mut note = TraceStep::new(self.decisions, at, Mode::Normal);
-        let t0 = crate::thread_cpu_s();
+        let t0 = std::time::Instant::now();
         let step = planner.react(&sit, rng, Some(&mut note));
         let route = match &step {
             Step::To(n) if !self.continues(at, *n) => {
@@ -176,7 +178,7 @@ impl Online {
             }
             _ => None,
         };
-        self.cpu_s += crate::thread_cpu_s() - t0;
+        self.decision_wall_s += t0.elapsed().as_secs_f64();
         self.decisions += 1;
         self.mode = note.mode;
         self.distorted = note.distorted;

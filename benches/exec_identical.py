@@ -28,7 +28,7 @@ import tempfile
 
 EXACT = ["curves.csv", "paths.csv", "trace.csv"]
 # Keys (JSON) and columns (CSV) holding measured times, or statistics of them.
-TIMED = ("planning_time_s", "decision_time_s", "decision_wall_s", "wall_time", "command_line", "source_commit")
+TIMED = ("planning_time_s", "decision_time_s", "wall_time", "command_line", "source_commit")
 
 
 def timed(key):

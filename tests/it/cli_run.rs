@@ -142,7 +142,7 @@ fn out_writes_csv_and_json() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "experiment,seed,planner,kind,run,learning_seed,planning_success,path_length,planning_time_s,decision_time_s,episodes,turns,planning_collisions,planning_failure,execution_success,time_taken_s,distance_m,distance_px,mean_deviation_m,max_deviation_m,min_clearance_m,execution_collisions,ticks,avoid_ticks,decisions_normal,decisions_escape,decisions_distortion,decisions_optimization,decisions_wait,execution_decision_wall_s,execution_wall_time_s,execution_failure"
+        "experiment,seed,planner,kind,run,learning_seed,planning_success,path_length,planning_time_s,decision_time_s,episodes,turns,planning_collisions,planning_failure,execution_success,time_taken_s,distance_m,distance_px,mean_deviation_m,max_deviation_m,min_clearance_m,execution_collisions,ticks,avoid_ticks,decisions_normal,decisions_escape,decisions_distortion,decisions_optimization,decisions_wait,execution_decision_wall_time_s,execution_wall_time_s,execution_failure"
     );
     assert_eq!(lines.count(), 4, "2 planners x 2 runs");
     let json: Value =

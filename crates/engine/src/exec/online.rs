@@ -53,7 +53,7 @@ pub(crate) struct Online {
     /// Wall-clock seconds spent in the planner's decisions (the monotonic clock: the
     /// thread's CPU clock is a system call, and two a decision cost more than a fifth of
     /// a simulated execution's wall time).
-    pub decision_wall_s: f64,
+    pub decision_wall_time_s: f64,
     /// Cells recovery routes around (an obstacle waited for too long), until the AMR gets
     /// nearer the goal than it ever was.
     avoid: Vec<Cell>,
@@ -82,7 +82,7 @@ impl Online {
             distorted: Vec::new(),
             next: route.get(1).copied().unwrap_or(start),
             counts: ModeCounts::default(),
-            decision_wall_s: 0.0,
+            decision_wall_time_s: 0.0,
             avoid: Vec::new(),
             last_cell: std::cell::Cell::new(None),
         }
@@ -178,7 +178,7 @@ impl Online {
             }
             _ => None,
         };
-        self.decision_wall_s += t0.elapsed().as_secs_f64();
+        self.decision_wall_time_s += t0.elapsed().as_secs_f64();
         self.decisions += 1;
         self.mode = note.mode;
         self.distorted = note.distorted;

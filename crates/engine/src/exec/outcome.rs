@@ -181,7 +181,7 @@ pub struct ExecutionOutcome {
     /// Wall-clock seconds the planner's online decisions took in all (the monotonic
     /// clock; it replaces `decision_time_s`, their CPU seconds, which cost a system call
     /// twice a decision).
-    pub decision_wall_s: Option<f64>,
+    pub decision_wall_time_s: Option<f64>,
     /// Recovery's waits, replans and back-offs.
     #[serde(default)]
     pub recovery: RecoveryCounts,
@@ -219,7 +219,7 @@ impl ExecutionOutcome {
             ticks: 0,
             avoid_ticks: 0,
             decisions: ModeCounts::default(),
-            decision_wall_s: None,
+            decision_wall_time_s: None,
             recovery: RecoveryCounts::default(),
             wall_time_s: None,
             tracking: None,

@@ -523,7 +523,7 @@ impl<'a> Loop<'a> {
         let px_per_m = self.route.image().px_per_m();
         self.meter.finish(&mut self.out, px_per_m);
         self.out.decisions = self.online.counts;
-        self.out.decision_wall_s = Some(self.online.decision_wall_s);
+        self.out.decision_wall_time_s = Some(self.online.decision_wall_time_s);
         self.out.recovery = self.recovery.counts;
         self.out.success = failure.is_none();
         self.out.failure = failure;

@@ -436,7 +436,7 @@ fn the_same_seed_gives_the_same_execution() {
             seed,
         );
         o.wall_time_s = None;
-        o.decision_wall_s = None;
+        o.decision_wall_time_s = None;
         (o, t)
     };
     let (a, ta) = run(5);

@@ -245,12 +245,15 @@ pub const DECISIONS_WAIT: Metric = Metric::new(Execution, "decisions_wait", Coun
 })
 .doc("the planner's online decisions to wait");
 
-pub const EXECUTION_DECISION_WALL: Metric =
-    Metric::new(Execution, "execution_decision_wall_s", Real, PerRun, |r| {
-        r.execution.as_ref()?.decision_wall_s
-    })
-    .key("decision_wall_s")
-    .doc("wall-clock seconds the planner's online decisions took in all, while the robot drove");
+pub const EXECUTION_DECISION_WALL_TIME: Metric = Metric::new(
+    Execution,
+    "execution_decision_wall_time_s",
+    Real,
+    PerRun,
+    |r| r.execution.as_ref()?.decision_wall_time_s,
+)
+.key("decision_wall_time_s")
+.doc("wall-clock seconds the planner's online decisions took in all, while the robot drove");
 
 pub const EXECUTION_WALL_TIME: Metric =
     Metric::new(Execution, "execution_wall_time_s", Real, PerRun, |r| {
@@ -285,7 +288,7 @@ pub const METRICS: Metrics = &[
     &DECISIONS_DISTORTION,
     &DECISIONS_OPTIMIZATION,
     &DECISIONS_WAIT,
-    &EXECUTION_DECISION_WALL,
+    &EXECUTION_DECISION_WALL_TIME,
     &EXECUTION_WALL_TIME,
 ];
 

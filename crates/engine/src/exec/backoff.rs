@@ -64,6 +64,33 @@ fn leg_clear(world: &GridWorld, cs: f64, a: (f64, f64), b: (f64, f64)) -> bool {
     })
 }
 
+/// The obstacles whose enlarged disc covers, at some instant that
+/// [`Prediction::cells_reached_by`] samples within `window`, a cell the search may read:
+/// one within `max_cells` moves of `here`. A disc covers only cells within `ceil(r /
+/// cell)` of its centre's cell, so the others add nothing to the refuge, and their
+/// cells over twice the horizon were most of the search's cost.
+fn near_obstacles(a: &Ask<'_>, here: Cell, window: f64) -> Vec<usize> {
+    let p = a.prediction;
+    let cs = a.cell_size_m;
+    let within = window.max(0.0);
+    let n = (within / p.step_s()).ceil() as u32;
+    (0..p.obstacles().len())
+        .filter(|&k| {
+            let r = p.obstacles()[k].radius + a.reach_m;
+            let limit = i64::from(a.max_cells) + i64::from((r / cs).ceil() as i32);
+            (0..=n).any(|i| {
+                let t = (f64::from(i) * p.step_s()).min(within);
+                p.positions(k, t).any(|q| {
+                    let c = Cell::containing(q.x, q.y, cs);
+                    let dx = (i64::from(c.x) - i64::from(here.x)).abs();
+                    let dy = (i64::from(c.y) - i64::from(here.y)).abs();
+                    dx.max(dy) <= limit
+                })
+            })
+        })
+        .collect()
+}
+
 /// The way to the refuge (the next cell first), or `None` when no cell within reach
 /// beats standing where the AMR is.
 pub(crate) fn refuge(a: &Ask<'_>) -> Option<Vec<Cell>> {
@@ -72,7 +99,10 @@ pub(crate) fn refuge(a: &Ask<'_>) -> Option<Vec<Cell>> {
     }
     let cs = a.cell_size_m;
     let window = 2.0 * a.prediction.horizon_s();
-    let reached = a.prediction.cells_reached(cs, a.reach_m, window);
+    let here = Cell::containing(a.pose.x_m, a.pose.y_m, cs);
+    let reached =
+        a.prediction
+            .cells_reached_by(near_obstacles(a, here, window), cs, a.reach_m, window);
     let g = &a.world.grid;
     let mut first_reach = vec![f64::INFINITY; g.len()];
     for &(c, t) in &reached {
@@ -84,7 +114,6 @@ pub(crate) fn refuge(a: &Ask<'_>) -> Option<Vec<Cell>> {
     let v = a.speed_mps.max(1e-6);
     let w = turn_rate(a.drive, v);
     let cell_s = cs / v;
-    let here = Cell::containing(a.pose.x_m, a.pose.y_m, cs);
     if !g.is_free(here) {
         return None;
     }
@@ -248,6 +277,49 @@ mod tests {
         let mut none = ask(&w, &slow, &d, pose);
         none.max_cells = 0;
         assert_eq!(refuge(&none), None);
+    }
+
+    /// Leaving out the obstacles [`near_obstacles`] leaves out changes no first reach of a
+    /// cell the search can read.
+    #[test]
+    fn far_obstacles_reach_no_cell_the_search_reads() {
+        let w = GridWorld::new(Grid::new(40, 20), Cell::new(0, 0), Cell::new(39, 19));
+        let d = DriveParams::default();
+        let pose = Pose {
+            x_m: 0.275,
+            y_m: 0.325,
+            heading_rad: 0.0,
+        };
+        let p = Prediction::observed(
+            &PredictionParams::default(),
+            [
+                (Vector2::new(0.6, 0.325), Vector2::new(-0.1, 0.0)),
+                (Vector2::new(1.9, 0.9), Vector2::new(0.0, -0.05)),
+                (Vector2::new(1.2, 0.1), Vector2::new(-0.3, 0.1)),
+            ],
+            0.05,
+        );
+        let a = ask(&w, &p, &d, pose);
+        let here = Cell::containing(pose.x_m, pose.y_m, 0.05);
+        let window = 2.0 * p.horizon_s();
+        let near = near_obstacles(&a, here, window);
+        assert!(near.contains(&0) && !near.contains(&1), "{near:?}");
+        let box_of = |cells: Vec<(Cell, f64)>| {
+            let mut v: Vec<(Cell, u64)> = cells
+                .into_iter()
+                .filter(|(c, _)| c.chebyshev(here) <= a.max_cells as i32)
+                .map(|(c, t)| (c, t.to_bits()))
+                .collect();
+            v.sort_unstable();
+            v.dedup_by_key(|e| e.0);
+            v
+        };
+        let all = box_of(p.cells_reached(0.05, a.reach_m, window));
+        assert!(!all.is_empty());
+        assert_eq!(
+            all,
+            box_of(p.cells_reached_by(near, 0.05, a.reach_m, window))
+        );
     }
 
     #[test]

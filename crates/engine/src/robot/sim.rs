@@ -19,7 +19,7 @@ use super::{
     Backend, BackendError, Collision, Contact, LinkStatus, MotorCommand, Observation, Pose,
 };
 use crate::Rng;
-use crate::grid::{Cell, Grid};
+use crate::grid::{Cell, Grid, floor_i32};
 use rand::{RngExt, SeedableRng};
 use std::time::{Duration, Instant};
 
@@ -131,7 +131,41 @@ pub struct SimBackend {
     static_contact: Vec<bool>,
     /// Whether robots i < j touch now, `pair[i * n + j]`.
     pair_contact: Vec<bool>,
+    /// Per cell (row-major), whether every cell within [`open_reach`] of it is free and on
+    /// the map: a disc of `static_radius_m` centred on such a cell touches nothing static,
+    /// so the check (after every sub-step, of every robot) needs no look at the cells.
+    open: Vec<bool>,
     last_wall: Option<Instant>,
+}
+
+/// How far [`SimBackend::static_contact_of`]'s square of cells can reach from the cell of
+/// a disc's centre for radius `r_m`: `ceil(r / cell)` and one cell more for the rounding
+/// of `(x + r) / cell`.
+fn open_reach(r_m: f64, cell_size_m: f64) -> i32 {
+    (r_m / cell_size_m).ceil() as i32 + 1
+}
+
+/// [`SimBackend::open`] of `grid`: the square about a cell is free when, along its row,
+/// the cells within `reach` are all free on every row within `reach` of it (two passes of
+/// `2 reach + 1` look-ups a cell, once per execution).
+fn open_cells(grid: &Grid, reach: i32) -> Vec<bool> {
+    let (w, h) = (grid.width() as i32, grid.height() as i32);
+    let at = |x: i32, y: i32| (y * w + x) as usize;
+    let free: Vec<bool> = (0..grid.len())
+        .map(|i| grid.is_free(grid.cell(i)))
+        .collect();
+    let row_free: Vec<bool> = (0..grid.len() as i32)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            (x - reach..=x + reach).all(|xx| xx >= 0 && xx < w && free[at(xx, y)])
+        })
+        .collect();
+    (0..grid.len() as i32)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            (y - reach..=y + reach).all(|yy| yy >= 0 && yy < h && row_free[at(x, yy)])
+        })
+        .collect()
 }
 
 /// A standard normal sample (Box-Muller).
@@ -152,6 +186,7 @@ impl SimBackend {
     ) -> Self {
         let n = robots.len();
         let drives = (0..n).map(|k| params.drive_of(k)).collect();
+        let open = open_cells(&grid, open_reach(params.static_radius_m, cell_size_m));
         let mut sim = SimBackend {
             grid,
             cell_size_m,
@@ -163,6 +198,7 @@ impl SimBackend {
             collisions: Vec::new(),
             static_contact: vec![false; n],
             pair_contact: vec![false; n * n],
+            open,
             last_wall: None,
         };
         sim.check_contacts();
@@ -195,10 +231,23 @@ impl SimBackend {
         if p.x_m - r < 0.0 || p.y_m - r < 0.0 || p.x_m + r >= w || p.y_m + r >= h {
             return Some(Contact::Boundary);
         }
-        let x0 = ((p.x_m - r) / cs).floor() as i32;
-        let x1 = ((p.x_m + r) / cs).floor() as i32;
-        let y0 = ((p.y_m - r) / cs).floor() as i32;
-        let y1 = ((p.y_m + r) / cs).floor() as i32;
+        let own = Cell::containing(p.x_m, p.y_m, cs);
+        if r == self.params.static_radius_m
+            && self.grid.in_bounds(own)
+            && self.open[self.grid.index(own)]
+        {
+            return None;
+        }
+        self.blocked_cell_touched(p, r)
+    }
+
+    /// The first blocked cell (row by row) that a disc inside the map touches.
+    fn blocked_cell_touched(&self, p: Pose, r: f64) -> Option<Contact> {
+        let cs = self.cell_size_m;
+        let x0 = floor_i32((p.x_m - r) / cs);
+        let x1 = floor_i32((p.x_m + r) / cs);
+        let y0 = floor_i32((p.y_m - r) / cs);
+        let y1 = floor_i32((p.y_m + r) / cs);
         for cy in y0..=y1 {
             for cx in x0..=x1 {
                 let c = Cell::new(cx, cy);
@@ -397,160 +446,4 @@ impl Backend for SimBackend {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn world(robots: Vec<SimRobot>) -> SimBackend {
-        let grid = Grid::from_ascii(&["..........", "..........", ".....#....", ".........."]);
-        SimBackend::new(grid, 0.05, SimParams::default(), robots, 7)
-    }
-
-    fn pose(x: f64, y: f64, h: f64) -> Pose {
-        Pose {
-            x_m: x,
-            y_m: y,
-            heading_rad: h,
-        }
-    }
-
-    #[test]
-    fn drives_on_the_simulated_clock() {
-        let mut sim = world(vec![SimRobot::new(pose(0.025, 0.025, 0.0), 0.04)]);
-        sim.command(&[MotorCommand {
-            robot: 0,
-            left: 255,
-            right: 255,
-        }])
-        .unwrap();
-        for _ in 0..4 {
-            sim.advance(0.05).unwrap();
-        }
-        let o = sim.observe().unwrap();
-        assert!((o.time_s - 0.2).abs() < 1e-12);
-        assert!((o.poses[0].x_m - (0.025 + 0.2 * 1.2966)).abs() < 1e-3);
-        assert!(sim.collisions().unwrap().is_empty());
-        sim.stop_all();
-        sim.advance(1.0).unwrap();
-        let o2 = sim.observe().unwrap();
-        assert_eq!(o2.poses[0].x_m, o.poses[0].x_m);
-    }
-
-    #[test]
-    fn reports_static_and_robot_contacts_once() {
-        // Robot 0 drives east along row 2 into the blocked cell (5, 2); robot 1 sits still
-        // 0.1 m ahead of robot 2 which drives into it.
-        let mut sim = world(vec![
-            SimRobot::new(pose(0.125, 0.125, 0.0), 0.02),
-            SimRobot::new(pose(0.4, 0.025, 0.0), 0.02),
-            SimRobot::new(pose(0.3, 0.025, 0.0), 0.02),
-        ]);
-        sim.command(&[
-            MotorCommand {
-                robot: 0,
-                left: 100,
-                right: 100,
-            },
-            MotorCommand {
-                robot: 2,
-                left: 100,
-                right: 100,
-            },
-        ])
-        .unwrap();
-        for _ in 0..7 {
-            sim.advance(0.05).unwrap();
-        }
-        let c = sim.collisions().unwrap();
-        assert_eq!(c.len(), 2, "{c:?}");
-        let hit = |with| c.iter().find(|k| k.with == with).copied().unwrap();
-        let s = hit(Contact::Static(Cell::new(5, 2)));
-        assert_eq!(s.robot, 0);
-        // 0.125 m to the cell edge at 0.25 m: at 0.4413 m/s that is 0.2833 s.
-        let v = DriveParams::default().wheel_speed_mps(100);
-        assert!((s.time_s - 0.125 / v).abs() < 0.006, "{}", s.time_s);
-        let r = hit(Contact::Robot(2));
-        assert_eq!(r.robot, 1);
-        assert!((r.time_s - 0.06 / v).abs() < 0.006, "{}", r.time_s);
-    }
-
-    #[test]
-    fn leaving_the_map_is_a_boundary_contact() {
-        let mut sim = world(vec![SimRobot::new(
-            pose(0.025, 0.025, std::f64::consts::PI),
-            0.02,
-        )]);
-        sim.command(&[MotorCommand {
-            robot: 0,
-            left: 200,
-            right: 200,
-        }])
-        .unwrap();
-        sim.advance(0.1).unwrap();
-        assert_eq!(sim.collisions().unwrap()[0].with, Contact::Boundary);
-    }
-
-    #[test]
-    fn place_teleports_stops_and_forgets_collisions() {
-        let mut sim = world(vec![
-            SimRobot::new(pose(0.125, 0.125, 0.0), 0.02),
-            SimRobot::new(pose(0.4, 0.025, 0.0), 0.02),
-        ]);
-        sim.command(&[MotorCommand {
-            robot: 0,
-            left: 100,
-            right: 100,
-        }])
-        .unwrap();
-        for _ in 0..7 {
-            sim.advance(0.05).unwrap();
-        }
-        assert_eq!(sim.collisions().unwrap().len(), 1, "ran into (5, 2)");
-        let t = sim.time_s();
-        sim.place(&[pose(0.075, 0.175, 1.0)]).unwrap();
-        assert!(sim.collisions().unwrap().is_empty());
-        assert_eq!(sim.robots()[0].pose, pose(0.075, 0.175, 1.0));
-        assert_eq!(sim.robots()[1].pose, pose(0.4, 0.025, 0.0), "robot 1 stays");
-        assert_eq!(sim.robots()[0].command(), (0, 0));
-        assert_eq!(sim.time_s(), t);
-        sim.advance(0.5).unwrap();
-        assert_eq!(sim.observe().unwrap().poses[0], pose(0.075, 0.175, 1.0));
-        // Placed on the blocked cell: a contact that begins now; placed off it: none.
-        sim.place(&[pose(0.275, 0.125, 0.0)]).unwrap();
-        assert_eq!(sim.collisions().unwrap().len(), 1);
-        sim.place(&[pose(0.025, 0.025, 0.0)]).unwrap();
-        assert!(sim.collisions().unwrap().is_empty());
-        assert!(sim.place(&[pose(0.0, 0.0, 0.0); 3]).is_err());
-        assert!(sim.place(&[pose(f64::NAN, 0.0, 0.0)]).is_err());
-    }
-
-    #[test]
-    fn noise_is_seeded() {
-        let run = |seed| {
-            let grid = Grid::new(20, 20);
-            let params = SimParams {
-                wheel_noise_rel: 0.05,
-                pose_noise_m: 0.002,
-                ..SimParams::default()
-            };
-            let mut sim = SimBackend::new(
-                grid,
-                0.05,
-                params,
-                vec![SimRobot::new(pose(0.5, 0.5, 0.0), 0.04)],
-                seed,
-            );
-            sim.command(&[MotorCommand {
-                robot: 0,
-                left: 120,
-                right: 100,
-            }])
-            .unwrap();
-            for _ in 0..10 {
-                sim.advance(0.05).unwrap();
-            }
-            sim.observe().unwrap().poses[0]
-        };
-        assert_eq!(run(3), run(3));
-        assert_ne!(run(3), run(4));
-    }
-}
+mod tests;

@@ -38,7 +38,7 @@ pub(crate) fn refused(
         }
         last = q;
         let stands_safely = prediction
-            .first_conflict_within(&|t: f64| route(t.min(stop)), reach_m, stand_s)
+            .standing_conflict_after(q, reach_m, stop, stand_s)
             .is_none();
         if stands_safely {
             return None;

@@ -384,6 +384,30 @@ impl Prediction {
         self.first_conflict_within(path, reach, self.horizon)
     }
 
+    /// [`Self::first_conflict_within`] of a path that has reached `p` at `from_s` (a
+    /// multiple of the step) and stands there: the samples before `from_s` are skipped,
+    /// the caller having checked the way there.
+    pub fn standing_conflict_after(
+        &self,
+        p: Vector2<f64>,
+        reach: f64,
+        from_s: f64,
+        horizon: f64,
+    ) -> Option<Conflict> {
+        let step = self.step;
+        let n = (horizon / step).ceil().max(1.0) as u32;
+        let first = (from_s / step).round().max(0.0) as u32 + 1;
+        for j in first..=n {
+            let (t0, t1) = (f64::from(j - 1) * step, (f64::from(j) * step).min(horizon));
+            for k in 0..self.obstacles.len() {
+                if self.gap_between(k, p, p, t0, t1) < reach {
+                    return Some(Conflict { t: t0, obstacle: k });
+                }
+            }
+        }
+        None
+    }
+
     /// [`Self::first_conflict`] over `horizon` (s) instead of the prediction's own.
     pub fn first_conflict_within(
         &self,

@@ -175,3 +175,32 @@ fn the_peak_is_the_fastest_estimate_of_the_last_second() {
     }
     assert!(e.peak(0).norm() < 1e-9);
 }
+
+#[test]
+fn standing_after_a_drive_is_judged_as_the_whole_path_would_be() {
+    // A patrol coming down x = 0.5; an AMR that drives along y = 0 and stops.
+    let p = Prediction::observed(&params(), [(v(0.5, -0.6), v(0.0, 0.3))], 0.05);
+    let reach = 0.08;
+    let mut seen = (false, false);
+    for &(x0, stop) in &[(0.1, 0.3), (0.3, 0.5), (0.44, 0.1), (-0.5, 1.0)] {
+        let drive = |t: f64| v(x0 + 0.4 * t.min(stop), 0.0);
+        let whole = p.first_conflict_within(&drive, reach, 4.0);
+        let after = p.standing_conflict_after(drive(stop), reach, stop, 4.0);
+        // The way there is clear in each case; then both see the same contact.
+        assert!(
+            p.first_conflict_within(&|t| drive(t.min(stop)), reach, stop)
+                .is_none()
+        );
+        assert_eq!(whole, after, "from {x0}, stopping at {stop} s");
+        if after.is_some() {
+            seen.0 = true;
+        } else {
+            seen.1 = true;
+        }
+    }
+    assert_eq!(
+        seen,
+        (true, true),
+        "both a contact and none among the cases"
+    );
+}

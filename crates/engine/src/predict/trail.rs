@@ -69,7 +69,7 @@ impl Trails {
         let window = self.window_s + 1e-9;
         for (k, p) in positions.into_iter().enumerate().take(self.seen.len()) {
             let trail = &mut self.seen[k];
-            let c = Cell::new((p.x / cs).floor() as i32, (p.y / cs).floor() as i32);
+            let c = Cell::containing(p.x, p.y, cs);
             match trail.iter_mut().find(|(d, _)| *d == c) {
                 Some(e) => e.1 = time_s,
                 None => trail.push((c, time_s)),

@@ -317,7 +317,7 @@ impl<'a> Loop<'a> {
                     &peaks,
                     p.obstacle_radius_m,
                 )
-                .with_beats(&self.trails)
+                .with_beats(&self.trails, &p.prediction)
             }
             PredictionKind::Lines => Prediction::along_lines(
                 &p.prediction,

@@ -7,8 +7,9 @@
 //!   poses ([`VelocityEstimator`]), constant over the horizon. This is the collision cone's
 //!   own assumption (seed sec. 4.5, Eq. 15-16 take the obstacles' current velocities) and
 //!   all a camera gives a real host. Two refinements from the same tracked poses: a
-//!   stopping obstacle may come back the way it came (the reversal), and one heading for
-//!   a place where it was seen to turn back turns there again (its beat, [`Trails`]).
+//!   stopping obstacle, or a shuttle whose far end was not seen yet, may come back the
+//!   way it came (the reversal), and one heading for a place where it was seen to turn
+//!   back turns there again (its beat, [`Trails`]).
 //! - `lines`: each obstacle drives its known patrol line at its cruise speed, turning at the
 //!   ends. This is the host's own knowledge of the patrols it programmed, not something it
 //!   observes, and tables and docs label it so.
@@ -50,8 +51,9 @@ pub struct PredictionParams {
     pub trail_s: f64,
     /// `observed`: an obstacle slower than this fraction of its fastest velocity of the
     /// last second is stopping, and may come back the way it came at that speed (a patrol
-    /// turning at its line's end, a shuttle): both are predicted (CHOICE 0.5; 0 = only the
-    /// current velocity).
+    /// turning at its line's end, a shuttle): both are predicted (CHOICE 0.5). So may one
+    /// seen to turn back within `trail_s` that heads for no turn seen (its far end is
+    /// unknown). 0 = neither: only the current velocity.
     pub reversal_fraction: f64,
 }
 
@@ -206,15 +208,25 @@ impl Prediction {
     /// constant velocity that heads for a place where the obstacle was seen to turn back
     /// is predicted to drive there, turn, and come back to the turn before (or on), back
     /// and forth, as a patrol on a known line does (the `lines` kind) but on the line its
-    /// turns were seen at. A future with no turn ahead keeps its velocity.
-    pub fn with_beats(mut self, trails: &Trails) -> Self {
+    /// turns were seen at. A future with no turn ahead keeps its velocity; when the
+    /// obstacle was seen to turn back elsewhere (it shuttles, and the end it heads for was
+    /// not seen yet) and reversals are predicted (`reversal_fraction` > 0), it may also
+    /// turn back at any moment: the reversal at `-v` from now is predicted beside it, the
+    /// worst case for whoever follows it along its beat (a robot that went through a door
+    /// behind it).
+    pub fn with_beats(mut self, trails: &Trails, params: &PredictionParams) -> Self {
         let long = 4.0 * self.horizon;
+        let reverse = params.reversal_fraction > 0.0;
         for (k, o) in self.obstacles.iter_mut().enumerate() {
+            let mut back = None;
             for f in &mut o.futures {
                 let Future::Straight { p, v } = *f else {
                     continue;
                 };
                 let Some(b) = trails.beat(k, p, v) else {
+                    if reverse && trails.turned(k) && v.norm() > 1e-6 {
+                        back = Some(Future::Straight { p, v: -v });
+                    }
                     continue;
                 };
                 let speed = v.norm();
@@ -235,6 +247,7 @@ impl Prediction {
                     offset,
                 };
             }
+            o.futures.extend(back);
         }
         self
     }

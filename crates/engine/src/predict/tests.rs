@@ -204,3 +204,55 @@ fn standing_after_a_drive_is_judged_as_the_whole_path_would_be() {
         "both a contact and none among the cases"
     );
 }
+
+/// Trails of one obstacle shuttling on y = 0.125 from x = 0.5, +x first, turning at 0.75
+/// (and at 0.3 once it gets there), observed every 0.05 s until `until_s`.
+fn shuttle(until_s: f64) -> (Trails, Vector2<f64>) {
+    let mut t = Trails::new(1, 0.05, 10.0);
+    let mut p = v(0.5, 0.125);
+    let mut dir = 1.0;
+    for i in 0..=((until_s / 0.05).round() as i32) {
+        t.observe(f64::from(i) * 0.05, [p]);
+        p.x += dir * 0.022;
+        if p.x >= 0.75 || p.x <= 0.3 {
+            dir = -dir;
+        }
+    }
+    (t, p)
+}
+
+#[test]
+fn a_shuttle_whose_far_end_was_not_seen_may_turn_back_at_any_moment() {
+    let vel = v(-0.44, 0.0);
+    // Turned at 0.75, heading -x for an end not seen yet: its velocity, and back at once.
+    let (t, p) = shuttle(1.0);
+    let pred = Prediction::observed(&params(), [(p, vel)], 0.05).with_beats(&t, &params());
+    let at: Vec<_> = pred.positions(0, 0.5).collect();
+    assert_eq!(at.len(), 2, "{at:?}");
+    assert!(
+        at.iter().any(|q| (q - (p + vel * 0.5)).norm() < 1e-9),
+        "{at:?}"
+    );
+    assert!(
+        at.iter().any(|q| (q - (p - vel * 0.5)).norm() < 1e-9),
+        "{at:?}"
+    );
+    // So whoever follows it, standing behind it on its beat, is in its way.
+    let behind = p + v(0.1, 0.0);
+    assert!(pred.standing_conflict(behind, 0.04).is_some());
+    // Without reversals, or before it was seen to turn, only its velocity.
+    let off = PredictionParams {
+        reversal_fraction: 0.0,
+        ..params()
+    };
+    let pred = Prediction::observed(&off, [(p, vel)], 0.05).with_beats(&t, &off);
+    assert_eq!(pred.positions(0, 0.5).count(), 1);
+    assert!(pred.standing_conflict(behind, 0.04).is_none());
+    let (t, p) = shuttle(0.3);
+    let pred = Prediction::observed(&params(), [(p, -vel)], 0.05).with_beats(&t, &params());
+    assert_eq!(pred.positions(0, 0.5).count(), 1);
+    // Once both ends were seen, the beat stands in for it: to the turn ahead and back.
+    let (t, p) = shuttle(2.0);
+    let pred = Prediction::observed(&params(), [(p, -vel)], 0.05).with_beats(&t, &params());
+    assert_eq!(pred.positions(0, 0.5).count(), 1);
+}

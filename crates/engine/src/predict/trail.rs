@@ -135,6 +135,11 @@ impl Trails {
         })
     }
 
+    /// Obstacle `k` was seen to turn back within the window: it shuttles.
+    pub fn turned(&self, k: usize) -> bool {
+        self.turns.get(k).is_some_and(|t| !t.is_empty())
+    }
+
     /// The cells whose centres lie within `r` (m) of a cell obstacle `k` crossed, each once.
     pub fn cells_near(&self, k: usize, r: f64) -> Vec<Cell> {
         let cs = self.cell_size_m;

@@ -220,8 +220,8 @@ impl Online {
     }
 
     /// Another way from the AMR's cell, around `cells` as well as the cells given up on
-    /// before: the new route (which later decisions keep to), or `None` when there is
-    /// none (nothing changes then).
+    /// before (see [`OnlineState::around`]): the new route (which later decisions keep to),
+    /// or `None` when there is none (nothing changes then).
     pub fn detour(
         &mut self,
         planner: &dyn Planner,
@@ -231,19 +231,16 @@ impl Online {
         cells: &[Cell],
     ) -> Option<Vec<Cell>> {
         let at = self.cell(pose);
-        let mut avoid = self.avoid.clone();
-        avoid.extend(cells.iter().filter(|&&c| c != at));
-        avoid.sort();
-        avoid.dedup();
-        let route = planner.route_from(world, plan, at, &avoid)?;
-        self.avoid = avoid;
+        let fresh: Vec<Cell> = cells.iter().copied().filter(|&c| c != at).collect();
+        let route = self.around(planner, (world, plan), at, fresh)?;
         self.holding = false;
-        Some(self.take(route, at))
+        Some(route)
     }
 
     /// The planner's way on from the cell under the AMR's centre (after a back-off took
     /// it off its route: rejoining the old route could cut a wall's corner), around the
-    /// cells given up on; `None` when there is none (nothing changes then).
+    /// cells given up on (see [`OnlineState::around`]); `None` when there is none (nothing
+    /// changes then).
     pub fn way_on_from_here(
         &mut self,
         planner: &dyn Planner,
@@ -255,7 +252,39 @@ impl Online {
         if !world.grid.is_free(at) {
             return None;
         }
-        let route = planner.route_from(world, plan, at, &self.avoid)?;
+        self.around(planner, (world, plan), at, Vec::new())
+    }
+
+    /// The planner's route from `at` around the cells given up on before and `fresh`;
+    /// when those block every way, around `fresh` alone, and the cells given up on are
+    /// forgotten either way. The cells given up on are where
+    /// obstacles were predicted to be when the AMR gave up on them, and those obstacles
+    /// have moved on since: kept for as long as there is a way around them, they stop the
+    /// AMR from being led straight back into a beat, but kept once they wall the goal off,
+    /// they would hold it where it is for ever (the planner finds no route and waits).
+    fn around(
+        &mut self,
+        planner: &dyn Planner,
+        (world, plan): (&GridWorld, &Plan),
+        at: Cell,
+        fresh: Vec<Cell>,
+    ) -> Option<Vec<Cell>> {
+        let mut all = self.avoid.clone();
+        all.extend(fresh.iter().copied());
+        all.sort();
+        all.dedup();
+        let (route, avoid) = match planner.route_from(world, plan, at, &all) {
+            Some(r) => (r, all),
+            None => {
+                // Nothing is avoided from now on whether or not `fresh` leaves a way.
+                self.avoid.clear();
+                let mut fresh = fresh;
+                fresh.sort();
+                fresh.dedup();
+                (planner.route_from(world, plan, at, &fresh)?, fresh)
+            }
+        };
+        self.avoid = avoid;
         Some(self.take(route, at))
     }
 

@@ -505,3 +505,40 @@ fn params_from_toml_by_role() {
     assert!((d.default_patrol_cells_per_step(&drive) - 0.625).abs() < 1e-12);
     assert_eq!(d.patrol_speed_mps(&drive, None), drive.wheel_speed_mps(70));
 }
+
+#[test]
+fn cells_given_up_on_are_forgotten_once_they_wall_the_goal_off() {
+    // Open 12 x 5, from (1, 2) to (10, 2). Recovery gave up on column 5 but row 4
+    // (a way round stays), then on what is left of it: only the later cells are avoided.
+    let world = GridWorld::new(Grid::new(12, 5), Cell::new(1, 2), Cell::new(10, 2));
+    let mut planner = AStarPlanner;
+    let plan = learned(&world, &mut planner, 1);
+    let mut online = online::Online::new(0.1, 0.05, 0.05, &plan.path);
+    let pose = Pose {
+        x_m: 0.075,
+        y_m: 0.125,
+        heading_rad: 0.0,
+    };
+    let col = |ys: std::ops::Range<i32>| ys.map(|y| Cell::new(5, y)).collect::<Vec<_>>();
+    let round = online
+        .detour(&planner, &world, &plan, pose, &col(0..4))
+        .expect("round by row 4");
+    assert!(round.contains(&Cell::new(5, 4)), "{round:?}");
+    // Row 4 given up on as well: no way round both, so round row 4 alone.
+    let later = [Cell::new(5, 4)];
+    let again = online
+        .detour(&planner, &world, &plan, pose, &later)
+        .expect("round row 4 alone");
+    assert!(!again.contains(&Cell::new(5, 4)), "{again:?}");
+    assert!(again.iter().any(|c| c.x == 5 && c.y < 4), "{again:?}");
+    // And the whole column at once: no way round it, and nothing is kept avoided.
+    assert!(
+        online
+            .detour(&planner, &world, &plan, pose, &col(0..5))
+            .is_none()
+    );
+    let free = online
+        .way_on_from_here(&planner, &world, &plan, pose)
+        .expect("the plain way on");
+    assert_eq!(free.last(), Some(&Cell::new(10, 2)));
+}

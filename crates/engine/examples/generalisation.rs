@@ -12,7 +12,7 @@
 //!     [--variant NAME]... [--doql 'key = value, ...'] [--failures] [--list] [--smoke] [EXP.toml ...]
 //! ```
 //!
-//! `--smoke` (CI): seed 1, 2 runs a layout, the defaults only; exits 1 unless every run of
+//! `--smoke` (CI): seed 1, one run a planner on each layout, the defaults only; exits 1 unless every run of
 //! every layout was executed (it judges no rate: the table is for reading).
 //!
 //! `--failures` also lists every failed execution (experiment, seed, planner, run, time,
@@ -190,7 +190,8 @@ fn main() {
             "--failures" => failures = true,
             "--smoke" => {
                 seeds = vec![1];
-                runs = Some(2);
+                // One run a planner: most of a run is its learning, and CI's time is short.
+                runs = Some(1);
                 variants = vec!["cone".into()];
                 smoke = true;
             }

@@ -155,8 +155,10 @@ pub(crate) struct View<'a> {
     /// patrol does not stop for it), from `prediction`; `None`: standing is safe.
     pub standing: Option<Conflict>,
     /// The first predicted contact of the AMR following its route at `speed_mps` from
-    /// here over the horizon (`None`: the route ahead is clear). Worked out only where it
-    /// is read ([`Recovery::reads_route_conflict`]; else `None`).
+    /// here over the horizon when no point before it is safe to stop at, as gap
+    /// acceptance judges it (`None`: the route ahead is clear, or leads to a safe stop
+    /// first). Worked out only where it is read ([`Recovery::reads_route_conflict`]; else
+    /// `None`).
     pub route_conflict: Option<Conflict>,
     /// Gap acceptance: the route's first predicted contact within `clear_ahead_s` when no
     /// point before it is safe to stop at (`exec/gap.rs`). Worked out only where it is

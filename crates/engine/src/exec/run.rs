@@ -373,10 +373,13 @@ impl<'a> Loop<'a> {
             let (x, y) = route.point_at(s0 + speed_mps * t);
             Vector2::new(x, y)
         };
-        // The route's roll-outs are worked out only on the ticks recovery reads them.
+        // The route's roll-outs are worked out only on the ticks recovery reads them. Going
+        // on is unsafe when the route meets an obstacle before any safe stop, for the
+        // back-off as for the gap acceptance (a contact past a safe stop is the next
+        // decision's).
         let busy = !prediction.is_empty();
         let route_conflict = (busy && self.recovery.reads_route_conflict(standing.is_some()))
-            .then(|| prediction.first_conflict(&along, reach_m))
+            .then(|| super::gap::refused(prediction, &along, reach_m, prediction.horizon_s()))
             .flatten();
         let gap_refused = self
             .recovery

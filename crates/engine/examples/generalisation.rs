@@ -312,7 +312,7 @@ fn main() {
         println!();
     }
     if smoke {
-        let total = files.len() as u32 * 2;
+        let total = files.len() as u32 * runs.unwrap_or(1);
         if not_executed > 0 {
             eprintln!("smoke: {not_executed} runs were not executed");
             std::process::exit(1);

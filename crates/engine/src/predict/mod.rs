@@ -334,7 +334,12 @@ impl Prediction {
     /// The closest any future of obstacle `k` comes to a point moving straight from `q0`
     /// at `t0` to `q1` at `t1` (both move straight between the two instants), minus the
     /// obstacle's radius.
-    fn gap_between(&self, k: usize, q0: Vector2<f64>, q1: Vector2<f64>, t0: f64, t1: f64) -> f64 {
+    fn gap_between(
+        &self,
+        k: usize,
+        (q0, q1): (Vector2<f64>, Vector2<f64>),
+        (t0, t1): (f64, f64),
+    ) -> f64 {
         let o = &self.obstacles[k];
         o.futures
             .iter()
@@ -352,25 +357,49 @@ impl Prediction {
             - o.radius
     }
 
-    /// Walk `path` (position at time t from now) over `horizon` in the prediction's steps:
-    /// for each step and obstacle, its start time, the obstacle and the gap (distance -
-    /// radius; negative = inside the obstacle's disc), in time order.
-    fn gaps<'a>(
-        &'a self,
+    /// The steps of `path` (position at time t from now) over `horizon`: each step's
+    /// start and end time, and positions at both.
+    fn steps<'a>(
+        &self,
         path: &'a dyn Fn(f64) -> Vector2<f64>,
         horizon: f64,
-    ) -> impl Iterator<Item = (f64, usize, f64)> + 'a {
+    ) -> impl Iterator<Item = Step> + 'a {
         let step = self.step;
         let n = (horizon / step).ceil().max(1.0) as u32;
-        (1..=n)
-            .scan(path(0.0), move |q, k| {
-                let (t0, t1) = (f64::from(k - 1) * step, (f64::from(k) * step).min(horizon));
-                let q1 = path(t1);
-                Some((t0, t1, std::mem::replace(q, q1), q1))
+        (1..=n).scan(path(0.0), move |q, k| {
+            let (t0, t1) = (f64::from(k - 1) * step, (f64::from(k) * step).min(horizon));
+            let q1 = path(t1);
+            Some(Step {
+                t: (t0, t1),
+                q: (std::mem::replace(q, q1), q1),
             })
-            .flat_map(move |(t0, t1, q0, q1)| {
-                (0..self.obstacles.len()).map(move |k| (t0, k, self.gap_between(k, q0, q1, t0, t1)))
+        })
+    }
+
+    /// How fast obstacle `k` may move: its fastest future's speed (a future starts where
+    /// its obstacle is, and a point along a line moves no faster than along the line).
+    fn top_speed(&self, k: usize) -> f64 {
+        self.obstacles[k]
+            .futures
+            .iter()
+            .map(|f| match *f {
+                Future::Straight { v, .. } => v.norm(),
+                Future::Along { speed, .. } => speed.abs(),
             })
+            .fold(0.0, f64::max)
+    }
+
+    /// The first obstacle, in order, that comes within `reach` of a robot on `s`. One that
+    /// is too far away to come within reach by the step's end, at its top speed
+    /// (`speeds[k]`), is not worked out: the answer is the same.
+    fn conflict_over(&self, s: &Step, reach: f64, speeds: &[f64]) -> Option<Conflict> {
+        (0..self.obstacles.len())
+            .find(|&k| {
+                let o = &self.obstacles[k];
+                let within = o.radius + reach + speeds[k] * s.t.1;
+                !out_of_reach(o.p, s.q, within) && self.gap_between(k, s.q, s.t) < reach
+            })
+            .map(|obstacle| Conflict { t: s.t.0, obstacle })
     }
 
     /// The first time within the horizon that a robot moving on `path` comes within
@@ -397,15 +426,16 @@ impl Prediction {
         let step = self.step;
         let n = (horizon / step).ceil().max(1.0) as u32;
         let first = (from_s / step).round().max(0.0) as u32 + 1;
-        for j in first..=n {
-            let (t0, t1) = (f64::from(j - 1) * step, (f64::from(j) * step).min(horizon));
-            for k in 0..self.obstacles.len() {
-                if self.gap_between(k, p, p, t0, t1) < reach {
-                    return Some(Conflict { t: t0, obstacle: k });
-                }
-            }
-        }
-        None
+        let speeds: Vec<f64> = (0..self.obstacles.len())
+            .map(|k| self.top_speed(k))
+            .collect();
+        (first..=n).find_map(|k| {
+            let s = Step {
+                t: (f64::from(k - 1) * step, (f64::from(k) * step).min(horizon)),
+                q: (p, p),
+            };
+            self.conflict_over(&s, reach, &speeds)
+        })
     }
 
     /// [`Self::first_conflict`] over `horizon` (s) instead of the prediction's own.
@@ -418,16 +448,19 @@ impl Prediction {
         if self.obstacles.is_empty() {
             return None;
         }
-        self.gaps(path, horizon)
-            .find(|&(_, _, gap)| gap < reach)
-            .map(|(t, obstacle, _)| Conflict { t, obstacle })
+        let speeds: Vec<f64> = (0..self.obstacles.len())
+            .map(|k| self.top_speed(k))
+            .collect();
+        self.steps(path, horizon)
+            .find_map(|s| self.conflict_over(&s, reach, &speeds))
     }
 
     /// The smallest gap between an obstacle's disc and a robot moving on `path` within
     /// `horizon` (m; negative = overlap; infinite without obstacles).
     pub fn smallest_gap(&self, path: &dyn Fn(f64) -> Vector2<f64>, horizon: f64) -> f64 {
-        self.gaps(path, horizon.min(self.horizon))
-            .fold(f64::INFINITY, |m, (_, _, g)| m.min(g))
+        self.steps(path, horizon.min(self.horizon))
+            .flat_map(|s| (0..self.obstacles.len()).map(move |k| self.gap_between(k, s.q, s.t)))
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// Whether standing at `p` is predicted to be reached by an obstacle within the
@@ -496,6 +529,22 @@ impl Prediction {
         }
         out
     }
+}
+
+/// One step of a robot's motion: its start and end time, and positions at both.
+struct Step {
+    t: (f64, f64),
+    q: (Vector2<f64>, Vector2<f64>),
+}
+
+/// Whether a point within `within` of `c` can be no nearer than `within` to a robot moving
+/// straight from `q.0` to `q.1`: the segment's box is farther from `c` than that, by more
+/// than rounding (some 1e-16 m a metre; 1e-9 m keeps every skipped gap above the reach).
+fn out_of_reach(c: Vector2<f64>, q: (Vector2<f64>, Vector2<f64>), within: f64) -> bool {
+    let gap = |c: f64, a: f64, b: f64| (a.min(b) - c).max(c - a.max(b)).max(0.0);
+    let (dx, dy) = (gap(c.x, q.0.x, q.1.x), gap(c.y, q.0.y, q.1.y));
+    let bound = within + 1e-9;
+    within >= 0.0 && dx * dx + dy * dy > bound * bound
 }
 
 /// The cells (side `cell`) whose centres lie within `r` of `q`, and always the cell that

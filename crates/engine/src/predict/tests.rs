@@ -204,3 +204,49 @@ fn standing_after_a_drive_is_judged_as_the_whole_path_would_be() {
         "both a contact and none among the cases"
     );
 }
+
+/// The conflict queries skip an obstacle too far away to come within reach by a step's
+/// end: they must answer as the plain walk over every step and obstacle does.
+#[test]
+fn skipping_far_obstacles_changes_no_conflict() {
+    use rand::{RngExt, SeedableRng};
+    let plain = |p: &Prediction, path: &dyn Fn(f64) -> Vector2<f64>, reach: f64, from: u32| {
+        let (step, horizon) = (p.step_s(), p.horizon_s());
+        let n = (horizon / step).ceil() as u32;
+        (from + 1..=n).find_map(|j| {
+            let t = (f64::from(j - 1) * step, (f64::from(j) * step).min(horizon));
+            (0..p.obstacles().len())
+                .find(|&k| p.gap_between(k, (path(t.0), path(t.1)), t) < reach)
+                .map(|obstacle| Conflict { t: t.0, obstacle })
+        })
+    };
+    let mut rng = crate::Rng::seed_from_u64(7);
+    let mut r = |a: f64, b: f64| rng.random_range(a..b);
+    let line = Line::new(vec![v(0.2, 0.1), v(0.2, 0.9), v(0.6, 0.9)]);
+    let (mut hits, mut clear) = (0, 0);
+    for _ in 0..400 {
+        let now: Vec<_> = (0..3)
+            .map(|_| (v(r(0.0, 1.0), r(0.0, 1.0)), v(r(-0.3, 0.3), r(-0.3, 0.3))))
+            .collect();
+        let lines = vec![line.clone(); 3];
+        let p = if r(0.0, 1.0) < 0.5 {
+            Prediction::observed(&params(), now.iter().copied(), 0.05)
+        } else {
+            Prediction::along_lines(&params(), &now, &lines, &[0.3; 3], 0.05)
+        };
+        let (q, w) = (v(r(0.0, 1.0), r(0.0, 1.0)), v(r(-0.4, 0.4), r(-0.4, 0.4)));
+        let go = move |t: f64| q + w * t;
+        let reach = r(0.0, 0.1);
+        let c = p.first_conflict(&go, reach);
+        assert_eq!(c, plain(&p, &go, reach, 0));
+        assert_eq!(p.standing_conflict(q, reach), plain(&p, &|_| q, reach, 0));
+        let here = p.standing_conflict_after(q, reach, 0.5, p.horizon_s());
+        assert_eq!(here, plain(&p, &|_| q, reach, 5));
+        if c.is_some() {
+            hits += 1;
+        } else {
+            clear += 1;
+        }
+    }
+    assert!(hits > 40 && clear > 40, "{hits} conflicts, {clear} clear");
+}

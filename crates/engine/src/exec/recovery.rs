@@ -216,6 +216,13 @@ impl Recovery {
         (reads && !standing_hit && self.p.clear_ahead_s > 0.0).then_some(self.p.clear_ahead_s)
     }
 
+    /// [`Self::gap_window`] when the step can act on the answer: a controller that stops
+    /// for an obstacle or a planner that waits (`stops`) sends the AMR to wait whatever
+    /// the gap, and a wait with either goes on waiting, so the gap is not read then.
+    pub fn gap_window_unless(&self, standing_hit: bool, stops: bool) -> Option<f64> {
+        self.gap_window(standing_hit).filter(|_| !stops)
+    }
+
     fn go(&mut self, t: f64, to: RecoveryState, reason: String) {
         match to {
             RecoveryState::Wait if self.state == RecoveryState::Follow => self.counts.waits += 1,

@@ -378,15 +378,16 @@ impl<'a> Loop<'a> {
         let route_conflict = (busy && self.recovery.reads_route_conflict(standing.is_some()))
             .then(|| prediction.first_conflict(&along, reach_m))
             .flatten();
+        let blocked = self.last.and_then(|c| c.blocked());
         let gap_refused = self
             .recovery
-            .gap_window(standing.is_some())
+            .gap_window_unless(standing.is_some(), blocked.is_some() || self.hold)
             .filter(|_| busy)
             .and_then(|within| super::gap::refused(prediction, &along, reach_m, within));
         let view = View {
             t,
             cell: self.online.cell(*observed),
-            blocked: self.last.and_then(|c| c.blocked()),
+            blocked,
             holding: self.hold,
             reach_m,
             speed_mps,

@@ -156,11 +156,38 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// Move a pose for `dt_s` seconds at forward speed `v_mps` and turn rate `omega_rad_s`,
 /// exactly (a circular arc; a straight line when the turn rate is ~0).
 pub fn integrate(pose: Pose, v_mps: f64, omega_rad_s: f64, dt_s: f64) -> Pose {
-    let (x_m, y_m) = Arcs::from(pose).position(v_mps, omega_rad_s, dt_s);
-    Pose {
-        x_m,
-        y_m,
-        heading_rad: wrap_angle(pose.heading_rad + omega_rad_s * dt_s),
+    BodyArc::new(v_mps, omega_rad_s, dt_s).end_from(pose)
+}
+
+/// One arc of [`integrate`] in the body frame, worked out once: the simulator drives each
+/// robot along the same arc in every sub-step of an advance.
+#[derive(Debug, Clone, Copy)]
+pub struct BodyArc {
+    /// Displacement in the body frame (x forward, y to the robot's right).
+    body: Vector2<f64>,
+    dtheta: f64,
+}
+
+impl BodyArc {
+    pub fn new(v_mps: f64, omega_rad_s: f64, dt_s: f64) -> Self {
+        let dtheta = omega_rad_s * dt_s;
+        let body = if dtheta.abs() < 1e-9 {
+            Vector2::new(v_mps * dt_s, 0.5 * v_mps * dt_s * dtheta)
+        } else {
+            let r = v_mps / omega_rad_s;
+            Vector2::new(r * dtheta.sin(), r * (1.0 - dtheta.cos()))
+        };
+        BodyArc { body, dtheta }
+    }
+
+    /// The pose at the arc's end, started at `pose`.
+    pub fn end_from(&self, pose: Pose) -> Pose {
+        let (x_m, y_m) = Arcs::from(pose).end_of(self);
+        Pose {
+            x_m,
+            y_m,
+            heading_rad: wrap_angle(pose.heading_rad + self.dtheta),
+        }
     }
 }
 
@@ -183,15 +210,12 @@ impl From<Pose> for Arcs {
 impl Arcs {
     /// Where [`integrate`] puts the centre after `dt_s` (m).
     pub fn position(&self, v_mps: f64, omega_rad_s: f64, dt_s: f64) -> (f64, f64) {
-        let dtheta = omega_rad_s * dt_s;
-        // Displacement in the body frame (x forward, y to the robot's right).
-        let body = if dtheta.abs() < 1e-9 {
-            Vector2::new(v_mps * dt_s, 0.5 * v_mps * dt_s * dtheta)
-        } else {
-            let r = v_mps / omega_rad_s;
-            Vector2::new(r * dtheta.sin(), r * (1.0 - dtheta.cos()))
-        };
-        let world = self.rotation * body;
+        self.end_of(&BodyArc::new(v_mps, omega_rad_s, dt_s))
+    }
+
+    /// Where the centre is at the end of `arc` (m).
+    fn end_of(&self, arc: &BodyArc) -> (f64, f64) {
+        let world = self.rotation * arc.body;
         (self.pose.x_m + world.x, self.pose.y_m + world.y)
     }
 }

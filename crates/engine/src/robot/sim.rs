@@ -14,7 +14,7 @@
 //!   centre point), and the robots' own discs against each other. Each contact is reported
 //!   once, when it begins; robots are not stopped by it (the executor decides).
 
-use super::kinematics::{CarDrive, DriveParams, drive_of, integrate};
+use super::kinematics::{BodyArc, CarDrive, DriveParams, drive_of};
 use super::{
     Backend, BackendError, Collision, Contact, LinkStatus, MotorCommand, Observation, Pose,
 };
@@ -375,9 +375,13 @@ impl Backend for SimBackend {
             }
             vel.push(drive.body_velocity(vl, vr));
         }
+        let arcs: Vec<BodyArc> = vel
+            .iter()
+            .map(|&(v, omega)| BodyArc::new(v, omega, h))
+            .collect();
         for k in 0..steps {
-            for (robot, &(v, omega)) in self.robots.iter_mut().zip(&vel) {
-                robot.pose = integrate(robot.pose, v, omega, h);
+            for (robot, arc) in self.robots.iter_mut().zip(&arcs) {
+                robot.pose = arc.end_from(robot.pose);
             }
             self.time_s += h;
             if k + 1 == steps {

@@ -5,6 +5,7 @@ pub mod astar;
 pub mod dmmtql;
 pub mod doql;
 pub mod dynamic;
+mod frontier;
 pub mod ql;
 pub mod qtable;
 pub mod registry;

@@ -4,34 +4,11 @@
 //! avoider, or that stepped aside for an obstacle, uses it when its own table gives no
 //! loop-free way from where it is.
 
+use super::frontier::{Entry, Frontier};
 use super::{GridWorld, Plan};
 use crate::grid::{Cell, Move, Transitions};
-use std::cmp::Ordering;
-use std::collections::{BinaryHeap, VecDeque};
+use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
-
-/// A frontier entry, cheapest first.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Entry {
-    cost: f64,
-    cell: usize,
-}
-
-impl Eq for Entry {}
-
-impl Ord for Entry {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.cost
-            .total_cmp(&self.cost)
-            .then_with(|| o.cell.cmp(&self.cell))
-    }
-}
-
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
 
 /// The plan's cells from `from` on when `from` is on it (its last visit, so a plan that
 /// passes a cell twice is not walked again), else the cheapest rejoin ([`rejoin_avoiding`]
@@ -169,21 +146,25 @@ impl PlanField {
             }
         }
         let mut toward = vec![u32::MAX; n];
-        let mut heap: BinaryHeap<Entry> = (0..n)
-            .filter(|&i| cost[i].is_finite())
-            .map(|i| Entry {
+        let mut frontier = Frontier::default();
+        for i in (0..n).filter(|&i| cost[i].is_finite()) {
+            frontier.push(Entry {
                 cost: cost[i],
                 cell: i,
-            })
-            .collect();
-        let mut unsettled: Vec<usize> = settle
-            .iter()
-            .filter(|c| g.in_bounds(**c))
-            .map(|&c| g.index(c))
-            .collect();
-        let bounded = !unsettled.is_empty();
+            });
+        }
+        // The cells of `settle` not yet settled: each is settled once (a cell's entry
+        // passes the test below once; later ones are dearer).
+        let mut unsettled = vec![false; n];
+        let mut left = 0usize;
+        for c in settle.iter().filter(|c| g.in_bounds(**c)) {
+            let i = g.index(*c);
+            left += usize::from(!unsettled[i]);
+            unsettled[i] = true;
+        }
+        let bounded = left > 0;
         let mut pops = 0u64;
-        while let Some(Entry { cost: c, cell }) = heap.pop() {
+        while let Some(Entry { cost: c, cell }) = frontier.pop() {
             pops += 1;
             if crate::cancel::polled(pops) {
                 return None;
@@ -191,9 +172,10 @@ impl PlanField {
             if c > cost[cell] {
                 continue;
             }
-            if bounded {
-                unsettled.retain(|&u| u != cell);
-                if unsettled.is_empty() {
+            if bounded && unsettled[cell] {
+                unsettled[cell] = false;
+                left -= 1;
+                if left == 0 {
                     break;
                 }
             }
@@ -211,7 +193,7 @@ impl PlanField {
                 if nc < cost[j] {
                     cost[j] = nc;
                     toward[j] = cell as u32;
-                    heap.push(Entry { cost: nc, cell: j });
+                    frontier.push(Entry { cost: nc, cell: j });
                 }
             }
         }

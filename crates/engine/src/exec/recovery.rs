@@ -160,7 +160,7 @@ pub(crate) struct View<'a> {
     pub route_conflict: Option<Conflict>,
     /// Gap acceptance: the route's first predicted contact within `clear_ahead_s` when no
     /// point before it is safe to stop at (`exec/gap.rs`). Worked out only where it is
-    /// read ([`Recovery::gap_window`]; else `None`).
+    /// read ([`Recovery::gap_window_unless`]; else `None`).
     pub gap_refused: Option<Conflict>,
     /// Where each obstacle has been (its beat).
     pub trails: &'a Trails,

@@ -162,7 +162,7 @@ pub(crate) struct View<'a> {
     pub route_conflict: Option<Conflict>,
     /// Gap acceptance: the route's first predicted contact within `clear_ahead_s` when no
     /// point before it is safe to stop at (`exec/gap.rs`). Worked out only where it is
-    /// read ([`Recovery::gap_window`]; else `None`).
+    /// read ([`Recovery::gap_window_unless`]; else `None`).
     pub gap_refused: Option<Conflict>,
     /// Where each obstacle has been (its beat).
     pub trails: &'a Trails,
@@ -216,6 +216,13 @@ impl Recovery {
     pub fn gap_window(&self, standing_hit: bool) -> Option<f64> {
         let reads = matches!(self.state, RecoveryState::Follow | RecoveryState::Wait);
         (reads && !standing_hit && self.p.clear_ahead_s > 0.0).then_some(self.p.clear_ahead_s)
+    }
+
+    /// [`Self::gap_window`] when the step can act on the answer: a controller that stops
+    /// for an obstacle or a planner that waits (`stops`) sends the AMR to wait whatever
+    /// the gap, and a wait with either goes on waiting, so the gap is not read then.
+    pub fn gap_window_unless(&self, standing_hit: bool, stops: bool) -> Option<f64> {
+        self.gap_window(standing_hit).filter(|_| !stops)
     }
 
     fn go(&mut self, t: f64, to: RecoveryState, reason: String) {

@@ -17,6 +17,7 @@
 //! Units are the caller's: metres and seconds at execution level; on the grid
 //! (`plan::dynamic`) cells and steps, a cell of side 1 and a step of 1.
 
+mod conflict;
 mod lines;
 mod trail;
 mod velocity;
@@ -342,111 +343,6 @@ impl Prediction {
             .get(k)
             .into_iter()
             .flat_map(move |o| o.futures.iter().map(move |f| self.at(f, t)))
-    }
-
-    /// The closest any future of obstacle `k` comes to a point moving straight from `q0`
-    /// at `t0` to `q1` at `t1` (both move straight between the two instants), minus the
-    /// obstacle's radius.
-    fn gap_between(&self, k: usize, q0: Vector2<f64>, q1: Vector2<f64>, t0: f64, t1: f64) -> f64 {
-        let o = &self.obstacles[k];
-        o.futures
-            .iter()
-            .map(|f| {
-                let r0 = q0 - self.at(f, t0);
-                let dr = (q1 - self.at(f, t1)) - r0;
-                let u = if dr.norm_squared() > 1e-18 {
-                    (-r0.dot(&dr) / dr.norm_squared()).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                (r0 + dr * u).norm()
-            })
-            .fold(f64::INFINITY, f64::min)
-            - o.radius
-    }
-
-    /// Walk `path` (position at time t from now) over `horizon` in the prediction's steps:
-    /// for each step and obstacle, its start time, the obstacle and the gap (distance -
-    /// radius; negative = inside the obstacle's disc), in time order.
-    fn gaps<'a>(
-        &'a self,
-        path: &'a dyn Fn(f64) -> Vector2<f64>,
-        horizon: f64,
-    ) -> impl Iterator<Item = (f64, usize, f64)> + 'a {
-        let step = self.step;
-        let n = (horizon / step).ceil().max(1.0) as u32;
-        (1..=n)
-            .scan(path(0.0), move |q, k| {
-                let (t0, t1) = (f64::from(k - 1) * step, (f64::from(k) * step).min(horizon));
-                let q1 = path(t1);
-                Some((t0, t1, std::mem::replace(q, q1), q1))
-            })
-            .flat_map(move |(t0, t1, q0, q1)| {
-                (0..self.obstacles.len()).map(move |k| (t0, k, self.gap_between(k, q0, q1, t0, t1)))
-            })
-    }
-
-    /// The first time within the horizon that a robot moving on `path` comes within
-    /// `reach` of an obstacle's disc (`reach` = its own radius plus a margin); `None` =
-    /// clear.
-    pub fn first_conflict(
-        &self,
-        path: &dyn Fn(f64) -> Vector2<f64>,
-        reach: f64,
-    ) -> Option<Conflict> {
-        self.first_conflict_within(path, reach, self.horizon)
-    }
-
-    /// [`Self::first_conflict_within`] of a path that has reached `p` at `from_s` (a
-    /// multiple of the step) and stands there: the samples before `from_s` are skipped,
-    /// the caller having checked the way there.
-    pub fn standing_conflict_after(
-        &self,
-        p: Vector2<f64>,
-        reach: f64,
-        from_s: f64,
-        horizon: f64,
-    ) -> Option<Conflict> {
-        let step = self.step;
-        let n = (horizon / step).ceil().max(1.0) as u32;
-        let first = (from_s / step).round().max(0.0) as u32 + 1;
-        for j in first..=n {
-            let (t0, t1) = (f64::from(j - 1) * step, (f64::from(j) * step).min(horizon));
-            for k in 0..self.obstacles.len() {
-                if self.gap_between(k, p, p, t0, t1) < reach {
-                    return Some(Conflict { t: t0, obstacle: k });
-                }
-            }
-        }
-        None
-    }
-
-    /// [`Self::first_conflict`] over `horizon` (s) instead of the prediction's own.
-    pub fn first_conflict_within(
-        &self,
-        path: &dyn Fn(f64) -> Vector2<f64>,
-        reach: f64,
-        horizon: f64,
-    ) -> Option<Conflict> {
-        if self.obstacles.is_empty() {
-            return None;
-        }
-        self.gaps(path, horizon)
-            .find(|&(_, _, gap)| gap < reach)
-            .map(|(t, obstacle, _)| Conflict { t, obstacle })
-    }
-
-    /// The smallest gap between an obstacle's disc and a robot moving on `path` within
-    /// `horizon` (m; negative = overlap; infinite without obstacles).
-    pub fn smallest_gap(&self, path: &dyn Fn(f64) -> Vector2<f64>, horizon: f64) -> f64 {
-        self.gaps(path, horizon.min(self.horizon))
-            .fold(f64::INFINITY, |m, (_, _, g)| m.min(g))
-    }
-
-    /// Whether standing at `p` is predicted to be reached by an obstacle within the
-    /// horizon (closer than `reach` to its disc): a patrol does not stop for the robot.
-    pub fn standing_conflict(&self, p: Vector2<f64>, reach: f64) -> Option<Conflict> {
-        self.first_conflict(&|_| p, reach)
     }
 
     /// Every cell (of side `cell`) whose centre an obstacle's disc, enlarged by `reach`,

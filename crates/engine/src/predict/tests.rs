@@ -251,27 +251,11 @@ fn skipping_far_obstacles_changes_no_conflict() {
     assert!(hits > 40 && clear > 40, "{hits} conflicts, {clear} clear");
 }
 
-/// Trails of one obstacle shuttling on y = 0.125 from x = 0.5, +x first, turning at 0.75
-/// (and at 0.3 once it gets there), observed every 0.05 s until `until_s`.
-fn shuttle(until_s: f64) -> (Trails, Vector2<f64>) {
-    let mut t = Trails::new(1, 0.05, 10.0);
-    let mut p = v(0.5, 0.125);
-    let mut dir = 1.0;
-    for i in 0..=((until_s / 0.05).round() as i32) {
-        t.observe(f64::from(i) * 0.05, [p]);
-        p.x += dir * 0.022;
-        if p.x >= 0.75 || p.x <= 0.3 {
-            dir = -dir;
-        }
-    }
-    (t, p)
-}
-
 #[test]
 fn a_shuttle_whose_far_end_was_not_seen_may_turn_back_at_any_moment() {
     let vel = v(-0.44, 0.0);
     // Turned at 0.75, heading -x for an end not seen yet: its velocity, and back at once.
-    let (t, p) = shuttle(1.0);
+    let (t, p) = trail::patrol(1.0);
     let pred = Prediction::observed(&params(), [(p, vel)], 0.05).with_beats(&t, &params());
     let at: Vec<_> = pred.positions(0, 0.5).collect();
     assert_eq!(at.len(), 2, "{at:?}");
@@ -294,11 +278,11 @@ fn a_shuttle_whose_far_end_was_not_seen_may_turn_back_at_any_moment() {
     let pred = Prediction::observed(&off, [(p, vel)], 0.05).with_beats(&t, &off);
     assert_eq!(pred.positions(0, 0.5).count(), 1);
     assert!(pred.standing_conflict(behind, 0.04).is_none());
-    let (t, p) = shuttle(0.3);
+    let (t, p) = trail::patrol(0.3);
     let pred = Prediction::observed(&params(), [(p, -vel)], 0.05).with_beats(&t, &params());
     assert_eq!(pred.positions(0, 0.5).count(), 1);
     // Once both ends were seen, the beat stands in for it: to the turn ahead and back.
-    let (t, p) = shuttle(2.0);
+    let (t, p) = trail::patrol(2.0);
     let pred = Prediction::observed(&params(), [(p, -vel)], 0.05).with_beats(&t, &params());
     assert_eq!(pred.positions(0, 0.5).count(), 1);
 }

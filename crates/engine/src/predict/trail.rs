@@ -159,6 +159,24 @@ impl Trails {
     }
 }
 
+/// A patrol along y = 0.125 between x = 0.3 and 0.75 at 0.44 m/s, first seen at x = 0.5
+/// heading +x, observed every 0.05 s until `until_s` (for this module's tests and the
+/// prediction's).
+#[cfg(test)]
+pub(super) fn patrol(until_s: f64) -> (Trails, Vector2<f64>) {
+    let mut t = Trails::new(1, 0.05, 10.0);
+    let mut p = Vector2::new(0.5, 0.125);
+    let mut dir = 1.0;
+    for i in 0..=((until_s / 0.05).round() as i32) {
+        t.observe(f64::from(i) * 0.05, [p]);
+        p.x += dir * 0.022;
+        if p.x >= 0.75 || p.x <= 0.3 {
+            dir = -dir;
+        }
+    }
+    (t, p)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -180,22 +198,6 @@ mod tests {
         let mut off = Trails::new(1, 0.05, 0.0);
         off.observe(0.0, [Vector2::new(0.025, 0.025)]);
         assert!(off.cells_near(0, 1.0).is_empty());
-    }
-
-    /// A patrol along y = 0.125 between x = 0.3 and 0.75 at 0.44 m/s, first seen at
-    /// x = 0.5 heading +x, observed every 0.05 s until `until_s`.
-    fn patrol(until_s: f64) -> (Trails, Vector2<f64>) {
-        let mut t = Trails::new(1, 0.05, 10.0);
-        let mut p = Vector2::new(0.5, 0.125);
-        let mut dir = 1.0;
-        for i in 0..=((until_s / 0.05).round() as i32) {
-            t.observe(f64::from(i) * 0.05, [p]);
-            p.x += dir * 0.022;
-            if p.x >= 0.75 || p.x <= 0.3 {
-                dir = -dir;
-            }
-        }
-        (t, p)
     }
 
     #[test]

@@ -46,8 +46,8 @@ pub struct RecoveryParams {
     /// Gap acceptance (`exec/gap.rs`): where standing is safe, the AMR waits when its route
     /// meets an obstacle within this long and no point before the contact is safe to stop
     /// at, s (CHOICE 2, the prediction's horizon; 0 = off: go on and leave it to the
-    /// controller and the back-off). Measured in docs/algorithms.md: it is worth most to
-    /// DOQL in the door a patrol sweeps.
+    /// controller and the back-off). Its measured effect (`no-gap`) is in
+    /// docs/algorithms.md.
     pub clear_ahead_s: f64,
 }
 
